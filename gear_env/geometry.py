@@ -1,0 +1,236 @@
+"""Involute spur-gear geometry: contact ratio from the addendum and its inverse.
+
+External spur pair, standard centre distance a = m (N1 + N2) / 2, no profile shift,
+zero backlash. With r = m N / 2, r_b = r cos(alpha) and the tip radius r_a = r + h_a m,
+
+    eps = [sqrt(ra1^2 - rb1^2) + sqrt(ra2^2 - rb2^2) - a sin(alpha)] / (pi m cos(alpha)).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from scipy.optimize import brentq
+
+from gear_env.params import GearboxParams
+
+__all__ = [
+    "GearGeometry",
+    "addendum_for_contact_ratio",
+    "check_geometry",
+    "contact_ratio",
+    "geometry",
+    "geometry_problems",
+]
+
+
+def _involute(angle: float) -> float:
+    return math.tan(angle) - angle
+
+
+@dataclass(frozen=True)
+class GearGeometry:
+    """Derived geometry of the pair (all lengths in m, angles in rad).
+
+    Attributes
+    ----------
+    centre_distance : float
+        a = m (N1 + N2) / 2.
+    pitch_radius, base_radius, tip_radius, root_radius : tuple of float
+        (pinion, gear).
+    path_of_contact : float
+        Length of the line of action between the tips, m.
+    base_pitch : float
+        pi m cos(alpha), m.
+    contact_ratio : float
+        path_of_contact / base_pitch.
+    tip_thickness : tuple of float
+        Circular tooth thickness at the tip circle, m (0 for a pointed tooth).
+    lowest_contact_radius : tuple of float
+        Radius of the lowest point of contact on each flank, m.
+    clearance : tuple of float
+        Radial clearance between each gear's tip and the other's root, m.
+    """
+
+    centre_distance: float
+    pitch_radius: tuple[float, float]
+    base_radius: tuple[float, float]
+    tip_radius: tuple[float, float]
+    root_radius: tuple[float, float]
+    path_of_contact: float
+    base_pitch: float
+    contact_ratio: float
+    tip_thickness: tuple[float, float]
+    lowest_contact_radius: tuple[float, float]
+    clearance: tuple[float, float]
+
+
+def _tip_thickness(r: float, rb: float, ra: float, m: float, alpha: float) -> float:
+    alpha_a = math.acos(min(rb / ra, 1.0))
+    return 2.0 * ra * (math.pi * m / (4.0 * r) + _involute(alpha) - _involute(alpha_a))
+
+
+def _geometry(
+    m: float, n1: int, n2: int, alpha: float, ha1: float, ha2: float, hf: float
+) -> GearGeometry:
+    r = (m * n1 / 2.0, m * n2 / 2.0)
+    rb = (r[0] * math.cos(alpha), r[1] * math.cos(alpha))
+    ra = (r[0] + ha1 * m, r[1] + ha2 * m)
+    rf = (r[0] - hf * m, r[1] - hf * m)
+    a = r[0] + r[1]
+    # Tip radii below the base circle have no involute: treat the reach as zero.
+    reach = tuple(math.sqrt(max(ra[i] ** 2 - rb[i] ** 2, 0.0)) for i in range(2))
+    line = a * math.sin(alpha)
+    path = reach[0] + reach[1] - line
+    pb = math.pi * m * math.cos(alpha)
+    # Lowest contact point on gear i is where the other gear's tip meets the line.
+    low = tuple(math.sqrt(rb[i] ** 2 + max(line - reach[1 - i], 0.0) ** 2) for i in range(2))
+    thick = tuple(_tip_thickness(r[i], rb[i], ra[i], m, alpha) for i in range(2))
+    clear = ((hf - ha2) * m, (hf - ha1) * m)
+    return GearGeometry(
+        centre_distance=a,
+        pitch_radius=r,
+        base_radius=rb,
+        tip_radius=ra,
+        root_radius=rf,
+        path_of_contact=path,
+        base_pitch=pb,
+        contact_ratio=path / pb,
+        tip_thickness=thick,
+        lowest_contact_radius=low,
+        clearance=clear,
+    )
+
+
+def geometry(params: GearboxParams) -> GearGeometry:
+    """Derived geometry of the pair described by ``params``."""
+    return _geometry(
+        params.module,
+        params.pinion_teeth,
+        params.gear_teeth,
+        params.pressure_angle,
+        params.pinion_addendum_coefficient,
+        params.gear_addendum_coefficient,
+        params.dedendum_coefficient,
+    )
+
+
+def contact_ratio(params: GearboxParams) -> float:
+    """Transverse contact ratio of the pair from its addenda, dimensionless.
+
+    Examples
+    --------
+    >>> round(contact_ratio(GearboxParams.paper()), 4)
+    1.6456
+    """
+    return geometry(params).contact_ratio
+
+
+def geometry_problems(params: GearboxParams) -> list[str]:
+    """List what makes the geometry infeasible (empty when it is feasible).
+
+    Checks tip interference (a tip reaching past the other gear's interference point,
+    i.e. contact below its base circle), contact below the root circle, a pointed or
+    undercut tip (tip thickness <= 0) and missing tip-root clearance.
+    """
+    g = geometry(params)
+    names = ("pinion", "gear")
+    line = g.centre_distance * math.sin(params.pressure_angle)
+    problems = []
+    for i in range(2):
+        other = 1 - i
+        reach = math.sqrt(max(g.tip_radius[other] ** 2 - g.base_radius[other] ** 2, 0.0))
+        if reach > line:
+            problems.append(
+                f"tip interference: the {names[other]} tip reaches {reach * 1e3:.3f} mm along "
+                f"the line of action, beyond the {names[i]} interference point at "
+                f"{line * 1e3:.3f} mm"
+            )
+        elif g.lowest_contact_radius[i] < g.root_radius[i]:
+            problems.append(
+                f"contact below the {names[i]} root circle "
+                f"({g.lowest_contact_radius[i] * 1e3:.3f} mm < {g.root_radius[i] * 1e3:.3f} mm)"
+            )
+        if g.tip_thickness[i] <= 0.0:
+            problems.append(
+                f"pointed {names[i]} tooth: tip thickness {g.tip_thickness[i] * 1e3:.3f} mm"
+            )
+        if g.clearance[i] <= 0.0:
+            problems.append(
+                f"no clearance at the {names[other]} root: {names[i]} addendum reaches "
+                f"{-g.clearance[i] * 1e3:.3f} mm past it (dedendum_coefficient="
+                f"{params.dedendum_coefficient})"
+            )
+    return problems
+
+
+def check_geometry(params: GearboxParams) -> None:
+    """Raise :class:`ValueError` listing every problem of :func:`geometry_problems`."""
+    problems = geometry_problems(params)
+    if problems:
+        raise ValueError("infeasible gear geometry: " + "; ".join(problems))
+
+
+def addendum_for_contact_ratio(params: GearboxParams, contact_ratio: float) -> float:
+    """Common addendum coefficient h_a (both gears) that gives ``contact_ratio``.
+
+    Solves eps(h_a) = contact_ratio by Brent's method (eps grows monotonically with
+    h_a), then checks the resulting geometry with :func:`geometry_problems`.
+
+    Parameters
+    ----------
+    params : GearboxParams
+        Module, teeth, pressure angle and dedendum are taken from here; its addenda are
+        ignored.
+    contact_ratio : float
+        Target transverse contact ratio, >= 1.
+
+    Returns
+    -------
+    float
+        h_a in modules (addendum = h_a x module, m). Apply it with
+        ``params.replace(pinion_addendum_coefficient=h, gear_addendum_coefficient=h)``.
+
+    Raises
+    ------
+    ValueError
+        If the target is not finite or below 1, cannot be reached before tip
+        interference, or the geometry that reaches it is infeasible (pointed tooth, no
+        clearance with the given dedendum).
+
+    Examples
+    --------
+    >>> p = GearboxParams.paper()
+    >>> round(addendum_for_contact_ratio(p, 1.6456), 3)
+    1.0
+    """
+    eps = float(contact_ratio)
+    if not math.isfinite(eps) or eps < 1.0:
+        raise ValueError(f"contact_ratio must be a finite number >= 1, got {contact_ratio!r}")
+    m, n1, n2, alpha = params.module, params.pinion_teeth, params.gear_teeth, params.pressure_angle
+    hf = params.dedendum_coefficient
+
+    def eps_of(h: float) -> float:
+        return _geometry(m, n1, n2, alpha, h, h, hf).contact_ratio - eps
+
+    # Largest addendum before either tip passes the other's interference point.
+    line = (m * (n1 + n2) / 2.0) * math.sin(alpha)
+    h_max = min(
+        (math.hypot(r * math.cos(alpha), line) - r) / m for r in (m * n1 / 2.0, m * n2 / 2.0)
+    )
+    if eps_of(h_max) < 0.0:
+        raise ValueError(
+            f"contact_ratio {eps} is out of reach for {n1}/{n2} teeth at "
+            f"{params.pressure_angle_deg} deg: tip interference first at "
+            f"eps = {eps_of(h_max) + eps:.4f} (h_a = {h_max:.4f})"
+        )
+    h = brentq(eps_of, 1e-6, h_max, xtol=1e-14, rtol=1e-14)
+    candidate = params.replace(pinion_addendum_coefficient=h, gear_addendum_coefficient=h)
+    problems = geometry_problems(candidate)
+    if problems:
+        raise ValueError(
+            f"contact_ratio {eps} needs h_a = {h:.4f}, an infeasible geometry: "
+            + "; ".join(problems)
+        )
+    return h

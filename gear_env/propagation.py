@@ -1,0 +1,222 @@
+"""Exact piecewise-LTI propagation of the gearbox over a periodic sample grid.
+
+Between two stiffness breakpoints the model is linear time-invariant with inputs held
+constant (zero-order hold), so the state after a time h is exactly
+
+    x(h) = Phi x(0) + Gamma u,   [[Phi, Gamma], [0, I]] = expm([[A, B], [0, 0]] h).
+
+One mesh period is cut at every sample instant and every switching instant
+(:meth:`MeshStiffness.piecewise_levels`); the maps of the pieces inside each sample
+interval are composed into one map per sample interval. These ``samples_per_mesh`` maps
+repeat every mesh period, so they are computed once (each distinct (k, h) pair costs one
+matrix exponential) and reused for every period; the samples of all periods are then
+expanded in one batched product (:func:`propagate`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import expm, matrix_balance
+
+from gear_env.gearbox import N_STATE, GearboxModel
+from gear_env.mesh_stiffness import MeshStiffness
+
+__all__ = ["PeriodMaps", "period_maps", "propagate", "zoh_map"]
+
+#: Period starts computed per batched product in :func:`propagate`.
+_CHUNK = 32
+
+
+def zoh_map(
+    a: NDArray[np.float64], b: NDArray[np.float64], h: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Exact zero-order-hold discretisation of x' = A x + B u over a time ``h`` (s).
+
+    Parameters
+    ----------
+    a : ndarray, shape (n, n)
+        State matrix, 1/s.
+    b : ndarray, shape (n, m)
+        Input matrix.
+    h : float
+        Hold time, s.
+
+    Returns
+    -------
+    phi : ndarray, shape (n, n)
+        expm(A h).
+    gamma : ndarray, shape (n, m)
+        int_0^h expm(A s) ds B.
+    """
+    n, m = b.shape
+    aug = np.zeros((n + m, n + m))
+    aug[:n, :n] = a * h
+    aug[:n, n:] = b * h
+    # Metres, radians and their rates differ by orders of magnitude: balance the matrix
+    # (a diagonal similarity, LAPACK gebal) before the exponential, undo it after.
+    # Against Radau this cuts the error on y1 about fivefold.
+    balanced, (scale, _) = matrix_balance(aug, permute=False, separate=True)
+    e = expm(balanced) * (scale[:, None] / scale[None, :])
+    return e[:n, :n], e[:n, n:]
+
+
+@dataclass(frozen=True, eq=False)
+class PeriodMaps:
+    """Exact maps of one mesh period on a grid of ``samples_per_mesh`` samples.
+
+    Attributes
+    ----------
+    mesh_frequency : float
+        Hz.
+    samples_per_mesh : int
+        Sample intervals per mesh period; sample j is at phase j / samples_per_mesh.
+    breaks : ndarray, shape (n_pieces + 1,)
+        Piece boundaries in mesh periods (0 to 1).
+    levels : ndarray, shape (n_pieces,)
+        Mesh stiffness on each piece, N/m.
+    piece_sample : ndarray of int, shape (n_pieces,)
+        Sample interval holding each piece.
+    piece_state, piece_input : ndarray, shapes (n_pieces, 12, 12), (n_pieces, 12, 2)
+        Phi and Gamma of each piece.
+    step_state, step_input : ndarray, shapes (spm, 12, 12), (spm, 12, 2)
+        Phi and Gamma from sample j to sample j + 1 (inputs held over the interval).
+    """
+
+    mesh_frequency: float
+    samples_per_mesh: int
+    breaks: NDArray[np.float64]
+    levels: NDArray[np.float64]
+    piece_sample: NDArray[np.int64]
+    piece_state: NDArray[np.float64]
+    piece_input: NDArray[np.float64]
+    step_state: NDArray[np.float64]
+    step_input: NDArray[np.float64]
+
+    @property
+    def sample_period(self) -> float:
+        """Time between samples, s."""
+        return 1.0 / (self.mesh_frequency * self.samples_per_mesh)
+
+
+@lru_cache(maxsize=256)
+def period_maps(
+    model: GearboxModel,
+    mesh: MeshStiffness,
+    mesh_frequency: float,
+    samples_per_mesh: int,
+    substeps: int = 1,
+) -> PeriodMaps:
+    """Build (and cache) the exact maps of one mesh period.
+
+    Parameters
+    ----------
+    model : GearboxModel
+    mesh : MeshStiffness
+    mesh_frequency : float
+        Hz, > 0.
+    samples_per_mesh : int
+        Samples per mesh period, >= 1.
+    substeps : int
+        Equal sub-intervals per sample interval (only a smooth mesh model needs more
+        than one: each sub-interval carries the mean stiffness over it).
+
+    Returns
+    -------
+    PeriodMaps
+    """
+    spm = int(samples_per_mesh)
+    breaks, levels = mesh.piecewise_levels(spm, substeps)
+    n_pieces = levels.size
+    mids = 0.5 * (breaks[:-1] + breaks[1:])
+    piece_sample = np.minimum((mids * spm).astype(np.int64), spm - 1)
+    durations = np.diff(breaks) / mesh_frequency
+    b = model.input_matrix
+    cache: dict[tuple[float, int], tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
+    piece_state = np.empty((n_pieces, N_STATE, N_STATE))
+    piece_input = np.empty((n_pieces, N_STATE, b.shape[1]))
+    for i in range(n_pieces):
+        # Equal pieces differ in the last bits of their length: key on 1e-12 of a period.
+        key = (float(levels[i]), round((breaks[i + 1] - breaks[i]) * 1e12))
+        if key not in cache:
+            cache[key] = zoh_map(model.state_matrix(levels[i]), b, durations[i])
+        piece_state[i], piece_input[i] = cache[key]
+    step_state = np.empty((spm, N_STATE, N_STATE))
+    step_input = np.empty((spm, N_STATE, b.shape[1]))
+    for j in range(spm):
+        phi, gamma = np.eye(N_STATE), np.zeros((N_STATE, b.shape[1]))
+        for i in np.flatnonzero(piece_sample == j):
+            phi, gamma = piece_state[i] @ phi, piece_state[i] @ gamma + piece_input[i]
+        step_state[j], step_input[j] = phi, gamma
+    for arr in (breaks, levels, piece_sample, piece_state, piece_input, step_state, step_input):
+        arr.setflags(write=False)
+    return PeriodMaps(
+        mesh_frequency=float(mesh_frequency),
+        samples_per_mesh=spm,
+        breaks=breaks,
+        levels=levels,
+        piece_sample=piece_sample,
+        piece_state=piece_state,
+        piece_input=piece_input,
+        step_state=step_state,
+        step_input=step_input,
+    )
+
+
+def propagate(maps: PeriodMaps, x0: ArrayLike, n_steps: int, u: ArrayLike) -> NDArray[np.float64]:
+    """States at samples 0..n_steps from ``x0`` at phase 0 under constant inputs ``u``.
+
+    Parameters
+    ----------
+    maps : PeriodMaps
+    x0 : array_like, shape (12,)
+        State at t = 0 (the start of a mesh period).
+    n_steps : int
+        Number of sample intervals to advance.
+    u : array_like, shape (2,)
+        (M1, M2), N m, held constant.
+
+    Returns
+    -------
+    ndarray, shape (n_steps + 1, 12)
+    """
+    spm = maps.samples_per_mesh
+    u = np.asarray(u, dtype=float)
+    x0 = np.asarray(x0, dtype=float)
+    drift = maps.step_input @ u  # (spm, 12)
+    # Cumulative maps from the period start to each sample j = 0..spm.
+    cum_state = np.empty((spm + 1, N_STATE, N_STATE))
+    cum_drift = np.empty((spm + 1, N_STATE))
+    cum_state[0], cum_drift[0] = np.eye(N_STATE), 0.0
+    for j in range(spm):
+        cum_state[j + 1] = maps.step_state[j] @ cum_state[j]
+        cum_drift[j + 1] = maps.step_state[j] @ cum_drift[j] + drift[j]
+    period_state, period_drift = cum_state[spm], cum_drift[spm]
+    n_periods = -(-int(n_steps) // spm)
+    # Period starts by chunks: X[n0 + m] = P^m X[n0] + s_m, m = 0.._CHUNK.
+    chunk = min(_CHUNK, max(n_periods, 1))
+    powers = np.empty((chunk + 1, N_STATE, N_STATE))
+    offsets = np.empty((chunk + 1, N_STATE))
+    powers[0], offsets[0] = np.eye(N_STATE), 0.0
+    for m in range(chunk):
+        powers[m + 1] = period_state @ powers[m]
+        offsets[m + 1] = period_state @ offsets[m] + period_drift
+    starts = np.empty((n_periods + 1, N_STATE))
+    starts[0] = x0
+    n = 0
+    while n < n_periods:
+        m = min(chunk, n_periods - n)
+        starts[n + 1 : n + m + 1] = powers[1 : m + 1] @ starts[n] + offsets[1 : m + 1]
+        n += m
+    # All samples of all periods: S[n, j] = Psi_j X_n + psi_j.
+    # One BLAS product: (n, 12) @ (12, spm 12), row j 12 + a of the stack being Psi_j[a].
+    stacked = cum_state[:spm].reshape(spm * N_STATE, N_STATE)
+    out = np.empty((n_periods * spm + 1, N_STATE))
+    samples = out[:-1].reshape(n_periods, spm * N_STATE)
+    np.matmul(starts[:n_periods], stacked.T, out=samples)
+    samples += cum_drift[:spm].reshape(-1)
+    out[-1] = starts[n_periods]
+    return out[: int(n_steps) + 1]

@@ -1,0 +1,507 @@
+"""Time simulation of the gearbox: :func:`simulate` and its :class:`Simulation` result."""
+
+from __future__ import annotations
+
+import json
+import math
+import numbers
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.integrate import solve_ivp
+from scipy.signal import welch
+
+from gear_env.gearbox import N_DOF, N_STATE, STATE_NAMES, GearboxModel
+from gear_env.geometry import contact_ratio as geometric_contact_ratio
+from gear_env.mesh_stiffness import DEFAULT_N_HARMONICS, MeshStiffness, mesh_stiffness_model
+from gear_env.params import GearboxParams
+from gear_env.propagation import period_maps, propagate
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+__all__ = ["METHODS", "SIGNALS", "Simulation", "simulate"]
+
+Method = Literal["exact", "bdf", "radau", "lsoda"]
+METHODS: tuple[str, ...] = ("exact", "bdf", "radau", "lsoda")
+_SCIPY_METHODS = {"bdf": "BDF", "radau": "Radau", "lsoda": "LSODA"}
+#: Signals a :class:`Simulation` knows by name, with their units.
+SIGNALS = {
+    "y1": "m",
+    "y2": "m",
+    "dte": "m",
+    "mesh_force": "N",
+    "mesh_stiffness": "N/m",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class Simulation:
+    """Result of :func:`simulate`: signals, metrics, spectra, plots and saving.
+
+    Attributes
+    ----------
+    params : GearboxParams
+    mesh : MeshStiffness
+        The mesh-stiffness model simulated.
+    mesh_frequency : float
+        Hz.
+    samples_per_mesh : int
+    method : str
+    t : ndarray, shape (n,)
+        Sample times, s.
+    states : ndarray, shape (n, 12)
+        States in the order of :data:`gear_env.gearbox.STATE_NAMES`, deviations from
+        the nominal rotation (m, rad, m/s, rad/s).
+    settle_time : float
+        Start of the window :meth:`metrics` and :meth:`psd` treat as steady state, s.
+    """
+
+    params: GearboxParams
+    mesh: MeshStiffness
+    mesh_frequency: float
+    samples_per_mesh: int
+    method: str
+    t: NDArray[np.float64]
+    states: NDArray[np.float64]
+    settle_time: float
+    solver_options: dict[str, Any] = field(default_factory=dict)
+
+    # ------------------------------------------------------------------ signals
+    @cached_property
+    def model(self) -> GearboxModel:
+        """The gearbox model that produced the states."""
+        return GearboxModel(self.params)
+
+    @property
+    def contact_ratio(self) -> float:
+        """Contact ratio of the simulated mesh."""
+        return self.mesh.contact_ratio
+
+    @property
+    def y1(self) -> NDArray[np.float64]:
+        """Pinion lateral displacement y1, m."""
+        return self.states[:, 0]
+
+    @property
+    def y2(self) -> NDArray[np.float64]:
+        """Gear lateral displacement y2, m."""
+        return self.states[:, 1]
+
+    @cached_property
+    def mesh_stiffness(self) -> NDArray[np.float64]:
+        """k(t) at the samples (right-continuous at jumps), N/m."""
+        return self.mesh.at_time(self.t, self.mesh_frequency)
+
+    @cached_property
+    def dte(self) -> NDArray[np.float64]:
+        """Mesh deflection delta(t) = Rb1 th1 - Rb2 th2 - y1 + y2 (dynamic TE), m."""
+        return self.model.mesh_deflection(self.states)
+
+    @cached_property
+    def mesh_force(self) -> NDArray[np.float64]:
+        """Dynamic mesh force k delta + mu k delta', N."""
+        return self.model.mesh_force(self.states, self.mesh_stiffness)
+
+    @cached_property
+    def static_mesh_force(self) -> float:
+        """Mesh force of the quasi-static state with the mean stiffness, N.
+
+        M1 / Rb1 for balanced torques; for unbalanced ones it includes the inertia load
+        of the uniformly accelerating train.
+        """
+        x_s = self.model.static_state(self.mesh.mean)
+        return float(self.model.mesh_force(x_s, self.mesh.mean))
+
+    def signal(self, name: str) -> NDArray[np.float64]:
+        """A signal by name: one of :data:`SIGNALS` or a state name."""
+        if name in SIGNALS:
+            return getattr(self, name)
+        if name in STATE_NAMES:
+            return self.states[:, STATE_NAMES.index(name)]
+        known = ", ".join([*SIGNALS, *STATE_NAMES])
+        raise ValueError(f"unknown signal {name!r}; known: {known}")
+
+    @property
+    def steady(self) -> NDArray[np.bool_]:
+        """Mask of the samples in the steady-state window, a whole number of periods."""
+        spm = self.samples_per_mesh
+        first = math.ceil(self.settle_time * self.mesh_frequency * spm - 1e-9)
+        n = self.t.size - first
+        n -= n % spm
+        mask = np.zeros(self.t.size, dtype=bool)
+        mask[first : first + n] = True
+        return mask
+
+    # ------------------------------------------------------------------ analysis
+    def psd(
+        self, name: str = "y1", nperseg: int | None = None, steady_state: bool = True
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Power spectral density of a signal (mean removed) by :func:`scipy.signal.welch`.
+
+        Parameters
+        ----------
+        name : str
+            Signal name (see :meth:`signal`).
+        nperseg : int, optional
+            Welch segment length; default 16 mesh periods (frequency resolution
+            f_mesh / 16), at most the whole window.
+        steady_state : bool
+            Use only the steady-state window.
+
+        Returns
+        -------
+        frequency : ndarray
+            Hz.
+        density : ndarray
+            unit^2 / Hz.
+        """
+        x = self.signal(name)
+        if steady_state:
+            x = x[self.steady]
+        fs = self.mesh_frequency * self.samples_per_mesh
+        if nperseg is None:
+            nperseg = min(16 * self.samples_per_mesh, x.size)
+        return welch(x, fs=fs, nperseg=nperseg, detrend="constant")
+
+    def harmonic_amplitudes(self, name: str = "y1", n: int = 5) -> NDArray[np.float64]:
+        """Amplitudes of mesh harmonics 1..n of a signal over the steady-state window.
+
+        The window holds a whole number of mesh periods, so the DFT bins fall exactly on
+        the harmonics: amplitude_h = 2 |sum x e^(-2 pi i h f_m t)| / N.
+        """
+        x = self.signal(name)[self.steady]
+        t = self.t[self.steady]
+        h = np.arange(1, n + 1)
+        phase = np.exp(-2j * np.pi * np.outer(h, t) * self.mesh_frequency)
+        return 2.0 * np.abs(phase @ (x - x.mean())) / x.size
+
+    def metrics(self, n_harmonics: int = 5) -> dict[str, float]:
+        """Steady-state figures of the run.
+
+        Returns
+        -------
+        dict
+            ``y1_rms``, ``y1_ptp`` (m): RMS and peak-to-peak of the dynamic part of y1
+            (y1 minus its mean over the window); the same for ``y2``, ``dte`` (m) and
+            ``mesh_force`` (N); ``y1_mean``, ``dte_mean`` (m), ``mesh_force_mean`` (N);
+            ``dynamic_factor``: max mesh force / static mesh force;
+            ``static_mesh_force`` (N); ``y1_h1`` .. ``y1_h{n}`` (m): amplitudes of y1 at
+            the mesh harmonics; ``contact_ratio``, ``mesh_frequency`` (Hz),
+            ``settle_time`` (s).
+        """
+        mask = self.steady
+        out: dict[str, float] = {
+            "contact_ratio": float(self.contact_ratio),
+            "mesh_frequency": float(self.mesh_frequency),
+            "settle_time": float(self.settle_time),
+        }
+        for name in ("y1", "y2", "dte", "mesh_force"):
+            x = self.signal(name)[mask]
+            dyn = x - x.mean()
+            out[f"{name}_mean"] = float(x.mean())
+            out[f"{name}_rms"] = float(np.sqrt(np.mean(dyn**2)))
+            out[f"{name}_ptp"] = float(np.ptp(x))
+        out["static_mesh_force"] = self.static_mesh_force
+        out["dynamic_factor"] = float(self.mesh_force[mask].max() / self.static_mesh_force)
+        for i, a in enumerate(self.harmonic_amplitudes("y1", n_harmonics), start=1):
+            out[f"y1_h{i}"] = float(a)
+        return out
+
+    # ------------------------------------------------------------------ plots
+    def plot(self, names: tuple[str, ...] = ("y1",), ax: Axes | None = None) -> Axes:
+        """Plot signals against time (ms) on one axis; returns the axis."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        for name in names:
+            unit = SIGNALS.get(name, "m or rad" if name in STATE_NAMES[:N_DOF] else "m/s or rad/s")
+            ax.plot(self.t * 1e3, self.signal(name), label=f"{name} [{unit}]")
+        ax.set_xlabel("time [ms]")
+        ax.set_ylabel(", ".join(f"{n} [{SIGNALS.get(n, '')}]" for n in names))
+        ax.set_title(
+            f"eps = {self.contact_ratio:.4f}, f_mesh = {self.mesh_frequency:g} Hz ({self.method})"
+        )
+        ax.legend()
+        return ax
+
+    def plot_psd(self, name: str = "y1", n_harmonics: int = 5, ax: Axes | None = None) -> Axes:
+        """Plot the PSD of a signal on a log scale, mesh harmonics marked; returns the axis."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        f, p = self.psd(name)
+        ax.semilogy(f, p)
+        for h in range(1, n_harmonics + 1):
+            ax.axvline(h * self.mesh_frequency, color="grey", lw=0.6, ls="--")
+        ax.set_xlim(0, (n_harmonics + 1) * self.mesh_frequency)
+        ax.set_xlabel("frequency [Hz]")
+        ax.set_ylabel(f"PSD of {name} [{SIGNALS.get(name, 'unit')}^2/Hz]")
+        return ax
+
+    # ------------------------------------------------------------------ saving
+    def save(self, directory: str | os.PathLike[str], overwrite: bool = False) -> Path:
+        """Write ``signals.npz``, ``metrics.json`` and ``params.toml`` into ``directory``.
+
+        The directory is written atomically (a temporary sibling, then a rename). An
+        existing directory is refused unless ``overwrite`` is true, in which case it is
+        replaced as a whole.
+
+        Returns
+        -------
+        Path
+            The directory written.
+        """
+        target = Path(directory)
+        if target.exists() and not overwrite:
+            raise FileExistsError(f"{target} exists; pass overwrite=True to replace it")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+        try:
+            np.savez_compressed(
+                tmp / "signals.npz",
+                t=self.t,
+                states=self.states,
+                state_names=np.array(STATE_NAMES),
+                mesh_stiffness=self.mesh_stiffness,
+                dte=self.dte,
+                mesh_force=self.mesh_force,
+            )
+            info = {
+                "metrics": self.metrics(),
+                "mesh": {"model": type(self.mesh).__name__, **vars(self.mesh)},
+                "mesh_frequency": self.mesh_frequency,
+                "samples_per_mesh": self.samples_per_mesh,
+                "method": self.method,
+                "solver_options": self.solver_options,
+            }
+            (tmp / "metrics.json").write_text(json.dumps(info, indent=2) + "\n")
+            self.params.save(tmp / "params.toml")
+            if target.exists():
+                shutil.rmtree(target)
+            tmp.rename(target)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        return target
+
+
+def _positive(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if value <= 0:
+        raise ValueError(f"{name} must be positive, got {value!r}")
+    return float(value)
+
+
+def simulate(
+    params: GearboxParams,
+    contact_ratio: float | None = None,
+    mesh_frequency: float | None = None,
+    duration: float = 1.0,
+    samples_per_mesh: int = 64,
+    mesh: Literal["rectangular", "fourier"] | MeshStiffness = "rectangular",
+    n_harmonics: int = DEFAULT_N_HARMONICS,
+    method: Method = "exact",
+    initial_state: Literal["static"] | ArrayLike = "static",
+    settle_time: float | None = None,
+    substeps: int | None = None,
+    rtol: float = 1e-10,
+    atol: float | ArrayLike | None = None,
+) -> Simulation:
+    """Simulate the gearbox under constant nominal torques.
+
+    Parameters
+    ----------
+    params : GearboxParams
+        The gearbox (for example ``GearboxParams.paper().balanced()``).
+    contact_ratio : float, optional
+        eps >= 1 of the mesh-stiffness model; default the geometry's
+        (:func:`gear_env.contact_ratio`). The seed varies eps with k_min, k_max fixed.
+    mesh_frequency : float, optional
+        Hz; default ``params.mesh_frequency``.
+    duration : float
+        Simulated time, s; samples at t = j / (f_mesh samples_per_mesh) up to duration.
+    samples_per_mesh : int
+        Samples per mesh period.
+    mesh : {"rectangular", "fourier"} or MeshStiffness
+        Mesh-stiffness model, or a model object (its own eps is then used).
+    n_harmonics : int
+        Harmonics of the Fourier model.
+    method : {"exact", "bdf", "radau", "lsoda"}
+        ``"exact"``: piecewise-LTI matrix exponentials, split at every switching
+        instant (exact for a piecewise-constant k; for a smooth k each of ``substeps``
+        sub-intervals per sample carries the mean stiffness over it). The others: scipy
+        ``solve_ivp`` restarted at every switching instant.
+    initial_state : "static" or array_like of shape (12,)
+        ``"static"``: quasi-static preload under the nominal torques with the mean mesh
+        stiffness and nominal speeds (:meth:`GearboxModel.static_state`).
+    settle_time : float, optional
+        Start of the steady-state window of the metrics, s; default half the duration.
+    substeps : int, optional
+        Exact method only; default the mesh model's (1 rectangular, 8 Fourier).
+    rtol, atol : float
+        scipy methods only. ``atol`` defaults to 1e-9 rtol-scaled per state from the
+        static deflection and its rate scale (see docs/model.md).
+
+    Returns
+    -------
+    Simulation
+
+    Raises
+    ------
+    ValueError
+        On any invalid argument, naming it.
+    """
+    if not isinstance(params, GearboxParams):
+        raise ValueError(f"params must be a GearboxParams, got {type(params).__name__}")
+    f = _positive("mesh_frequency", params.mesh_frequency if mesh_frequency is None else mesh_frequency)
+    duration = _positive("duration", duration)
+    if (
+        isinstance(samples_per_mesh, bool)
+        or not isinstance(samples_per_mesh, numbers.Integral)
+        or samples_per_mesh < 2
+    ):
+        raise ValueError(f"samples_per_mesh must be an integer >= 2, got {samples_per_mesh!r}")
+    spm = int(samples_per_mesh)
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if isinstance(mesh, MeshStiffness):
+        if contact_ratio is not None and contact_ratio != mesh.contact_ratio:
+            raise ValueError(
+                f"contact_ratio {contact_ratio!r} contradicts the mesh model's "
+                f"{mesh.contact_ratio!r}; pass one of them"
+            )
+        model_k = mesh
+    else:
+        eps = geometric_contact_ratio(params) if contact_ratio is None else contact_ratio
+        model_k = mesh_stiffness_model(params, eps, mesh, n_harmonics)  # validates eps
+    model = GearboxModel(params)
+    if isinstance(initial_state, str):
+        if initial_state != "static":
+            raise ValueError(f"initial_state must be 'static' or an array, got {initial_state!r}")
+        x0 = model.static_state(model_k.mean)
+    else:
+        x0 = np.asarray(initial_state, dtype=float)
+        if x0.shape != (N_STATE,) or not np.all(np.isfinite(x0)):
+            raise ValueError(
+                f"initial_state must be 'static' or a finite array of shape ({N_STATE},), "
+                f"got shape {x0.shape}"
+            )
+    n_steps = int(math.floor(duration * f * spm + 1e-9))
+    if n_steps < 1:
+        raise ValueError(f"duration {duration} s is shorter than one sample at {f} Hz x {spm}")
+    t = np.arange(n_steps + 1) / (f * spm)
+    settle = 0.5 * duration if settle_time is None else float(settle_time)
+    if not 0.0 <= settle < duration:
+        raise ValueError(f"settle_time must be in [0, duration), got {settle_time!r}")
+    u = model.nominal_input
+    options: dict[str, Any] = {}
+    if method == "exact":
+        sub = model_k.default_substeps if substeps is None else substeps
+        if isinstance(sub, bool) or not isinstance(sub, numbers.Integral) or sub < 1:
+            raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+        maps = period_maps(model, model_k, f, spm, int(sub))
+        states = propagate(maps, x0, n_steps, u)
+        options["substeps"] = int(sub)
+    else:
+        if substeps is not None:
+            raise ValueError("substeps applies to method='exact' only")
+        rtol = _positive("rtol", rtol)
+        if atol is None:
+            atol = default_atol(model, model_k.mean, rtol)
+        states = _solve_scipy(model, model_k, f, t, x0, u, _SCIPY_METHODS[method], rtol, atol)
+        options.update(rtol=rtol, atol=np.broadcast_to(atol, (N_STATE,)).tolist())
+    return Simulation(
+        params=params,
+        mesh=model_k,
+        mesh_frequency=f,
+        samples_per_mesh=spm,
+        method=method,
+        t=t,
+        states=states,
+        settle_time=settle,
+        solver_options=options,
+    )
+
+
+def default_atol(model: GearboxModel, k: float, rtol: float) -> NDArray[np.float64]:
+    """Absolute tolerances of the scipy methods, per state.
+
+    Positions: 1e-3 rtol times the largest static deflection of their kind (lateral, m;
+    angular, rad). Velocities: that times 2 pi 10 kHz, above every vibration frequency of
+    interest. Large states (the rigid rotation of an unbalanced train) are held to rtol.
+    """
+    q = np.abs(model.static_state(k)[:N_DOF])
+    scale = np.empty(N_DOF)
+    scale[:2] = q[:2].max()
+    scale[2:] = q[2:].max()
+    scale[scale == 0.0] = 1.0
+    omega = 2.0 * np.pi * 1e4
+    return rtol * 1e-3 * np.concatenate([scale, scale * omega])
+
+
+def _solve_scipy(
+    model: GearboxModel,
+    mesh: MeshStiffness,
+    f: float,
+    t: NDArray[np.float64],
+    x0: NDArray[np.float64],
+    u: NDArray[np.float64],
+    method: str,
+    rtol: float,
+    atol: float | ArrayLike,
+) -> NDArray[np.float64]:
+    """Reference solution by scipy's solve_ivp, restarted at every switching instant."""
+    b = model.input_matrix @ u
+    a0, a1 = model.state_matrix(0.0), model.state_matrix(1.0) - model.state_matrix(0.0)
+    duration = t[-1]
+    cuts = np.concatenate([[0.0], mesh.switching_times(f, duration), [duration]])
+    cuts = np.unique(cuts)
+    cuts = cuts[np.concatenate([[True], np.diff(cuts) > 1e-12 / f])]
+    cuts[-1] = duration
+    out = np.empty((t.size, N_STATE))
+    x = x0.copy()
+    for t_a, t_b in zip(cuts[:-1], cuts[1:], strict=True):
+        if mesh.piecewise_constant:
+            a = model.state_matrix(float(mesh.at_time(0.5 * (t_a + t_b), f)))
+
+            def fun(_t, y, a=a):
+                return a @ y + b
+
+            def jac(_t, _y, a=a):
+                return a
+        else:
+
+            def fun(s, y):
+                return (a0 + float(mesh.at_time(s, f)) * a1) @ y + b
+
+            def jac(s, _y):
+                return a0 + float(mesh.at_time(s, f)) * a1
+
+        inside = (t >= t_a) & (t < t_b)
+        sol = solve_ivp(
+            fun,
+            (t_a, t_b),
+            x,
+            method=method,
+            t_eval=np.append(t[inside], t_b),
+            rtol=rtol,
+            atol=atol,
+            jac=jac,
+        )
+        if not sol.success:
+            raise RuntimeError(f"solve_ivp ({method}) failed on [{t_a}, {t_b}] s: {sol.message}")
+        out[inside] = sol.y[:, :-1].T
+        x = sol.y[:, -1]  # restart from the state at the switching instant
+    out[-1] = x
+    return out
