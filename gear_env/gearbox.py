@@ -175,7 +175,7 @@ class GearboxModel:
         return float(r @ self.force_matrix @ self.nominal_input / (r @ self.mass_matrix @ r))
 
     # ------------------------------------------------------------------ static state
-    def static_state(self, k: float, input: ArrayLike | None = None) -> NDArray[np.float64]:
+    def static_state(self, k: float, torques: ArrayLike | None = None) -> NDArray[np.float64]:
         """Quasi-static state under constant torques and constant mesh stiffness ``k``.
 
         Solves K(k) q = G u - M r a with r^T M q = 0: the elastic deflections of a train
@@ -187,14 +187,14 @@ class GearboxModel:
         ----------
         k : float
             Mesh stiffness, N/m (the simulator uses the mean k_m).
-        input : array_like, optional
+        torques : array_like, optional
             (M1, M2) in N m; default the nominal torques.
 
         Returns
         -------
         ndarray, shape (12,)
         """
-        u = self.nominal_input if input is None else np.asarray(input, dtype=float)
+        u = self.nominal_input if torques is None else np.asarray(torques, dtype=float)
         mr = self.mass_matrix @ self.rigid_body_mode
         aug = np.zeros((N_DOF + 1, N_DOF + 1))
         aug[:N_DOF, :N_DOF] = self.stiffness_matrix(k)

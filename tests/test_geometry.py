@@ -1,0 +1,76 @@
+"""Contact ratio from the addendum, its inverse and the feasibility checks."""
+
+import math
+
+import pytest
+
+from gear_env import addendum_for_contact_ratio, contact_ratio, geometry, geometry_problems
+
+
+def test_standard_addendum_gives_the_papers_contact_ratio(paper):
+    # The seed's 1.6456 is the standard full-depth 19/48 pair at 20 degrees.
+    assert contact_ratio(paper) == pytest.approx(1.6456, abs=5e-5)
+
+
+def test_contact_ratio_closed_form(paper):
+    m, a = paper.module, math.radians(20)
+    r1, r2 = m * 19 / 2, m * 48 / 2
+    rb1, rb2 = r1 * math.cos(a), r2 * math.cos(a)
+    ra1, ra2 = r1 + m, r2 + m
+    path = math.sqrt(ra1**2 - rb1**2) + math.sqrt(ra2**2 - rb2**2) - (r1 + r2) * math.sin(a)
+    assert contact_ratio(paper) == pytest.approx(path / (math.pi * m * math.cos(a)), rel=1e-14)
+
+
+@pytest.mark.parametrize("eps", [1.2, 1.6456, 1.7656, 1.9456])
+def test_addendum_inverse_round_trips(paper, eps):
+    h = addendum_for_contact_ratio(paper, eps)
+    p = paper.replace(pinion_addendum_coefficient=h, gear_addendum_coefficient=h)
+    assert contact_ratio(p) == pytest.approx(eps, abs=1e-12)
+    assert geometry_problems(p) == []
+
+
+def test_longer_addendum_means_larger_contact_ratio(paper):
+    hs = [addendum_for_contact_ratio(paper, e) for e in (1.3, 1.5, 1.7, 1.9)]
+    assert hs == sorted(hs)
+
+
+def test_paper_ratios_near_two_lose_clearance(paper):
+    with pytest.raises(ValueError, match="no clearance"):
+        addendum_for_contact_ratio(paper, 2.0056)
+    # A deeper dedendum restores the clearance; then it is feasible.
+    deep = paper.replace(dedendum_coefficient=1.4)
+    h = addendum_for_contact_ratio(deep, 2.0056)
+    assert 1.25 < h < 1.4
+
+
+@pytest.mark.parametrize("eps", [2.0656, 2.1256])
+def test_paper_ratios_above_two_hit_tip_interference(paper, eps):
+    with pytest.raises(ValueError, match="tip interference"):
+        addendum_for_contact_ratio(paper.replace(dedendum_coefficient=2.0), eps)
+
+
+def test_pointed_tooth_is_reported(paper):
+    # Few teeth and a long addendum: the pinion tip closes to a point.
+    p = paper.replace(
+        pinion_teeth=12,
+        gear_teeth=12,
+        pressure_angle_deg=25.0,
+        pinion_addendum_coefficient=1.7,
+        gear_addendum_coefficient=1.0,
+        dedendum_coefficient=2.0,
+    )
+    g = geometry(p)
+    assert g.tip_thickness[0] <= 0.0
+    assert any("pointed pinion tooth" in s for s in geometry_problems(p))
+
+
+@pytest.mark.parametrize("bad", [0.9, float("nan"), float("inf"), -1.0])
+def test_bad_targets_are_refused(paper, bad):
+    with pytest.raises(ValueError, match="contact_ratio must be a finite number >= 1"):
+        addendum_for_contact_ratio(paper, bad)
+
+
+def test_standard_geometry_has_positive_tip_thickness_and_clearance(paper):
+    g = geometry(paper)
+    assert min(g.tip_thickness) > 0.3 * paper.module
+    assert g.clearance == pytest.approx((0.25 * paper.module,) * 2)
