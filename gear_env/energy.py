@@ -56,9 +56,7 @@ class EnergyBalance:
     @property
     def residual(self) -> NDArray[np.float64]:
         """E(t) - E(0) - W(t) + D(t) - J(t); zero for an exact solution, J."""
-        return (
-            self.stored - self.stored[0] - self.input_work + self.dissipated - self.switching
-        )
+        return self.stored - self.stored[0] - self.input_work + self.dissipated - self.switching
 
     @property
     def scale(self) -> float:
@@ -112,11 +110,9 @@ def energy_balance(sim: Simulation, n_nodes: int = 12) -> EnergyBalance:
             k = maps.levels[i]
             h = (maps.breaks[i + 1] - maps.breaks[i]) / sim.mesh_frequency
             a = model.state_matrix(k)
-            c = model.damping_matrix(k)
             for node, weight in zip(0.5 * h * (1.0 + xi), 0.5 * h * w, strict=True):
                 phi, gamma = zoh_map(a, b, node)
-                v = (xs @ phi.T + gamma @ u)[:, N_DOF:]
-                dissipated[rows] += weight * np.einsum("ni,ij,nj->n", v, c, v)
+                dissipated[rows] += weight * model.dissipation_rate(xs @ phi.T + gamma @ u, k)
             xs = xs @ maps.piece_state[i].T + maps.piece_input[i] @ u
             # Jump at the end of the piece, into the next piece (next interval's first).
             nxt = maps.levels[i + 1] if i + 1 < maps.levels.size else maps.levels[0]
@@ -130,5 +126,3 @@ def energy_balance(sim: Simulation, n_nodes: int = 12) -> EnergyBalance:
         dissipated=np.concatenate([zero, np.cumsum(dissipated)]),
         switching=np.concatenate([zero, np.cumsum(jumps)]),
     )
-
-

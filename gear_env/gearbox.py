@@ -135,8 +135,12 @@ class GearboxModel:
         return np.diag(1.0 / np.diag(self.mass_matrix))
 
     @cached_property
-    def _state_parts(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """A(k) = A0 + k A1: the state matrix is affine in the mesh stiffness."""
+    def state_matrix_parts(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(A0, A1) with A(k) = A0 + k A1: the state matrix is affine in the stiffness.
+
+        A1 is built directly, not as A(1) - A(0): its damping entries (mu/m ~ 1e-6) would
+        drown in the rounding of the coupling damping (c_c/I ~ 1e9).
+        """
         z, eye = np.zeros((N_DOF, N_DOF)), np.eye(N_DOF)
         minv = self._minv
         a0 = np.block(
@@ -148,7 +152,7 @@ class GearboxModel:
 
     def state_matrix(self, k: float) -> NDArray[np.float64]:
         """A(k) = [[0, I], [-M^-1 K(k), -M^-1 C(k)]], shape (12, 12), 1/s and 1/s^2."""
-        a0, a1 = self._state_parts
+        a0, a1 = self.state_matrix_parts
         return a0 + k * a1
 
     @cached_property
@@ -221,10 +225,34 @@ class GearboxModel:
             + self.params.mesh_damping_factor * self.mesh_deflection_rate(states)
         )
 
+    def _elastic_coordinates(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(y1, y2, theta_m - theta_1, theta_2 - theta_b) for q of shape (..., 6)."""
+        return np.stack(
+            [q[..., Y1], q[..., Y2], q[..., TH_M] - q[..., TH_1], q[..., TH_2] - q[..., TH_B]],
+            axis=-1,
+        )
+
     def energy(self, states: ArrayLike, k: ArrayLike) -> NDArray[np.float64]:
-        """Stored energy 1/2 q'^T M q' + 1/2 q^T K(k) q of the deviation motion, J."""
-        x = np.asarray(states)
+        """Stored energy 1/2 q'^T M q' + 1/2 q^T K(k) q of the deviation motion, J.
+
+        The potential is summed spring by spring (bearings, couplings, mesh), which
+        equals 1/2 q^T K q without its cancellation when the train has turned far.
+        """
+        x = np.asarray(states, dtype=float)
         q, v = x[..., :N_DOF], x[..., N_DOF:]
-        kinetic = 0.5 * np.einsum("...i,ij,...j->...", v, self.mass_matrix, v)
-        structural = 0.5 * np.einsum("...i,ij,...j->...", q, self.structural_stiffness, q)
-        return kinetic + structural + 0.5 * np.asarray(k) * (q @ self.mesh_vector) ** 2
+        p = self.params
+        kinetic = 0.5 * (v**2 @ np.diag(self.mass_matrix))
+        s = self._elastic_coordinates(q) ** 2
+        springs = p.bearing_stiffness * (s[..., 0] + s[..., 1])
+        springs = springs + p.coupling_stiffness * (s[..., 2] + s[..., 3])
+        return kinetic + 0.5 * (springs + np.asarray(k) * (q @ self.mesh_vector) ** 2)
+
+    def dissipation_rate(self, states: ArrayLike, k: ArrayLike) -> NDArray[np.float64]:
+        """Power dissipated q'^T C(k) q', W; summed damper by damper (never negative)."""
+        x = np.asarray(states, dtype=float)
+        p = self.params
+        s = self._elastic_coordinates(x[..., N_DOF:]) ** 2
+        rate = p.bearing_damping * (s[..., 0] + s[..., 1])
+        rate = rate + p.coupling_damping * (s[..., 2] + s[..., 3])
+        mesh = p.mesh_damping_factor * np.asarray(k) * self.mesh_deflection_rate(x) ** 2
+        return rate + mesh

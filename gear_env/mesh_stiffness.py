@@ -240,7 +240,7 @@ class FourierMeshStiffness(MeshStiffness):
     """
 
     n_harmonics: int = DEFAULT_N_HARMONICS
-    default_substeps = 8
+    default_substeps = 16
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import numbers
@@ -348,7 +349,7 @@ def simulate(
     settle_time : float, optional
         Start of the steady-state window of the metrics, s; default half the duration.
     substeps : int, optional
-        Exact method only; default the mesh model's (1 rectangular, 8 Fourier).
+        Exact method only; default the mesh model's (1 rectangular, 16 Fourier).
     rtol, atol : float
         scipy methods only. ``atol`` defaults to 1e-9 rtol-scaled per state from the
         static deflection and its rate scale (see docs/model.md).
@@ -364,7 +365,9 @@ def simulate(
     """
     if not isinstance(params, GearboxParams):
         raise ValueError(f"params must be a GearboxParams, got {type(params).__name__}")
-    f = _positive("mesh_frequency", params.mesh_frequency if mesh_frequency is None else mesh_frequency)
+    f = _positive(
+        "mesh_frequency", params.mesh_frequency if mesh_frequency is None else mesh_frequency
+    )
     duration = _positive("duration", duration)
     if (
         isinstance(samples_per_mesh, bool)
@@ -397,7 +400,7 @@ def simulate(
                 f"initial_state must be 'static' or a finite array of shape ({N_STATE},), "
                 f"got shape {x0.shape}"
             )
-    n_steps = int(math.floor(duration * f * spm + 1e-9))
+    n_steps = math.floor(duration * f * spm + 1e-9)
     if n_steps < 1:
         raise ValueError(f"duration {duration} s is shorter than one sample at {f} Hz x {spm}")
     t = np.arange(n_steps + 1) / (f * spm)
@@ -463,7 +466,7 @@ def _solve_scipy(
 ) -> NDArray[np.float64]:
     """Reference solution by scipy's solve_ivp, restarted at every switching instant."""
     b = model.input_matrix @ u
-    a0, a1 = model.state_matrix(0.0), model.state_matrix(1.0) - model.state_matrix(0.0)
+    a0, a1 = model.state_matrix_parts
     duration = t[-1]
     cuts = np.concatenate([[0.0], mesh.switching_times(f, duration), [duration]])
     cuts = np.unique(cuts)
@@ -471,7 +474,7 @@ def _solve_scipy(
     cuts[-1] = duration
     out = np.empty((t.size, N_STATE))
     x = x0.copy()
-    for t_a, t_b in zip(cuts[:-1], cuts[1:], strict=True):
+    for t_a, t_b in itertools.pairwise(cuts):
         if mesh.piecewise_constant:
             a = model.state_matrix(float(mesh.at_time(0.5 * (t_a + t_b), f)))
 

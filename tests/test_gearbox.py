@@ -62,7 +62,9 @@ def test_state_space_reproduces_equations_1_to_16(paper):
             xdot = m.state_matrix(k) @ x + m.input_matrix @ u
             np.testing.assert_allclose(xdot[:6], x[6:], rtol=1e-15)
             expected = _equations_1_to_16(paper, k, x, u)
-            np.testing.assert_allclose(xdot[6:], expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
+            np.testing.assert_allclose(
+                xdot[6:], expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max()
+            )
 
 
 def test_static_preload_matches_closed_forms(balanced):
@@ -109,3 +111,23 @@ def test_energy_of_state(balanced):
     x = np.zeros(12)
     x[0] = 1e-6
     assert m.energy(x, 8e8) == pytest.approx(0.5 * (balanced.bearing_stiffness + 8e8) * 1e-12)
+
+
+def test_state_matrix_is_affine_in_the_stiffness(paper):
+    m = GearboxModel(paper)
+    a0, a1 = m.state_matrix_parts
+    for k in K_TEST:
+        np.testing.assert_array_equal(m.state_matrix(k), a0 + k * a1)
+    # A1 carries the mesh damping exactly: mu e e^T / m on the pinion's lateral entry.
+    assert a1[6, 6] == pytest.approx(-paper.mesh_damping_factor / paper.pinion_mass, rel=1e-15)
+
+
+def test_energy_and_dissipation_equal_their_quadratic_forms(paper):
+    m = GearboxModel(paper)
+    rng = np.random.default_rng(1)
+    for k in K_TEST:
+        x = rng.standard_normal(12) * 1e-3
+        q, v = x[:6], x[6:]
+        e = 0.5 * v @ m.mass_matrix @ v + 0.5 * q @ m.stiffness_matrix(k) @ q
+        assert m.energy(x, k) == pytest.approx(e, rel=1e-10)
+        assert m.dissipation_rate(x, k) == pytest.approx(v @ m.damping_matrix(k) @ v, rel=1e-10)

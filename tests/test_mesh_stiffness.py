@@ -27,7 +27,9 @@ def test_rectangular_is_eq17_for_eps_between_one_and_two():
     expected = [K_MAX, K_MAX, K_MAX, K_MIN, K_MIN, K_MAX, K_MIN]
     np.testing.assert_allclose(k.at_phase(phase), expected, rtol=1e-15)
     np.testing.assert_allclose(k.switching_phases, [0.0, 0.6456])
-    np.testing.assert_allclose(k.switching_times(570.0, 2 / 570.0) * 570.0, [0, 0.6456, 1, 1.6456, 2])
+    np.testing.assert_allclose(
+        k.switching_times(570.0, 2 / 570.0) * 570.0, [0, 0.6456, 1, 1.6456, 2]
+    )
 
 
 def test_generalised_wave_above_two_has_three_and_two_pairs():
@@ -38,7 +40,10 @@ def test_generalised_wave_above_two_has_three_and_two_pairs():
 
 @pytest.mark.parametrize("eps", [1.0, 2.0, 3.0])
 def test_integer_contact_ratio_is_constant_and_has_no_harmonics(eps):
-    for k in (RectangularMeshStiffness(K_MIN, K_MAX, eps), FourierMeshStiffness(K_MIN, K_MAX, eps)):
+    for k in (
+        RectangularMeshStiffness(K_MIN, K_MAX, eps),
+        FourierMeshStiffness(K_MIN, K_MAX, eps),
+    ):
         assert k.switching_phases.size == 0
         np.testing.assert_allclose(k.at_phase(np.linspace(0, 3, 101)), k.mean, rtol=1e-12)
         assert np.all(k.harmonic_amplitudes(50) < 1e-12 * DK)
@@ -51,10 +56,10 @@ def test_harmonic_amplitudes_closed_form_and_numerical(eps):
     closed = 2 * DK * np.abs(np.sin(i * np.pi * eps)) / (i * np.pi)
     np.testing.assert_allclose(k.harmonic_amplitudes(10), closed, rtol=1e-10, atol=1e-6 * DK)
     # Against a numerical Fourier integral of the wave, split at its jumps.
+    pts = list(k.switching_phases)
     for n in (1, 2, 5):
-        pts = list(k.switching_phases)
-        a = 2 * quad(lambda s: float(k.at_phase(s)) * np.cos(2 * np.pi * n * s), 0, 1, points=pts)[0]
-        b = 2 * quad(lambda s: float(k.at_phase(s)) * np.sin(2 * np.pi * n * s), 0, 1, points=pts)[0]
+        a = 2 * quad(lambda s, n=n: k.at_phase(s) * np.cos(2 * np.pi * n * s), 0, 1, points=pts)[0]
+        b = 2 * quad(lambda s, n=n: k.at_phase(s) * np.sin(2 * np.pi * n * s), 0, 1, points=pts)[0]
         assert np.hypot(a, b) == pytest.approx(closed[n - 1], rel=1e-7, abs=1e-6 * DK)
 
 
@@ -65,8 +70,11 @@ def test_fourier_series_is_eq18():
     i = np.arange(1, n + 1)[:, None]
     km = K_MIN + (eps - 1) * DK
     eq18 = km + DK / np.pi * np.sum(
-        (np.sin(2 * i * np.pi * (eps - 1)) * np.cos(2 * i * np.pi * t)
-         + (1 - np.cos(2 * i * np.pi * (eps - 1))) * np.sin(2 * i * np.pi * t)) / i,
+        (
+            np.sin(2 * i * np.pi * (eps - 1)) * np.cos(2 * i * np.pi * t)
+            + (1 - np.cos(2 * i * np.pi * (eps - 1))) * np.sin(2 * i * np.pi * t)
+        )
+        / i,
         axis=0,
     )
     np.testing.assert_allclose(k.at_phase(t), eq18, rtol=1e-12)

@@ -53,7 +53,7 @@ def test_toml_unknown_key_is_refused(tmp_path, paper):
     path = tmp_path / "p.toml"
     paper.save(path)
     path.write_text(path.read_text().replace("[gearbox]", "[gearbox]\nmotor_torq = 3.0"))
-    with pytest.raises(ValueError, match="unknown GearboxParams key.*motor_torq"):
+    with pytest.raises(ValueError, match=r"unknown GearboxParams key.*motor_torq"):
         GearboxParams.load(path)
 
 
@@ -63,10 +63,10 @@ def test_toml_missing_key_and_extra_table_are_refused(tmp_path, paper):
     text = path.read_text()
     lines = [ln for ln in text.splitlines() if not ln.startswith("gear_mass")]
     path.write_text("\n".join(lines))
-    with pytest.raises(ValueError, match="missing GearboxParams key.*gear_mass"):
+    with pytest.raises(ValueError, match=r"missing GearboxParams key.*gear_mass"):
         GearboxParams.load(path)
     path.write_text(text + "\n[extra]\na = 1\n")
-    with pytest.raises(ValueError, match="unknown top-level key.*extra"):
+    with pytest.raises(ValueError, match=r"unknown top-level key.*extra"):
         GearboxParams.load(path)
 
 
