@@ -1,0 +1,103 @@
+"""The ``spurgear`` command line: one entry point, a subcommand per job."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+__all__ = ["main"]
+
+
+def _params(args: argparse.Namespace):
+    from gear_env.params import GearboxParams
+
+    if args.params is not None:
+        return GearboxParams.load(args.params)
+    p = GearboxParams.paper()
+    return p.balanced() if args.preset == "balanced" else p
+
+
+def _add_params_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--preset",
+        choices=("paper", "balanced"),
+        default="balanced",
+        help="Table 1 literal (M2 = 48.8 N m, the train decelerates) or balanced "
+        "(M2 = M1 Rb2/Rb1); default balanced",
+    )
+    parser.add_argument(
+        "--params", type=Path, help="TOML file of GearboxParams, used as is (overrides --preset)"
+    )
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from gear_env.simulation import simulate
+
+    p = _params(args)
+    sim = simulate(
+        p,
+        contact_ratio=args.contact_ratio,
+        mesh_frequency=args.mesh_frequency,
+        duration=args.duration,
+        samples_per_mesh=args.samples_per_mesh,
+        mesh=args.mesh,
+        n_harmonics=args.n_harmonics,
+        method=args.method,
+    )
+    metrics = sim.metrics()
+    width = max(map(len, metrics))
+    for key, value in metrics.items():
+        print(f"{key:<{width}}  {value:.6g}")
+    if args.out is not None:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        out = sim.save(args.out, overwrite=args.overwrite)
+        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 7), constrained_layout=True)
+        sim.plot(("y1",), ax=ax1)
+        sim.plot_psd("y1", ax=ax2)
+        fig.savefig(out / "y1.png", dpi=120)
+        plt.close(fig)
+        print(f"wrote {out}")
+    return 0
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="spurgear", description="Spur gearbox dynamics with time-varying mesh stiffness."
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    sim = sub.add_parser("simulate", help="one run: metrics, and with --out signals and plots")
+    _add_params_options(sim)
+    sim.add_argument("--contact-ratio", type=float, help="default: from the geometry")
+    sim.add_argument("--mesh-frequency", type=float, help="Hz; default the params' (570)")
+    sim.add_argument("--duration", type=float, default=1.0, help="s (default 1)")
+    sim.add_argument("--samples-per-mesh", type=int, default=64)
+    sim.add_argument("--mesh", choices=("rectangular", "fourier"), default="rectangular")
+    sim.add_argument("--n-harmonics", type=int, default=20, help="Fourier model only")
+    sim.add_argument("--method", choices=("exact", "bdf", "radau", "lsoda"), default="exact")
+    sim.add_argument("--out", type=Path, help="directory to write (refused if it exists)")
+    sim.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
+    sim.set_defaults(func=_cmd_simulate)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``spurgear``; returns the exit status."""
+    parser = _build_parser()
+    args = parser.parse_args(argv)
+    func: Callable[[argparse.Namespace], int] = args.func
+    try:
+        return func(args)
+    except (ValueError, FileExistsError) as exc:
+        print(f"spurgear {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
