@@ -175,8 +175,25 @@ class GearboxModel:
 
         Zero for balanced torques (M2 = M1 Rb2/Rb1); negative for the seed's Table 1.
         """
+        return self._rigid_acceleration(self.nominal_input)
+
+    def _rigid_acceleration(self, u: NDArray[np.float64]) -> float:
         r = self.rigid_body_mode
-        return float(r @ self.force_matrix @ self.nominal_input / (r @ self.mass_matrix @ r))
+        return float(r @ self.force_matrix @ u / (r @ self.mass_matrix @ r))
+
+    def rigid_body_motion(
+        self, t: ArrayLike, torques: ArrayLike | None = None
+    ) -> NDArray[np.float64]:
+        """Rigid rotation under constant torques from rest: x_r(t) = (r a t^2/2, r a t).
+
+        An exact solution of the model with constant torques (it stretches no spring and
+        no damper); zero for balanced torques. Shape (..., 12) for t of shape (...).
+        """
+        u = self.nominal_input if torques is None else np.asarray(torques, dtype=float)
+        r = self.rigid_body_mode
+        a = self._rigid_acceleration(u)
+        t = np.asarray(t, dtype=float)[..., None]
+        return np.concatenate([0.5 * a * t**2 * r, a * t * r], axis=-1)
 
     # ------------------------------------------------------------------ static state
     def static_state(self, k: float, torques: ArrayLike | None = None) -> NDArray[np.float64]:

@@ -166,7 +166,13 @@ def period_maps(
     )
 
 
-def propagate(maps: PeriodMaps, x0: ArrayLike, n_steps: int, u: ArrayLike) -> NDArray[np.float64]:
+def propagate(
+    maps: PeriodMaps,
+    x0: ArrayLike,
+    n_steps: int,
+    u: ArrayLike,
+    offset: ArrayLike | None = None,
+) -> NDArray[np.float64]:
     """States at samples 0..n_steps from ``x0`` at phase 0 under constant inputs ``u``.
 
     Parameters
@@ -178,6 +184,11 @@ def propagate(maps: PeriodMaps, x0: ArrayLike, n_steps: int, u: ArrayLike) -> ND
         Number of sample intervals to advance.
     u : array_like, shape (2,)
         (M1, M2), N m, held constant.
+    offset : array_like, shape (12,), optional
+        Subtracted from every step: propagating x - x_r(t) instead of x, where x_r is an
+        exact solution with x_r(0) = 0 and offset = x_r(one sample) (for example the
+        rigid rotation of an unbalanced train, which would otherwise grow without bound
+        and swamp the elastic motion in rounding).
 
     Returns
     -------
@@ -187,6 +198,8 @@ def propagate(maps: PeriodMaps, x0: ArrayLike, n_steps: int, u: ArrayLike) -> ND
     u = np.asarray(u, dtype=float)
     x0 = np.asarray(x0, dtype=float)
     drift = maps.step_input @ u  # (spm, 12)
+    if offset is not None:
+        drift = drift - np.asarray(offset, dtype=float)
     # Cumulative maps from the period start to each sample j = 0..spm.
     cum_state = np.empty((spm + 1, N_STATE, N_STATE))
     cum_drift = np.empty((spm + 1, N_STATE))
@@ -220,3 +233,43 @@ def propagate(maps: PeriodMaps, x0: ArrayLike, n_steps: int, u: ArrayLike) -> ND
     samples += cum_drift[:spm].reshape(-1)
     out[-1] = starts[n_periods]
     return out[: int(n_steps) + 1]
+
+
+def periodic_state(maps: PeriodMaps, model: GearboxModel, u: ArrayLike) -> NDArray[np.float64]:
+    """State at phase 0 on the periodic steady-state orbit under constant inputs ``u``.
+
+    The elastic motion is T-periodic (T = 1 / f_mesh); the rigid rotation is the one of
+    :meth:`GearboxModel.static_state`, x_rigid(t) = (r a t^2 / 2, r a t), zero at t = 0.
+    With the period map x(T) = P x(0) + p and x_rigid(T) = c, the orbit solves
+    (I - P) z = p - c with the gauge r^T M q = 0 (P has the rigid rotation (r, 0) as a
+    fixed vector). The solution is found by least squares on the 13 equations and its
+    residual checked.
+
+    Returns
+    -------
+    ndarray, shape (12,)
+        Initial state whose motion, propagated with ``u``, is periodic in every elastic
+        coordinate (twists, lateral motions, mesh deflection and their rates); with
+        ``propagate(..., offset=x_rigid(one sample))`` the propagated states are periodic.
+    """
+    u = np.asarray(u, dtype=float)
+    spm = maps.samples_per_mesh
+    phi, drift = np.eye(N_STATE), np.zeros(N_STATE)
+    for j in range(spm):
+        phi = maps.step_state[j] @ phi
+        drift = maps.step_state[j] @ drift + maps.step_input[j] @ u
+    rigid_end = model.rigid_body_motion(1.0 / maps.mesh_frequency, u)
+    r = model.rigid_body_mode
+    system = np.vstack([np.eye(N_STATE) - phi, np.concatenate([model.mass_matrix @ r, 0 * r])])
+    rhs = np.concatenate([drift - rigid_end, [0.0]])
+    # Scale rows and columns so that metres, radians and rates weigh alike.
+    col = np.abs(system).max(axis=0)
+    col[col == 0.0] = 1.0
+    row = np.abs(system / col).max(axis=1)
+    row[row == 0.0] = 1.0
+    z, *_ = np.linalg.lstsq(system / col / row[:, None], rhs / row, rcond=None)
+    z = z / col
+    residual = np.abs(system @ z - rhs).max()
+    if not residual <= 1e-8 * max(np.abs(rhs).max(), np.abs(system @ z).max(), 1e-300):
+        raise RuntimeError(f"no periodic orbit found (residual {residual:.3e})")
+    return z

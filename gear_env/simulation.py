@@ -23,7 +23,7 @@ from gear_env.gearbox import N_DOF, N_STATE, STATE_NAMES, GearboxModel
 from gear_env.geometry import contact_ratio as geometric_contact_ratio
 from gear_env.mesh_stiffness import DEFAULT_N_HARMONICS, MeshStiffness, mesh_stiffness_model
 from gear_env.params import GearboxParams
-from gear_env.propagation import period_maps, propagate
+from gear_env.propagation import period_maps, periodic_state, propagate
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -58,9 +58,11 @@ class Simulation:
     method : str
     t : ndarray, shape (n,)
         Sample times, s.
-    states : ndarray, shape (n, 12)
-        States in the order of :data:`gear_env.gearbox.STATE_NAMES`, deviations from
-        the nominal rotation (m, rad, m/s, rad/s).
+    elastic_states : ndarray, shape (n, 12)
+        States minus the rigid rotation of an unbalanced train,
+        :meth:`GearboxModel.rigid_body_motion` (equal to :attr:`states` for balanced
+        torques). The signals are computed from these, free of the rounding a large
+        rigid rotation would bring.
     settle_time : float
         Start of the window :meth:`metrics` and :meth:`psd` treat as steady state, s.
     """
@@ -71,7 +73,7 @@ class Simulation:
     samples_per_mesh: int
     method: str
     t: NDArray[np.float64]
-    states: NDArray[np.float64]
+    elastic_states: NDArray[np.float64]
     settle_time: float
     solver_options: dict[str, Any] = field(default_factory=dict)
 
@@ -81,6 +83,17 @@ class Simulation:
         """The gearbox model that produced the states."""
         return GearboxModel(self.params)
 
+    @cached_property
+    def states(self) -> NDArray[np.float64]:
+        """States, shape (n, 12), in the order of :data:`gear_env.gearbox.STATE_NAMES`.
+
+        Deviations from the nominal rotation at constant speed (m, rad, m/s, rad/s),
+        including the rigid rotation of an unbalanced train.
+        """
+        if self.model.rigid_body_acceleration == 0.0:
+            return self.elastic_states
+        return self.elastic_states + self.model.rigid_body_motion(self.t)
+
     @property
     def contact_ratio(self) -> float:
         """Contact ratio of the simulated mesh."""
@@ -89,12 +102,12 @@ class Simulation:
     @property
     def y1(self) -> NDArray[np.float64]:
         """Pinion lateral displacement y1, m."""
-        return self.states[:, 0]
+        return self.elastic_states[:, 0]
 
     @property
     def y2(self) -> NDArray[np.float64]:
         """Gear lateral displacement y2, m."""
-        return self.states[:, 1]
+        return self.elastic_states[:, 1]
 
     @cached_property
     def mesh_stiffness(self) -> NDArray[np.float64]:
@@ -104,12 +117,12 @@ class Simulation:
     @cached_property
     def dte(self) -> NDArray[np.float64]:
         """Mesh deflection delta(t) = Rb1 th1 - Rb2 th2 - y1 + y2 (dynamic TE), m."""
-        return self.model.mesh_deflection(self.states)
+        return self.model.mesh_deflection(self.elastic_states)
 
     @cached_property
     def mesh_force(self) -> NDArray[np.float64]:
         """Dynamic mesh force k delta + mu k delta', N."""
-        return self.model.mesh_force(self.states, self.mesh_stiffness)
+        return self.model.mesh_force(self.elastic_states, self.mesh_stiffness)
 
     @cached_property
     def static_mesh_force(self) -> float:
@@ -313,7 +326,7 @@ def simulate(
     mesh: Literal["rectangular", "fourier"] | MeshStiffness = "rectangular",
     n_harmonics: int = DEFAULT_N_HARMONICS,
     method: Method = "exact",
-    initial_state: Literal["static"] | ArrayLike = "static",
+    initial_state: Literal["static", "periodic"] | ArrayLike = "static",
     settle_time: float | None = None,
     substeps: int | None = None,
     rtol: float = 1e-10,
@@ -343,11 +356,14 @@ def simulate(
         instant (exact for a piecewise-constant k; for a smooth k each of ``substeps``
         sub-intervals per sample carries the mean stiffness over it). The others: scipy
         ``solve_ivp`` restarted at every switching instant.
-    initial_state : "static" or array_like of shape (12,)
+    initial_state : "static", "periodic" or array_like of shape (12,)
         ``"static"``: quasi-static preload under the nominal torques with the mean mesh
-        stiffness and nominal speeds (:meth:`GearboxModel.static_state`).
+        stiffness and nominal speeds (:meth:`GearboxModel.static_state`), the seed's
+        start. ``"periodic"``: on the periodic steady-state orbit
+        (:func:`gear_env.propagation.periodic_state`), so the run has no transient.
     settle_time : float, optional
-        Start of the steady-state window of the metrics, s; default half the duration.
+        Start of the steady-state window of the metrics, s; default half the duration
+        for a static or given start, 0 for a periodic one.
     substeps : int, optional
         Exact method only; default the mesh model's (1 rectangular, 16 Fourier).
     rtol, atol : float
@@ -390,8 +406,10 @@ def simulate(
         model_k = mesh_stiffness_model(params, eps, mesh, n_harmonics)  # validates eps
     model = GearboxModel(params)
     if isinstance(initial_state, str):
-        if initial_state != "static":
-            raise ValueError(f"initial_state must be 'static' or an array, got {initial_state!r}")
+        if initial_state not in ("static", "periodic"):
+            raise ValueError(
+                f"initial_state must be 'static', 'periodic' or an array, got {initial_state!r}"
+            )
         x0 = model.static_state(model_k.mean)
     else:
         x0 = np.asarray(initial_state, dtype=float)
@@ -404,21 +422,31 @@ def simulate(
     if n_steps < 1:
         raise ValueError(f"duration {duration} s is shorter than one sample at {f} Hz x {spm}")
     t = np.arange(n_steps + 1) / (f * spm)
-    settle = 0.5 * duration if settle_time is None else float(settle_time)
+    periodic = isinstance(initial_state, str) and initial_state == "periodic"
+    if settle_time is None:
+        settle = 0.0 if periodic else 0.5 * duration
+    else:
+        settle = float(settle_time)
     if not 0.0 <= settle < duration:
         raise ValueError(f"settle_time must be in [0, duration), got {settle_time!r}")
     u = model.nominal_input
     options: dict[str, Any] = {}
-    if method == "exact":
-        sub = model_k.default_substeps if substeps is None else substeps
-        if isinstance(sub, bool) or not isinstance(sub, numbers.Integral) or sub < 1:
-            raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+    if method != "exact" and substeps is not None:
+        raise ValueError("substeps applies to method='exact' only")
+    sub = model_k.default_substeps if substeps is None else substeps
+    if isinstance(sub, bool) or not isinstance(sub, numbers.Integral) or sub < 1:
+        raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+    if method == "exact" or periodic:
         maps = period_maps(model, model_k, f, spm, int(sub))
-        states = propagate(maps, x0, n_steps, u)
+    if periodic:
+        x0 = periodic_state(maps, model, u)
+    # Propagate x - x_rigid(t): the rigid rotation of an unbalanced train is exact and
+    # known, and left in the state it would grow as t^2 and swamp the elastic motion.
+    if method == "exact":
+        offset = model.rigid_body_motion(1.0 / (f * spm))
+        states = propagate(maps, x0, n_steps, u, offset=offset)
         options["substeps"] = int(sub)
     else:
-        if substeps is not None:
-            raise ValueError("substeps applies to method='exact' only")
         rtol = _positive("rtol", rtol)
         if atol is None:
             atol = default_atol(model, model_k.mean, rtol)
@@ -431,7 +459,7 @@ def simulate(
         samples_per_mesh=spm,
         method=method,
         t=t,
-        states=states,
+        elastic_states=states,
         settle_time=settle,
         solver_options=options,
     )
@@ -464,8 +492,14 @@ def _solve_scipy(
     rtol: float,
     atol: float | ArrayLike,
 ) -> NDArray[np.float64]:
-    """Reference solution by scipy's solve_ivp, restarted at every switching instant."""
-    b = model.input_matrix @ u
+    """Reference solution by scipy's solve_ivp, restarted at every switching instant.
+
+    Integrates x - x_rigid(t) (x_rigid: :meth:`GearboxModel.rigid_body_motion`), whose
+    equation has the constant forcing B u - (0, r a).
+    """
+    b = model.input_matrix @ u - np.concatenate(
+        [np.zeros(N_DOF), model.rigid_body_motion(1.0)[N_DOF:]]
+    )
     a0, a1 = model.state_matrix_parts
     duration = t[-1]
     cuts = np.concatenate([[0.0], mesh.switching_times(f, duration), [duration]])

@@ -183,7 +183,7 @@ def test_reruns_are_deterministic(balanced):
         ({"samples_per_mesh": 64.0}, "samples_per_mesh must be an integer >= 2"),
         ({"method": "rk45"}, "method must be one of exact, bdf, radau, lsoda"),
         ({"mesh": "triangle"}, "mesh must be 'rectangular' or 'fourier'"),
-        ({"initial_state": "rest"}, "initial_state must be 'static' or an array"),
+        ({"initial_state": "rest"}, "initial_state must be 'static', 'periodic' or an array"),
         ({"initial_state": np.zeros(6)}, r"initial_state must be .* shape \(12,\)"),
         ({"initial_state": np.full(12, np.nan)}, "initial_state must be .* finite"),
         ({"settle_time": 2.0}, r"settle_time must be in \[0, duration\)"),
@@ -209,3 +209,28 @@ def test_mesh_object_and_contact_ratio_must_agree(balanced):
         simulate(balanced, mesh=mesh, contact_ratio=1.7, duration=0.01)
     with pytest.raises(ValueError, match="params must be a GearboxParams"):
         simulate({"motor_torque": 1.0}, duration=0.01)
+
+
+@pytest.mark.parametrize("preset", ["balanced", "paper"])
+def test_periodic_start_is_periodic_and_is_where_the_static_start_settles(request, preset):
+    p = request.getfixturevalue(preset)
+    per = simulate(p, contact_ratio=1.7656, duration=3 / 570, initial_state="periodic")
+    assert per.settle_time == 0.0
+    for name in ("y1", "dte", "mesh_force"):
+        x = per.signal(name)
+        assert np.abs(x[64:] - x[:-64]).max() < 1e-9 * np.ptp(x), name
+    # The seed's static start runs into the same orbit: 1 s, metrics on the last half.
+    long = simulate(p, contact_ratio=1.7656, duration=1.0)
+    mp, ml = per.metrics(), long.metrics()
+    for key in ("y1_rms", "y1_ptp", "dte_ptp", "dynamic_factor", "y1_h1", "y1_h3"):
+        assert mp[key] == pytest.approx(ml[key], rel=1e-8), key
+
+
+def test_unbalanced_states_carry_the_rigid_rotation_and_signals_do_not(paper):
+    sim = simulate(paper, contact_ratio=1.6456, duration=0.5)
+    a = sim.model.rigid_body_acceleration
+    # theta_m deviation after 0.5 s: a t^2 / 2 = -169 rad; the signals stay elastic.
+    assert sim.states[-1, 2] == pytest.approx(0.5 * a * 0.25, abs=1e-2)
+    np.testing.assert_allclose(sim.states[:, 8] - sim.elastic_states[:, 8], a * sim.t, rtol=1e-12)
+    assert np.abs(sim.dte).max() < 1e-5
+    np.testing.assert_allclose(sim.y1, sim.states[:, 0])
