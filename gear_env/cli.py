@@ -66,6 +66,20 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    import time
+
+    from gear_env.report import reproduce
+
+    t0 = time.perf_counter()
+    out = reproduce(
+        args.out, duration=args.duration, jobs=args.jobs, quiet=args.quiet, force=args.force
+    )
+    if not args.quiet:
+        print(f"wrote {out / 'report.md'} in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="spurgear", description="Spur gearbox dynamics with time-varying mesh stiffness."
@@ -84,6 +98,18 @@ def _build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--out", type=Path, help="directory to write (refused if it exists)")
     sim.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
     sim.set_defaults(func=_cmd_simulate)
+
+    rep = sub.add_parser(
+        "reproduce", help="the seed's contact-ratio study: figures, tables and report.md"
+    )
+    rep.add_argument("--out", type=Path, default=Path("runs/paper"), help="default runs/paper")
+    rep.add_argument("--duration", type=float, default=1.0, help="s per seed run (default 1)")
+    rep.add_argument("--jobs", type=int, default=None, help="processes (default: all cores)")
+    rep.add_argument("--quiet", action="store_true", help="no progress bars")
+    rep.add_argument(
+        "--force", action="store_true", help="replace --out if it exists (else refused)"
+    )
+    rep.set_defaults(func=_cmd_reproduce)
     return parser
 
 

@@ -123,6 +123,31 @@ class MeshStiffness(ABC):
         a, b = self.fourier_coefficients(n)
         return np.hypot(a, b)
 
+    def extremes(self) -> tuple[float, float]:
+        """Minimum and maximum of k over a mesh period, N/m.
+
+        Exact levels for a piecewise-constant model; for a smooth one, the best of a
+        4096-point grid refined by bounded scalar minimisation (to ~1e-10 of dk).
+        """
+        if self.piecewise_constant:
+            levels = self.at_phase(np.array([0.0, max(self.fraction, 0.5)]))
+            return float(levels.min()), float(levels.max())
+        from scipy.optimize import minimize_scalar
+
+        grid = np.arange(4096) / 4096
+        values = self.at_phase(grid)
+        out = []
+        for sign in (1.0, -1.0):
+            i = int(np.argmin(sign * values))
+            res = minimize_scalar(
+                lambda s, sign=sign: sign * float(self.at_phase(s)),
+                bounds=(grid[i] - 1 / 4096, grid[i] + 1 / 4096),
+                method="bounded",
+                options={"xatol": 1e-12},
+            )
+            out.append(min(sign * values[i], res.fun) * sign)
+        return float(out[0]), float(out[1])
+
     # -------------------------------------------------------------- evaluation
     @abstractmethod
     def at_phase(self, phase: ArrayLike) -> NDArray[np.float64]:

@@ -84,6 +84,11 @@ class PeriodMaps:
         Phi and Gamma of each piece.
     step_state, step_input : ndarray, shapes (spm, 12, 12), (spm, 12, 2)
         Phi and Gamma from sample j to sample j + 1 (inputs held over the interval).
+    cum_state, cum_input, cum_offset : ndarray, shapes (spm + 1, 12, 12), (spm + 1, 12, 2),
+        (spm + 1, 12, 12)
+        From the period start to sample j: x_j = cum_state[j] x_0 + cum_input[j] u -
+        cum_offset[j] v, for inputs u held and an offset v subtracted at every step
+        (see :func:`propagate`); index spm is the whole period.
     """
 
     mesh_frequency: float
@@ -95,6 +100,9 @@ class PeriodMaps:
     piece_input: NDArray[np.float64]
     step_state: NDArray[np.float64]
     step_input: NDArray[np.float64]
+    cum_state: NDArray[np.float64]
+    cum_input: NDArray[np.float64]
+    cum_offset: NDArray[np.float64]
 
     @property
     def sample_period(self) -> float:
@@ -146,16 +154,24 @@ def period_maps(
         piece_state[i], piece_input[i] = cache[key]
     step_state = np.empty((spm, N_STATE, N_STATE))
     step_input = np.empty((spm, N_STATE, b.shape[1]))
+    bounds = np.searchsorted(piece_sample, np.arange(spm + 1))
     for j in range(spm):
-        phi, gamma = np.eye(N_STATE), np.zeros((N_STATE, b.shape[1]))
-        for i in np.flatnonzero(piece_sample == j):
+        i0, i1 = bounds[j], bounds[j + 1]
+        phi, gamma = piece_state[i0], piece_input[i0]
+        for i in range(i0 + 1, i1):
             phi, gamma = piece_state[i] @ phi, piece_state[i] @ gamma + piece_input[i]
         step_state[j], step_input[j] = phi, gamma
-    for arr in (breaks, levels, piece_sample, piece_state, piece_input, step_state, step_input):
-        arr.setflags(write=False)
-    return PeriodMaps(
-        mesh_frequency=float(mesh_frequency),
-        samples_per_mesh=spm,
+    # Cumulative maps from the period start to each sample j = 0..spm: x_j = Psi_j x_0 +
+    # Upsilon_j u - Sigma_j v for inputs u held and a constant per-step offset v.
+    cum_state = np.empty((spm + 1, N_STATE, N_STATE))
+    cum_input = np.empty((spm + 1, N_STATE, b.shape[1]))
+    cum_offset = np.empty((spm + 1, N_STATE, N_STATE))
+    cum_state[0], cum_input[0], cum_offset[0] = np.eye(N_STATE), 0.0, 0.0
+    for j in range(spm):
+        cum_state[j + 1] = step_state[j] @ cum_state[j]
+        cum_input[j + 1] = step_state[j] @ cum_input[j] + step_input[j]
+        cum_offset[j + 1] = step_state[j] @ cum_offset[j] + np.eye(N_STATE)
+    arrays = dict(
         breaks=breaks,
         levels=levels,
         piece_sample=piece_sample,
@@ -163,7 +179,13 @@ def period_maps(
         piece_input=piece_input,
         step_state=step_state,
         step_input=step_input,
+        cum_state=cum_state,
+        cum_input=cum_input,
+        cum_offset=cum_offset,
     )
+    for arr in arrays.values():
+        arr.setflags(write=False)
+    return PeriodMaps(mesh_frequency=float(mesh_frequency), samples_per_mesh=spm, **arrays)
 
 
 def propagate(
@@ -197,16 +219,10 @@ def propagate(
     spm = maps.samples_per_mesh
     u = np.asarray(u, dtype=float)
     x0 = np.asarray(x0, dtype=float)
-    drift = maps.step_input @ u  # (spm, 12)
+    cum_state = maps.cum_state
+    cum_drift = maps.cum_input @ u  # (spm + 1, 12)
     if offset is not None:
-        drift = drift - np.asarray(offset, dtype=float)
-    # Cumulative maps from the period start to each sample j = 0..spm.
-    cum_state = np.empty((spm + 1, N_STATE, N_STATE))
-    cum_drift = np.empty((spm + 1, N_STATE))
-    cum_state[0], cum_drift[0] = np.eye(N_STATE), 0.0
-    for j in range(spm):
-        cum_state[j + 1] = maps.step_state[j] @ cum_state[j]
-        cum_drift[j + 1] = maps.step_state[j] @ cum_drift[j] + drift[j]
+        cum_drift = cum_drift - maps.cum_offset @ np.asarray(offset, dtype=float)
     period_state, period_drift = cum_state[spm], cum_drift[spm]
     n_periods = -(-int(n_steps) // spm)
     # Period starts by chunks: X[n0 + m] = P^m X[n0] + s_m, m = 0.._CHUNK.
@@ -253,11 +269,8 @@ def periodic_state(maps: PeriodMaps, model: GearboxModel, u: ArrayLike) -> NDArr
         ``propagate(..., offset=x_rigid(one sample))`` the propagated states are periodic.
     """
     u = np.asarray(u, dtype=float)
-    spm = maps.samples_per_mesh
-    phi, drift = np.eye(N_STATE), np.zeros(N_STATE)
-    for j in range(spm):
-        phi = maps.step_state[j] @ phi
-        drift = maps.step_state[j] @ drift + maps.step_input[j] @ u
+    phi = maps.cum_state[-1]
+    drift = maps.cum_input[-1] @ u
     rigid_end = model.rigid_body_motion(1.0 / maps.mesh_frequency, u)
     r = model.rigid_body_mode
     system = np.vstack([np.eye(N_STATE) - phi, np.concatenate([model.mass_matrix @ r, 0 * r])])
