@@ -164,17 +164,18 @@ def _checks(params: GearboxParams, transient: list[dict[str, Any]], steady18) ->
 # ---------------------------------------------------------------------- figures
 def _fig_time_and_psd(sims: dict[str, Any], out: Path) -> None:
     plt = _figure()
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6.5), constrained_layout=True)
-    for name, sim in sims.items():
-        axes[0].plot(sim.t * 1e3, sim.y1 * 1e6, lw=0.6, label=name)
-        n = 5 * sim.samples_per_mesh
-        axes[1].plot(sim.t[-n:] * 1e3, sim.y1[-n:] * 1e6, label=name)
-    axes[0].set_title("Fig. 2 analogue: pinion y1, eps = 1.6456, 570 Hz (static start)")
-    axes[1].set_title("last 5 mesh periods")
-    for ax in axes:
-        ax.set_xlabel("time [ms]")
-        ax.set_ylabel("y1 [um]")
-        ax.legend()
+    fig, axes = plt.subplots(len(sims), 2, figsize=(10, 6.5), constrained_layout=True)
+    for row, (name, sim) in zip(axes, sims.items(), strict=True):
+        spm = sim.samples_per_mesh
+        for ax, part, title in (
+            (row[0], slice(0, 12 * spm + 1), "first 12 mesh periods"),
+            (row[1], slice(-5 * spm - 1, None), "last 5 mesh periods"),
+        ):
+            ax.plot(sim.t[part] * 1e3, sim.y1[part] * 1e6, lw=0.9)
+            ax.set_title(f"{name}: {title}")
+            ax.set_xlabel("time [ms]")
+            ax.set_ylabel("y1 [um]")
+    fig.suptitle("Fig. 2 analogue: pinion y1, perfect gear, eps = 1.6456, 570 Hz, static start")
     _save(fig, out / "fig2_y1_time.png")
 
     fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
@@ -219,19 +220,20 @@ def _fig_stiffness_tables(tables: dict[float, list[dict[str, float]]], out: Path
         rows = tables[f]
         eps = [r["contact_ratio"] for r in rows]
         fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
-        for key, style, label in (
-            ("paper", "ko-", f"seed, Table {2 if f == 570 else 3}"),
-            ("fourier", "s--", f"Fourier, {DEFAULT_N_HARMONICS} harmonics"),
-            ("rect", "^:", "rectangular"),
+        for key, style, color, label in (
+            ("paper", "o-", "k", f"seed, Table {2 if f == 570 else 3}"),
+            ("fourier", "s--", "C0", f"Fourier, {DEFAULT_N_HARMONICS} harmonics"),
+            ("rect", "^:", "C1", "rectangular"),
         ):
-            ax.plot(eps, [r[f"{key}_min"] / 1e8 for r in rows], style, label=f"min, {label}")
-            ax.plot(
-                eps,
-                [r[f"{key}_max"] / 1e8 for r in rows],
-                style,
-                mfc="none",
-                label=f"max, {label}",
-            )
+            for end, fill in (("min", color), ("max", "none")):
+                ax.plot(
+                    eps,
+                    [r[f"{key}_{end}"] / 1e8 for r in rows],
+                    style,
+                    color=color,
+                    mfc=fill,
+                    label=f"{end}, {label}",
+                )
         ax.set_xlabel("contact ratio")
         ax.set_ylabel("tooth (mesh) stiffness [1e8 N/m]")
         ax.set_title(

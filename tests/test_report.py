@@ -1,0 +1,181 @@
+"""spurgear reproduce: sections, tables, stated physics, determinism, atomic output."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from gear_env import GearboxParams, mesh_stiffness_model
+from gear_env.cli import main
+from gear_env.paper import CONTACT_RATIOS, TABLE_2, TABLE_3
+from gear_env.report import FINE_CONTACT_RATIOS, SPEED_SWEEP, reproduce
+from gear_env.study import natural_frequencies, stiffness_table
+
+SMALL = dict(
+    duration=0.05,
+    fine_contact_ratios=[1.6456, 1.8, 2.0, 2.1256],
+    speed_sweep=[400.0, 570.0, 833.0],
+)
+
+SECTIONS = [
+    "## Summary",
+    "## Setup",
+    "## Fig. 2 and Fig. 3 analogues",
+    "## Fig. 4 analogue",
+    "## Tables 2 and 3 analogues",
+    "### Table 2 analogue, 570 Hz",
+    "### Table 3 analogue, 833 Hz",
+    "## What the paper should have measured",
+    "### Verdict per metric",
+    "## Finer sweep and speed sweep",
+    "## Physics checks (computed in this run)",
+    "## The seed's errata, as applied here",
+]
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rep") / "paper"
+    reproduce(out, jobs=2, quiet=True, **SMALL)
+    return out
+
+
+def _rows(path):
+    with path.open() as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_report_has_every_section_and_figure(run):
+    text = (run / "report.md").read_text()
+    for heading in SECTIONS:
+        assert heading in text, heading
+    for fig in (
+        "fig2_y1_time",
+        "fig3_y1_psd",
+        "fig4_stiffness_time",
+        "fig5_stiffness_570Hz",
+        "fig6_stiffness_833Hz",
+        "fig_heatmap_dynamic_factor",
+        "fig_fine_sweep",
+        "metric_dynamic_factor",
+        "metric_y1_rms",
+        "metric_y1_h5",
+    ):
+        assert f"({fig}.png)" in text, fig
+        assert (run / f"{fig}.png").stat().st_size > 5_000, fig
+    assert "9.95e+09" in text  # the Table 2 erratum is named
+
+
+def test_tables_carry_the_seeds_numbers_and_closed_forms(run):
+    p = GearboxParams.paper()
+    for f, table in ((570, TABLE_2), (833, TABLE_3)):
+        rows = _rows(run / f"stiffness_{f}Hz.csv")
+        assert [float(r["contact_ratio"]) for r in rows] == list(CONTACT_RATIOS)
+        for r in rows:
+            eps = float(r["contact_ratio"])
+            assert (float(r["paper_min"]), float(r["paper_max"])) == table[eps]
+            lo, hi = (p.k_min, p.k_max) if eps < 2 else (p.k_max, 2 * p.k_max - p.k_min)
+            assert float(r["rect_min"]) == pytest.approx(lo, rel=1e-12)
+            assert float(r["rect_max"]) == pytest.approx(hi, rel=1e-12)
+            assert float(r["mean"]) == pytest.approx(p.k_min + (eps - 1) * (p.k_max - p.k_min))
+            # Gibbs: where both zones are resolved, the truncated series overshoots.
+            if 0.1 < eps % 1 < 0.9:
+                assert float(r["fourier_max"]) > float(r["rect_max"])
+                assert float(r["fourier_min"]) < float(r["rect_min"])
+            d = (float(r["paper_max"]) - float(r["fourier_max"])) / float(r["fourier_max"])
+            assert float(r["rel_diff_max"]) == pytest.approx(d)
+
+
+def test_stiffness_table_does_not_depend_on_frequency():
+    p = GearboxParams.paper()
+    a = stiffness_table(p, CONTACT_RATIOS, 570.0)
+    b = stiffness_table(p, CONTACT_RATIOS, 833.0)
+    for ra, rb in zip(a, b, strict=True):
+        for key in ("rect_min", "rect_max", "fourier_min", "fourier_max", "mean"):
+            assert ra[key] == rb[key]
+
+
+def test_stated_physics_checks_hold(run):
+    summary = json.loads((run / "summary.json").read_text())
+    checks = summary["checks"]
+    assert checks["harmonics_at_eps_2_max_over_dk"] < 1e-12
+    assert checks["mean_stiffness_increasing"] is True
+    assert np.all(np.diff(checks["mean_stiffness"]) > 0)
+    assert checks["exact_vs_bdf_max_rel_error"] < 1e-6
+    assert checks["energy_residual_rel"] < 1e-6
+    assert checks["periodic_vs_1s_max_rel_gap"] < 1e-6
+    p = GearboxParams.paper()
+    dk = p.k_max - p.k_min
+    assert checks["jump_ratio_above_2"] == pytest.approx((p.k_min + 2 * dk) / (p.k_min + dk))
+    assert checks["jump_ratio_below_2"] == pytest.approx(p.k_max / p.k_min)
+    text = (run / "report.md").read_text()
+    assert "they vanish at integer eps" in text
+    assert "Mean stiffness grows with the contact ratio over the sweep: yes" in text
+
+
+def test_verdicts_cover_every_metric_and_agree_with_the_numbers(run):
+    metrics = _rows(run / "metrics.csv")
+    verdicts = _rows(run / "verdicts.csv")
+    assert len(metrics) == 2 * 2 * 9 and len(verdicts) == 2 * 2 * 9
+    for v in verdicts:
+        sel = [
+            m
+            for m in metrics
+            if m["preset"] == v["preset"] and m["mesh_frequency"] == v["mesh_frequency"]
+        ]
+        best = min(sel, key=lambda m: float(m[v["metric"]]))
+        assert best["contact_ratio"] == v["best_contact_ratio"]
+        near = abs(float(v["best_contact_ratio"]) - 2) < 0.07
+        assert v["supports_near_2"] == str(near)
+
+
+def test_fine_sweep_grid_and_natural_frequencies(run):
+    rows = _rows(run / "fine_sweep.csv")
+    assert len(rows) == 4 * 3
+    # The dynamic factor is 1 at integer eps: constant stiffness, no excitation.
+    at2 = [float(r["dynamic_factor"]) for r in rows if float(r["contact_ratio"]) == 2.0]
+    np.testing.assert_allclose(at2, 1.0, atol=1e-9)
+    fn = natural_frequencies(GearboxParams.paper().balanced(), 1.6456)
+    assert fn.size == 1 and 3000 < fn[0] < 4500
+    # The defaults meet the issue: >= 100 contact ratios, 200..2000 Hz.
+    assert len(FINE_CONTACT_RATIOS) >= 100
+    assert min(SPEED_SWEEP) == 200 and max(SPEED_SWEEP) == 2000
+
+
+def test_reruns_are_identical_to_the_last_digit(run, tmp_path):
+    again = reproduce(tmp_path / "again", jobs=1, quiet=True, **SMALL)
+    for path in sorted(run.iterdir()):
+        assert (again / path.name).read_bytes() == path.read_bytes(), path.name
+
+
+def test_existing_output_is_refused_or_replaced_whole(run, tmp_path, capsys):
+    out = tmp_path / "paper"
+    out.mkdir()
+    (out / "old.txt").write_text("old")
+    with pytest.raises(FileExistsError):
+        reproduce(out, quiet=True, **SMALL)
+    assert (out / "old.txt").exists()
+    args = ["reproduce", "--out", str(out), "--duration", "0.05", "--quiet"]
+    assert main(args) == 2
+    assert "exists" in capsys.readouterr().err
+    reproduce(out, quiet=True, force=True, **SMALL)
+    assert not (out / "old.txt").exists() and (out / "report.md").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["paper"]
+
+
+def test_bad_arguments(tmp_path):
+    with pytest.raises(ValueError, match="duration must be positive"):
+        reproduce(tmp_path / "x", duration=0.0)
+    with pytest.raises(ValueError, match="jobs must be at least 1"):
+        reproduce(tmp_path / "x", jobs=0)
+    with pytest.raises(ValueError, match="must include the seed's frequencies"):
+        reproduce(tmp_path / "x", speed_sweep=[500.0])
+    assert not (tmp_path / "x").exists()
+
+
+def test_harmonics_of_the_rectangular_wave_vanish_at_integer_contact_ratio():
+    p = GearboxParams.paper()
+    for eps in (1.0, 2.0, 3.0):
+        k = mesh_stiffness_model(p, eps)
+        assert k.harmonic_amplitudes(30).max() < 1e-12 * k.delta_k
