@@ -56,6 +56,8 @@ SPEED_SWEEP: tuple[float, ...] = tuple(
 )
 #: "Close to 2" in the seed's sense: the sweep points within 0.07 of 2.
 NEAR_TWO = 0.07
+#: Values within this fraction of the minimum are reported as ties of the minimum.
+TIE = 0.005
 
 
 def _write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
@@ -99,6 +101,11 @@ def _verdicts(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
             for key in METRICS:
                 best = min(sel, key=lambda r: r[key])
                 worst = max(sel, key=lambda r: r[key])
+                ties = [
+                    r["contact_ratio"]
+                    for r in sel
+                    if r is not best and r[key] <= best[key] * (1.0 + TIE)
+                ]
                 out.append(
                     {
                         "preset": name,
@@ -106,6 +113,7 @@ def _verdicts(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                         "metric": key,
                         "best_contact_ratio": best["contact_ratio"],
                         "best_value": best[key],
+                        "ties_within_0.5%": " ".join(f"{e:.4f}" for e in ties),
                         "worst_contact_ratio": worst["contact_ratio"],
                         "worst_value": worst[key],
                         "supports_near_2": abs(best["contact_ratio"] - 2.0) < NEAR_TWO,
@@ -445,6 +453,7 @@ def _report_md(
             f"{v['mesh_frequency']:g}",
             METRICS[v["metric"]][0],
             f"{v['best_contact_ratio']:.4f}",
+            v["ties_within_0.5%"] or "-",
             f"{v['worst_contact_ratio']:.4f}",
             "yes" if v["supports_near_2"] else "no",
         ]
@@ -457,6 +466,7 @@ def _report_md(
                 "f_mesh [Hz]",
                 "metric",
                 "minimised at CR",
+                "within 0.5% of the minimum",
                 "maximised at CR",
                 "supports 'CR close to 2 is best'",
             ],
