@@ -100,9 +100,11 @@ class GearboxModel:
 
     @cached_property
     def structural_damping(self) -> NDArray[np.float64]:
-        """C0: bearings and couplings, N s/m and N m s/rad."""
+        """C0: bearings, couplings and the load's speed dependence, N s/m and N m s/rad."""
         p = self.params
-        return self._structure(p.bearing_damping, p.coupling_damping)
+        c0 = self._structure(p.bearing_damping, p.coupling_damping)
+        c0[TH_B, TH_B] += p.load_damping
+        return c0
 
     @cached_property
     def mesh_outer(self) -> NDArray[np.float64]:
@@ -163,46 +165,79 @@ class GearboxModel:
     # ------------------------------------------------------------------ rigid body
     @cached_property
     def rigid_body_mode(self) -> NDArray[np.float64]:
-        """Null vector of K and C: the train turning rigidly, unit motor rotation."""
+        """Null vector of K: the train turning rigidly, unit motor rotation.
+
+        Also a null vector of C unless the load torque depends on speed
+        (``load_damping`` > 0), which damps the rigid rotation.
+        """
         r = np.zeros(N_DOF)
         ratio = self.params.base_radius_pinion / self.params.base_radius_gear
         r[TH_M], r[TH_1], r[TH_2], r[TH_B] = 1.0, 1.0, ratio, ratio
         return r
 
+    def _rigid_rates(self, u: NDArray[np.float64]) -> tuple[float, float]:
+        """(acceleration a, speed deviation w) of the rigid rotation under torques u.
+
+        Without load damping the net torque accelerates the train uniformly
+        (a = r^T G u / r^T M r, w = 0); with it the train settles at the speed deviation
+        w = r^T G u / r^T C r where the load's speed dependence balances the net torque
+        (a = 0).
+        """
+        r = self.rigid_body_mode
+        torque = float(r @ self.force_matrix @ u)
+        # r^T C r, exactly: the couplings' and bearings' terms cancel identically (and
+        # would leave rounding of c_c ~ 5e5 if summed as a quadratic form).
+        damping = self.params.load_damping * r[TH_B] ** 2
+        if damping > 0.0:
+            return 0.0, torque / damping
+        return torque / float(r @ self.mass_matrix @ r), 0.0
+
     @cached_property
     def rigid_body_acceleration(self) -> float:
         """Motor-shaft angular acceleration of the whole train under u0, rad/s^2.
 
-        Zero for balanced torques (M2 = M1 Rb2/Rb1); negative for the seed's Table 1.
+        Zero for balanced torques (M2 = M1 Rb2/Rb1) or with load damping; negative for
+        the seed's Table 1.
         """
-        return self._rigid_acceleration(self.nominal_input)
+        return self._rigid_rates(self.nominal_input)[0]
 
-    def _rigid_acceleration(self, u: NDArray[np.float64]) -> float:
-        r = self.rigid_body_mode
-        return float(r @ self.force_matrix @ u / (r @ self.mass_matrix @ r))
+    @cached_property
+    def rigid_body_speed(self) -> float:
+        """Steady motor-shaft speed deviation under u0 with load damping, rad/s (else 0)."""
+        return self._rigid_rates(self.nominal_input)[1]
 
     def rigid_body_motion(
         self, t: ArrayLike, torques: ArrayLike | None = None
     ) -> NDArray[np.float64]:
-        """Rigid rotation under constant torques from rest: x_r(t) = (r a t^2/2, r a t).
+        """The rigid part x_r(t) of the steady motion under constant torques, x_r(0) = 0.
 
-        An exact solution of the model with constant torques (it stretches no spring and
-        no damper); zero for balanced torques. Shape (..., 12) for t of shape (...).
+        Without load damping x_r = (r a t^2/2, r a t), a uniformly accelerating train;
+        with it x_r = (r w t, 0), the angle drifting at the settled speed deviation w
+        (that speed itself is part of :meth:`static_state`). In both cases the model's
+        maps carry it exactly: x_r(t + h) = Phi(h) x_r(t) + x_r(h). Shape (..., 12).
         """
         u = self.nominal_input if torques is None else np.asarray(torques, dtype=float)
         r = self.rigid_body_mode
-        a = self._rigid_acceleration(u)
+        a, w = self._rigid_rates(u)
         t = np.asarray(t, dtype=float)[..., None]
-        return np.concatenate([0.5 * a * t**2 * r, a * t * r], axis=-1)
+        return np.concatenate([(0.5 * a * t**2 + w * t) * r, a * t * r], axis=-1)
+
+    def rigid_body_forcing(self, torques: ArrayLike | None = None) -> NDArray[np.float64]:
+        """Constant c with z' = A z + B u - c for z = x - x_r(t), shape (12,)."""
+        u = self.nominal_input if torques is None else np.asarray(torques, dtype=float)
+        r = self.rigid_body_mode
+        a, w = self._rigid_rates(u)
+        return np.concatenate([w * r, a * r])
 
     # ------------------------------------------------------------------ static state
     def static_state(self, k: float, torques: ArrayLike | None = None) -> NDArray[np.float64]:
         """Quasi-static state under constant torques and constant mesh stiffness ``k``.
 
-        Solves K(k) q = G u - M r a with r^T M q = 0: the elastic deflections of a train
-        that turns rigidly with acceleration a = r^T G u / (r^T M r) (zero when the
-        torques balance, so q is then the static preload). Velocities are the nominal
-        ones (zero deviation). The gauge r^T M q = 0 removes the rigid rotation.
+        Solves K(k) q = G u - M r a - C r w with r^T M q = 0, for the rigid acceleration
+        a and speed deviation w of :meth:`_rigid_rates`: the elastic deflections of a
+        train that turns rigidly (both zero when the torques balance, so q is then the
+        static preload). Speed deviations are r w (zero but with load damping and
+        unbalanced torques). The gauge r^T M q = 0 removes the rigid rotation.
 
         Parameters
         ----------
@@ -216,14 +251,16 @@ class GearboxModel:
         ndarray, shape (12,)
         """
         u = self.nominal_input if torques is None else np.asarray(torques, dtype=float)
-        mr = self.mass_matrix @ self.rigid_body_mode
+        r = self.rigid_body_mode
+        a, w = self._rigid_rates(u)
+        mr = self.mass_matrix @ r
         aug = np.zeros((N_DOF + 1, N_DOF + 1))
         aug[:N_DOF, :N_DOF] = self.stiffness_matrix(k)
         aug[:N_DOF, N_DOF] = mr
         aug[N_DOF, :N_DOF] = mr
-        rhs = np.concatenate([self.force_matrix @ u, [0.0]])
-        q = np.linalg.solve(aug, rhs)[:N_DOF]
-        return np.concatenate([q, np.zeros(N_DOF)])
+        load = self.force_matrix @ u - mr * a - self.structural_damping @ r * w
+        q = np.linalg.solve(aug, np.concatenate([load, [0.0]]))[:N_DOF]
+        return np.concatenate([q, w * r])
 
     # ------------------------------------------------------------------ outputs
     def mesh_deflection(self, states: ArrayLike) -> NDArray[np.float64]:
@@ -271,5 +308,6 @@ class GearboxModel:
         s = self._elastic_coordinates(x[..., N_DOF:]) ** 2
         rate = p.bearing_damping * (s[..., 0] + s[..., 1])
         rate = rate + p.coupling_damping * (s[..., 2] + s[..., 3])
+        rate = rate + p.load_damping * x[..., N_DOF + TH_B] ** 2
         mesh = p.mesh_damping_factor * np.asarray(k) * self.mesh_deflection_rate(x) ** 2
         return rate + mesh

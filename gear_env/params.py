@@ -26,6 +26,8 @@ KMAX_REFERENCE_STIFFNESS = 14.0e9
 KMAX_REFERENCE_MODULUS = 2.1e11
 
 _INTEGER_FIELDS = ("pinion_teeth", "gear_teeth")
+#: Fields that may be zero (all others must be positive).
+_NON_NEGATIVE_FIELDS = ("load_damping",)
 
 
 @dataclass(frozen=True)
@@ -93,6 +95,11 @@ class GearboxParams:
         r = k_min / k_max, dimensionless, 0 < r < 1.
     mesh_damping_factor : float
         mu in c_t = mu k_t, s.
+    load_damping : float
+        Speed dependence of the load torque, dM2/d(omega_b), N m s/rad, >= 0: the load
+        torque is M2 + c_L (omega_b - Omega_b) about the nominal load speed Omega_b. Zero
+        in Table 1 (the seed's constant load); a positive value keeps the train's speed
+        bounded under any bounded torque (the environment uses one).
 
     Notes
     -----
@@ -136,6 +143,7 @@ class GearboxParams:
     shape_factor: float
     stiffness_ratio: float
     mesh_damping_factor: float
+    load_damping: float
 
     # ------------------------------------------------------------------ presets
     @classmethod
@@ -169,6 +177,7 @@ class GearboxParams:
             shape_factor=0.47,
             stiffness_ratio=0.5476,
             mesh_damping_factor=3.99e-6,
+            load_damping=0.0,
         )
 
     def balanced(self) -> GearboxParams:
@@ -193,7 +202,10 @@ class GearboxParams:
                 raise ValueError(f"{f.name} must be a real number, got {value!r}")
             if not math.isfinite(value):
                 raise ValueError(f"{f.name} must be finite, got {value!r}")
-            if value <= 0.0:
+            if f.name in _NON_NEGATIVE_FIELDS:
+                if value < 0.0:
+                    raise ValueError(f"{f.name} must be non-negative, got {value!r}")
+            elif value <= 0.0:
                 raise ValueError(f"{f.name} must be positive, got {value!r}")
         if not self.stiffness_ratio < 1.0:
             raise ValueError(

@@ -90,7 +90,7 @@ class Simulation:
         Deviations from the nominal rotation at constant speed (m, rad, m/s, rad/s),
         including the rigid rotation of an unbalanced train.
         """
-        if self.model.rigid_body_acceleration == 0.0:
+        if not np.any(self.model.rigid_body_forcing()):
             return self.elastic_states
         return self.elastic_states + self.model.rigid_body_motion(self.t)
 
@@ -497,9 +497,7 @@ def _solve_scipy(
     Integrates x - x_rigid(t) (x_rigid: :meth:`GearboxModel.rigid_body_motion`), whose
     equation has the constant forcing B u - (0, r a).
     """
-    b = model.input_matrix @ u - np.concatenate(
-        [np.zeros(N_DOF), model.rigid_body_motion(1.0)[N_DOF:]]
-    )
+    b = model.input_matrix @ u - model.rigid_body_forcing(u)
     a0, a1 = model.state_matrix_parts
     duration = t[-1]
     cuts = np.concatenate([[0.0], mesh.switching_times(f, duration), [duration]])

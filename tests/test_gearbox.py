@@ -131,3 +131,25 @@ def test_energy_and_dissipation_equal_their_quadratic_forms(paper):
         e = 0.5 * v @ m.mass_matrix @ v + 0.5 * q @ m.stiffness_matrix(k) @ q
         assert m.energy(x, k) == pytest.approx(e, rel=1e-10)
         assert m.dissipation_rate(x, k) == pytest.approx(v @ m.damping_matrix(k) @ v, rel=1e-10)
+
+
+def test_load_damping_settles_the_train_at_a_speed(paper):
+    p = paper.replace(load_damping=2.0)
+    m = GearboxModel(p)
+    ratio = p.base_radius_pinion / p.base_radius_gear
+    w = (p.motor_torque - p.load_torque * ratio) / (2.0 * ratio**2)
+    assert m.rigid_body_speed == pytest.approx(w, rel=1e-12)
+    assert m.rigid_body_acceleration == 0.0
+    x = m.static_state(8e8)
+    np.testing.assert_allclose(x[6:], w * m.rigid_body_mode, rtol=1e-12)
+    # A steady motion: accelerations vanish, positions drift at the speed deviation.
+    xdot = m.state_matrix(8e8) @ x + m.input_matrix @ m.nominal_input
+    np.testing.assert_allclose(xdot[6:], 0.0, atol=1e-4)  # terms ~1e10: rounding
+    np.testing.assert_allclose(xdot[:6], w * m.rigid_body_mode, rtol=1e-12)
+    assert m.dissipation_rate(x, 8e8) == pytest.approx(2.0 * (w * ratio) ** 2, rel=1e-9)
+
+
+def test_load_damping_is_validated(paper):
+    with pytest.raises(ValueError, match="load_damping must be non-negative"):
+        paper.replace(load_damping=-1.0)
+    assert paper.replace(load_damping=0.0) == paper

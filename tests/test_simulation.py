@@ -234,3 +234,19 @@ def test_unbalanced_states_carry_the_rigid_rotation_and_signals_do_not(paper):
     np.testing.assert_allclose(sim.states[:, 8] - sim.elastic_states[:, 8], a * sim.t, rtol=1e-12)
     assert np.abs(sim.dte).max() < 1e-5
     np.testing.assert_allclose(sim.y1, sim.states[:, 0])
+
+
+@pytest.mark.parametrize("preset", ["balanced", "paper"])
+def test_load_damping_runs_agree_with_radau_and_balance_energy(request, preset):
+    from gear_env.energy import energy_balance
+
+    p = request.getfixturevalue(preset).replace(load_damping=2.0)
+    kw = dict(contact_ratio=1.7656, duration=SHORT)
+    exact = simulate(p, **kw)
+    radau = simulate(p, method="radau", rtol=1e-8, **kw)
+    for name in ("y1", "dte", "mesh_force"):
+        assert _rel_error(exact, radau, name) < 1e-6, name
+    eb = energy_balance(simulate(p, initial_state=np.zeros(12), **kw))
+    assert np.abs(eb.residual).max() < 1e-6 * eb.scale
+    per = simulate(p, contact_ratio=1.7656, duration=2 / 570, initial_state="periodic")
+    assert np.abs(per.y1[64:] - per.y1[:-64]).max() < 1e-8 * np.ptp(per.y1)
