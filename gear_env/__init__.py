@@ -1,7 +1,8 @@
 """gear_env: spur gearbox dynamics with time-varying mesh stiffness.
 
 The physics (parameters, geometry, mesh stiffness, gearbox model, exact propagation and
-simulation) imports neither gymnasium nor torch.
+simulation) imports neither gymnasium nor torch; importing the package registers the
+Gymnasium environment ``SpurGear-v0`` (gear_env.envs).
 """
 
 from gear_env.gearbox import DOF_NAMES, INPUT_NAMES, STATE_NAMES, GearboxModel
@@ -22,6 +23,23 @@ from gear_env.params import GearboxParams
 from gear_env.simulation import Simulation, simulate
 
 __version__ = "0.1.0"
+
+
+def _register() -> None:
+    from gymnasium.envs.registration import register, registry
+
+    from gear_env.envs.spur_gear import DEFAULT_MAX_EPISODE_STEPS
+
+    if "SpurGear-v0" not in registry:
+        register(
+            id="SpurGear-v0",
+            entry_point="gear_env.envs.spur_gear:SpurGearEnv",
+            vector_entry_point="gear_env.envs.vector:SpurGearVectorEnv",
+            max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
+        )
+
+
+_register()
 
 __all__ = [
     "DOF_NAMES",

@@ -1,0 +1,206 @@
+"""The controlled gearbox behind ``SpurGear-v0``: operating points, maps, observation.
+
+Pure numpy (no gymnasium): everything a step needs, precomputed per operating point from
+the same model and exact maps the simulator uses. The single and the vector
+environments both step with these arrays.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property, lru_cache
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gear_env.gearbox import N_DOF, N_STATE, TH_1, TH_2, TH_B, TH_M, Y1, Y2, GearboxModel
+from gear_env.mesh_stiffness import RectangularMeshStiffness
+from gear_env.params import GearboxParams
+from gear_env.propagation import period_maps, periodic_state, propagate
+
+__all__ = ["OBSERVATION_NAMES", "OperatingPoint", "Plant", "plant", "reference_scales"]
+
+#: Entries of the torque-mode observation, in order (see SpurGearEnv's docstring).
+OBSERVATION_NAMES = (
+    "y1",
+    "y2",
+    "mesh_deflection",
+    "input_twist",
+    "output_twist",
+    "y1_rate",
+    "y2_rate",
+    "mesh_deflection_rate",
+    "input_twist_rate",
+    "output_twist_rate",
+    "motor_speed",
+    "sin_mesh_phase",
+    "cos_mesh_phase",
+)
+N_LINEAR = 11  # entries that are linear in the state
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """Where the gearbox runs: mesh frequency (Hz), load torque M2 (N m), contact ratio.
+
+    The motor torque is the one that balances the load, M1 = M2 Rb1/Rb2.
+    """
+
+    mesh_frequency: float
+    load_torque: float
+    contact_ratio: float
+
+    def __post_init__(self) -> None:
+        for name in ("mesh_frequency", "load_torque"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+        eps = self.contact_ratio
+        if not (isinstance(eps, (int, float)) and math.isfinite(eps) and eps >= 1.0):
+            raise ValueError(f"contact_ratio must be a finite number >= 1, got {eps!r}")
+
+    def params(self, base: GearboxParams) -> GearboxParams:
+        """``base`` at this operating point (balanced torques)."""
+        ratio = base.base_radius_pinion / base.base_radius_gear
+        return base.replace(
+            mesh_frequency=float(self.mesh_frequency),
+            load_torque=float(self.load_torque),
+            motor_torque=float(self.load_torque) * ratio,
+        )
+
+
+def _linear_observation(model: GearboxModel) -> NDArray[np.float64]:
+    """Rows of the 11 state-linear observation entries, unscaled, shape (11, 12)."""
+    o = np.zeros((N_LINEAR, N_STATE))
+    e = model.mesh_vector
+    for base, offset in ((0, 0), (5, N_DOF)):
+        o[base + 0, offset + Y1] = 1.0
+        o[base + 1, offset + Y2] = 1.0
+        o[base + 2, offset : offset + N_DOF] = e
+        o[base + 3, offset + TH_M], o[base + 3, offset + TH_1] = 1.0, -1.0
+        o[base + 4, offset + TH_2], o[base + 4, offset + TH_B] = 1.0, -1.0
+    o[10, N_DOF + TH_M] = 1.0
+    return o
+
+
+@dataclass(frozen=True, eq=False)
+class Plant:
+    """Exact per-phase maps and observation arrays of one operating point.
+
+    Attributes
+    ----------
+    step_state : ndarray, shape (spm, 12, 12)
+        Phi_j: state map over control period j (phase j / spm to (j + 1) / spm).
+    step_drift : ndarray, shape (spm, 12)
+        Gamma_j u0: the nominal torques' contribution.
+    step_action : ndarray, shape (spm, 12)
+        Gamma_j's motor column times ``max_torque``: the contribution of action +1.
+    orbit : ndarray, shape (spm, 12)
+        Open-loop periodic steady state at each control phase.
+    static : ndarray, shape (12,)
+        Static preload with the mean stiffness (the reference of the deviations).
+    stiffness : ndarray, shape (spm,)
+        Mesh stiffness on each control period, N/m.
+    force_row : ndarray, shape (12,)
+        (e, mu e): mesh force = k (force_row . x).
+    """
+
+    point: OperatingPoint
+    samples_per_mesh: int
+    max_torque: float
+    model: GearboxModel
+    step_state: NDArray[np.float64]
+    step_drift: NDArray[np.float64]
+    step_action: NDArray[np.float64]
+    orbit: NDArray[np.float64]
+    static: NDArray[np.float64]
+    stiffness: NDArray[np.float64]
+    force_row: NDArray[np.float64]
+
+    @cached_property
+    def linear_rows(self) -> NDArray[np.float64]:
+        """Unscaled state-linear observation rows, shape (11, 12)."""
+        return _linear_observation(self.model)
+
+    def y1_rms(self) -> float:
+        """RMS of the open-loop dynamic y1 (y1 minus the static y1) on the orbit, m."""
+        dev = self.orbit[:, Y1] - self.static[Y1]
+        return float(np.sqrt(np.mean(dev**2)))
+
+
+@lru_cache(maxsize=64)
+def plant(
+    base: GearboxParams, point: OperatingPoint, samples_per_mesh: int, max_torque: float
+) -> Plant:
+    """Build (and cache) the :class:`Plant` of an operating point.
+
+    Parameters
+    ----------
+    base : GearboxParams
+        The gearbox (its torques and mesh frequency are replaced by the point's).
+    point : OperatingPoint
+    samples_per_mesh : int
+        Control periods per mesh period.
+    max_torque : float
+        Motor torque correction of action +1, N m.
+    """
+    params = point.params(base)
+    model = GearboxModel(params)
+    mesh = RectangularMeshStiffness(params.k_min, params.k_max, float(point.contact_ratio))
+    maps = period_maps(model, mesh, float(point.mesh_frequency), samples_per_mesh, 1)
+    u0 = model.nominal_input
+    x0 = periodic_state(maps, model, u0)
+    orbit = propagate(maps, x0, samples_per_mesh - 1, u0)
+    first = np.searchsorted(maps.piece_sample, np.arange(samples_per_mesh))
+    mu = params.mesh_damping_factor
+    arrays = dict(
+        step_state=np.ascontiguousarray(maps.step_state),
+        step_drift=maps.step_input @ u0,
+        step_action=maps.step_input[:, :, 0] * max_torque,
+        orbit=orbit,
+        static=model.static_state(mesh.mean),
+        stiffness=maps.levels[first],
+        force_row=np.concatenate([model.mesh_vector, mu * model.mesh_vector]),
+    )
+    for arr in arrays.values():
+        arr.setflags(write=False)
+    return Plant(
+        point=point,
+        samples_per_mesh=samples_per_mesh,
+        max_torque=float(max_torque),
+        model=model,
+        **arrays,
+    )
+
+
+def reference_scales(reference: Plant) -> NDArray[np.float64]:
+    """Scales of the 11 linear observation entries, from a reference plant.
+
+    Lateral displacements, mesh deflection and all rates: their largest deviation from
+    the static value over the open-loop periodic orbit (the vibration, order one in open
+    loop). Twists and motor speed barely vibrate in open loop (the coupling is rigid in
+    velocity): they are scaled by what a full-scale torque correction does to them, the
+    change of the steady state under M1 + max_torque (twist max_torque / k_c on the input
+    side; the motor speed max_torque / r^T C r with load damping, else the speed it
+    adds in one mesh period).
+    """
+    rows = reference.linear_rows
+    dev = (reference.orbit - reference.static) @ rows.T
+    scale = np.abs(dev).max(axis=0)
+    model = reference.model
+    k_m = reference.stiffness.mean()
+    torques = model.nominal_input + np.array([reference.max_torque, 0.0])
+    shift = np.abs(rows @ (model.static_state(k_m, torques) - model.static_state(k_m)))
+    r = model.rigid_body_mode
+    if model.params.load_damping == 0.0:
+        period = 1.0 / reference.point.mesh_frequency
+        shift[10] = reference.max_torque * period / float(r @ model.mass_matrix @ r)
+    for i in (3, 4, 10):
+        scale[i] = shift[i]
+    if not np.all(scale > 0):
+        raise ValueError(
+            "the reference operating point has no open-loop vibration to scale by "
+            f"(contact ratio {reference.point.contact_ratio}); pick a non-integer one"
+        )
+    return scale

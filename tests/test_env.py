@@ -1,0 +1,268 @@
+"""SpurGear-v0: API checks, exactness, determinism, errors, rendering, vectorisation."""
+
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import gear_env
+from gear_env import simulate
+from gear_env.envs.plant import OperatingPoint
+from gear_env.envs.spur_gear import SpurGearEnv
+
+
+def _no_warnings(fn, *args):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        fn(*args)
+    messages = [str(w.message) for w in caught]
+    assert messages == [], messages
+
+
+@pytest.mark.parametrize("mode", ["torque", "contact_ratio"])
+def test_gymnasium_and_sb3_checkers_pass_without_warnings(mode):
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    _no_warnings(check_env, gym.make("SpurGear-v0", action_mode=mode).unwrapped)
+    _no_warnings(sb3_check_env, gym.make("SpurGear-v0", action_mode=mode))
+
+
+def test_spaces_and_registration():
+    env = gym.make("SpurGear-v0")
+    assert env.spec.max_episode_steps == 2048
+    assert env.action_space == gym.spaces.Box(-1, 1, (1,), np.float32)
+    obs, info = env.reset(seed=1)
+    assert obs.dtype == np.float32 and obs.shape == (13,)
+    assert info["state"].shape == (12,)
+    cr = gym.make("SpurGear-v0", action_mode="contact_ratio")
+    assert cr.action_space == gym.spaces.Discrete(9)
+    assert cr.reset(seed=0)[0].shape == (2,)
+
+
+def test_zero_action_trajectory_equals_the_exact_simulation():
+    env = gym.make("SpurGear-v0").unwrapped
+    env.reset(seed=0)
+    states = [env._state.copy()]
+    for _ in range(3 * 32):
+        _, _, terminated, _, info = env.step(np.zeros(1, np.float32))
+        assert not terminated
+        states.append(info["state"])
+    p = env.plant.model.params
+    sim = simulate(
+        p,
+        contact_ratio=1.6456,
+        mesh_frequency=570.0,
+        duration=3 / 570,
+        samples_per_mesh=32,
+        initial_state="periodic",
+    )
+    scale = np.abs(sim.states).max(axis=0) + 1e-30
+    assert np.all(np.abs(np.array(states) - sim.states) <= 1e-9 * scale)
+
+
+def test_open_loop_reward_is_minus_one_on_average_and_normalised():
+    env = gym.make("SpurGear-v0")
+    obs, _ = env.reset(seed=0)
+    rewards, observations = [], []
+    for _ in range(320):
+        obs, r, *_ = env.step(np.zeros(1, np.float32))
+        rewards.append(r)
+        observations.append(obs)
+    assert np.mean(rewards) == pytest.approx(-1.0, rel=1e-6)
+    peaks = np.abs(np.array(observations)).max(axis=0)
+    assert np.all(peaks[[0, 1, 2, 5, 6, 7, 8, 9]] == pytest.approx(1.0, rel=1e-3))
+
+
+def test_reward_components_and_action_cost():
+    env = gym.make("SpurGear-v0", action_weight=0.5).unwrapped
+    env.reset(seed=0)
+    _, r, _, _, info = env.step(np.array([0.4], np.float32))
+    assert r == pytest.approx(-info["vibration"] - 0.5 * 0.16, rel=1e-6)
+    assert info["action_cost"] == pytest.approx(0.16, rel=1e-6)
+
+
+def test_clipping_is_counted_and_bad_actions_raise():
+    env = gym.make("SpurGear-v0").unwrapped
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([3.0], np.float32))
+    assert info["clipped"] and info["n_clipped"] == 1
+    assert info["action_cost"] == 1.0
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([np.nan], np.float32))
+    with pytest.raises(ValueError, match=r"shape \(1,\)"):
+        env.step(np.zeros(2, np.float32))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"action_mode": "speed"}, "action_mode must be"),
+        ({"max_torque": 0.0}, "max_torque must be positive"),
+        ({"mesh_frequency": -1.0}, "mesh_frequency must be positive"),
+        ({"load_damping": -1.0}, "load_damping must be finite and >= 0"),
+        ({"control_periods_per_mesh": 1}, "control_periods_per_mesh must be an integer >= 2"),
+        ({"vibration_weight": float("nan")}, "vibration_weight must be a finite number"),
+        ({"mesh_frequency_range": (900.0, 100.0)}, "mesh_frequency_range must satisfy"),
+        ({"contact_ratio_range": (0.5, 1.5)}, "contact_ratio_range must satisfy"),
+        ({"render_mode": "ascii"}, "render_mode must be one of"),
+        ({"params": "paper"}, "params must be a GearboxParams"),
+        ({"contact_ratios": (1.5,)}, "contact_ratios must hold at least 2"),
+    ],
+)
+def test_bad_constructor_arguments_name_the_argument(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        SpurGearEnv(**kwargs)
+
+
+def test_bad_reset_options():
+    env = SpurGearEnv()
+    with pytest.raises(ValueError, match="unknown reset option"):
+        env.reset(options={"speed": 1})
+    with pytest.raises(ValueError, match="phase must be an integer"):
+        env.reset(options={"phase": 32})
+
+
+def test_determinism_under_a_seed_and_randomised_operating_points():
+    kw = dict(
+        mesh_frequency_range=(400.0, 900.0),
+        load_torque_range=(20.0, 40.0),
+        contact_ratio_range=(1.6, 1.9),
+    )
+    runs = []
+    for _ in range(2):
+        env = gym.make("SpurGear-v0", **kw)
+        obs, info = env.reset(seed=7)
+        traj = [obs]
+        env.action_space.seed(7)
+        for _ in range(50):
+            obs, *_ = env.step(env.action_space.sample())
+            traj.append(obs)
+        runs.append((np.array(traj), info["operating_point"]))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    assert runs[0][1] == runs[1][1]
+    point = runs[0][1]
+    assert 400 <= point.mesh_frequency <= 900 and 1.6 <= point.contact_ratio <= 1.9
+    env = gym.make("SpurGear-v0", **kw)
+    _, info = env.reset(seed=7, options={"mesh_frequency": 650.0, "contact_ratio": 1.7})
+    assert info["operating_point"].mesh_frequency == 650.0
+
+
+def test_speed_stays_bounded_under_a_sustained_full_torque():
+    env = gym.make("SpurGear-v0").unwrapped
+    env.reset(seed=0)
+    speeds = []
+    for _ in range(2048):
+        _, _, terminated, _, info = env.step(np.ones(1, np.float32))
+        assert not terminated
+        speeds.append(info["state"][8])
+    p = env.plant.model.params
+    ratio = p.base_radius_pinion / p.base_radius_gear
+    settled = env.max_torque / (p.load_damping * ratio**2)
+    assert max(speeds) < 1.05 * settled
+    assert speeds[-1] == pytest.approx(settled, rel=0.01)
+
+
+def test_tooth_separation_terminates_with_the_penalty():
+    env = gym.make("SpurGear-v0", max_torque=40.0).unwrapped
+    env.reset(seed=0)
+    for i in range(2048):
+        _, r, terminated, _, info = env.step(np.array([1.0 if (i // 3) % 2 else -1.0], np.float32))
+        if terminated:
+            break
+    assert terminated and info["tooth_separation"] and info["mesh_force"] < 0
+    assert r < -env.separation_penalty + 1
+
+
+def test_contact_ratio_mode_rewards_and_brute_force():
+    env = gym.make("SpurGear-v0", action_mode="contact_ratio").unwrapped
+    env.reset(seed=3)
+    point = env._point
+    best = env.brute_force()
+    _, r, terminated, truncated, info = env.step(best["best_action"])
+    assert r == pytest.approx(best["best_reward"]) and not terminated and not truncated
+    ref = env.design_vibration(OperatingPoint(point.mesh_frequency, point.load_torque, 1.6456))
+    assert best["rewards"][0] == pytest.approx(-1.0)
+    assert info["y1_rms_reference"] == pytest.approx(ref)
+    assert env._point != point  # each step draws the next operating point
+    with pytest.raises(ValueError, match="action must be in"):
+        env.step(9)
+
+
+def test_pickle_round_trip_continues_identically():
+    env = gym.make("SpurGear-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    env.step(np.array([0.3], np.float32))
+    env.render()
+    clone = pickle.loads(pickle.dumps(env))
+    a = env.step(np.array([-0.2], np.float32))[0]
+    b = clone.step(np.array([-0.2], np.float32))[0]
+    np.testing.assert_array_equal(a, b)
+
+
+def test_render_rgb_array():
+    env = gym.make("SpurGear-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    for _ in range(40):
+        env.step(np.zeros(1, np.float32))
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    assert frame.std() > 5  # something is drawn
+    env.close()
+    plain = SpurGearEnv()
+    plain.reset(seed=0)
+    assert plain._history is None  # nothing recorded when not rendering
+
+
+@pytest.mark.parametrize("randomise", [False, True])
+def test_vector_env_equals_n_single_envs(randomise):
+    kw = (
+        dict(mesh_frequency_range=(400.0, 900.0), load_torque_range=(20.0, 40.0))
+        if randomise
+        else {}
+    )
+    n, steps = 4, 100
+    venv = gym.make_vec(
+        "SpurGear-v0",
+        num_envs=n,
+        vectorization_mode="vector_entry_point",
+        max_episode_steps=40,
+        **kw,
+    )
+    singles = [gym.make("SpurGear-v0", max_episode_steps=40, **kw) for _ in range(n)]
+    obs_v, _ = venv.reset(seed=11)
+    obs_s = [e.reset(seed=11 + i)[0] for i, e in enumerate(singles)]
+    np.testing.assert_allclose(obs_v, np.array(obs_s), rtol=1e-5, atol=1e-6)
+    rng = np.random.default_rng(0)
+    done = [False] * n
+    for _ in range(steps):
+        actions = rng.uniform(-1.2, 1.2, (n, 1)).astype(np.float32)
+        obs_v, r_v, te_v, tr_v, _ = venv.step(actions)
+        for i, e in enumerate(singles):
+            if done[i]:  # NEXT_STEP autoreset: this step only resets
+                o, r, te, tr = e.reset()[0], 0.0, False, False
+            else:
+                o, r, te, tr, _ = e.step(actions[i])
+            done[i] = te or tr
+            np.testing.assert_allclose(obs_v[i], o, rtol=1e-5, atol=1e-5)
+            assert r_v[i] == pytest.approx(r, rel=1e-9, abs=1e-12)
+            assert (te_v[i], tr_v[i]) == (te, tr)
+    venv.close()
+
+
+def test_vector_env_bad_actions():
+    venv = gym.make_vec("SpurGear-v0", num_envs=3, vectorization_mode="vector_entry_point")
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match=r"shape \(3, 1\)"):
+        venv.step(np.zeros((3,), np.float32))
+    with pytest.raises(ValueError, match="finite"):
+        venv.step(np.full((3, 1), np.nan, np.float32))
+
+
+def test_package_registers_once():
+    import importlib
+
+    importlib.reload(gear_env)
+    assert "SpurGear-v0" in gym.registry
