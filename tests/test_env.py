@@ -216,13 +216,13 @@ def test_render_rgb_array():
     assert plain._history is None  # nothing recorded when not rendering
 
 
-@pytest.mark.parametrize("randomise", [False, True])
-def test_vector_env_equals_n_single_envs(randomise):
-    kw = (
-        dict(mesh_frequency_range=(400.0, 900.0), load_torque_range=(20.0, 40.0))
-        if randomise
-        else {}
-    )
+@pytest.mark.parametrize("case", ["shared", "randomised", "separating"])
+def test_vector_env_equals_n_single_envs(case):
+    kw = {
+        "shared": {},
+        "randomised": dict(mesh_frequency_range=(400.0, 900.0), load_torque_range=(20.0, 40.0)),
+        "separating": dict(max_torque=40.0, load_torque_range=(20.0, 40.0)),
+    }[case]
     n, steps = 4, 100
     venv = gym.make_vec(
         "SpurGear-v0",
@@ -237,8 +237,11 @@ def test_vector_env_equals_n_single_envs(randomise):
     np.testing.assert_allclose(obs_v, np.array(obs_s), rtol=1e-5, atol=1e-6)
     rng = np.random.default_rng(0)
     done = [False] * n
+    ended = 0
     for _ in range(steps):
         actions = rng.uniform(-1.2, 1.2, (n, 1)).astype(np.float32)
+        if case == "separating":
+            actions = np.sign(actions)
         obs_v, r_v, te_v, tr_v, _ = venv.step(actions)
         for i, e in enumerate(singles):
             if done[i]:  # NEXT_STEP autoreset: this step only resets
@@ -246,9 +249,11 @@ def test_vector_env_equals_n_single_envs(randomise):
             else:
                 o, r, te, tr, _ = e.step(actions[i])
             done[i] = te or tr
+            ended += te
             np.testing.assert_allclose(obs_v[i], o, rtol=1e-5, atol=1e-5)
             assert r_v[i] == pytest.approx(r, rel=1e-9, abs=1e-12)
             assert (te_v[i], tr_v[i]) == (te, tr)
+    assert (ended > 0) == (case == "separating")
     venv.close()
 
 

@@ -19,7 +19,14 @@ from gear_env.mesh_stiffness import RectangularMeshStiffness
 from gear_env.params import GearboxParams
 from gear_env.propagation import period_maps, periodic_state, propagate
 
-__all__ = ["OBSERVATION_NAMES", "OperatingPoint", "Plant", "plant", "reference_scales"]
+__all__ = [
+    "OBSERVATION_NAMES",
+    "OperatingPoint",
+    "Plant",
+    "fused_maps",
+    "plant",
+    "reference_scales",
+]
 
 #: Entries of the torque-mode observation, in order (see SpurGearEnv's docstring).
 OBSERVATION_NAMES = (
@@ -204,3 +211,35 @@ def reference_scales(reference: Plant) -> NDArray[np.float64]:
             f"(contact ratio {reference.point.contact_ratio}); pick a non-integer one"
         )
     return scale
+
+
+def fused_maps(
+    p: Plant,
+    rows: NDArray[np.float64],
+    offset: NDArray[np.float64],
+    y1_static: float,
+    y1_rms_ref: float,
+) -> NDArray[np.float64]:
+    """Per-phase maps that give a step's every output in one product, (spm, 14, 25).
+
+    With z = (x, 1, a) (state, a constant one, the action), ``z @ W[j]`` is the new
+    state (columns 0-11), the 11 scaled linear observation entries ``rows x - offset``
+    (12-22), the mesh force after the step with the next phase's stiffness (23) and
+    (y1 - y1_static) / y1_rms_ref (24).
+    """
+    spm = p.samples_per_mesh
+    w = np.zeros((spm, 14, 25))
+    for j in range(spm):
+        step = np.zeros((N_STATE, 14))  # new state = step @ z
+        step[:, :N_STATE] = p.step_state[j]
+        step[:, 12] = p.step_drift[j]
+        step[:, 13] = p.step_action[j]
+        out = np.zeros((25, 14))
+        out[:N_STATE] = step
+        out[12:23] = rows @ step
+        out[12:23, 12] -= offset
+        out[23] = p.stiffness[(j + 1) % spm] * (p.force_row @ step)
+        out[24] = step[Y1] / y1_rms_ref
+        out[24, 12] -= y1_static / y1_rms_ref
+        w[j] = out.T
+    return w

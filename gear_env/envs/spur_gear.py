@@ -17,6 +17,7 @@ from gear_env.envs.plant import (
     OBSERVATION_NAMES,
     OperatingPoint,
     Plant,
+    fused_maps,
     plant,
     reference_scales,
 )
@@ -290,7 +291,8 @@ class SpurGearEnv(gym.Env):
             self.action_space = spaces.Discrete(len(grid))
             self.observation_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self._point = self.nominal
-        self._state = np.zeros(12)
+        self._z = np.zeros(14)  # (state, 1, action): see fused_maps
+        self._z[12] = 1.0
         self._phase = 0
         self._n_clipped = 0
         self._history: deque[tuple[float, float]] | None = None
@@ -307,6 +309,7 @@ class SpurGearEnv(gym.Env):
         self._rows = rows
         self._offset = rows @ p.static
         self._y1_static = p.static[Y1]
+        self._w = fused_maps(p, rows, self._offset, self._y1_static, self.y1_rms_ref)
 
     def _draw_point(self, options: dict[str, Any]) -> OperatingPoint:
         values = {}
@@ -329,9 +332,13 @@ class SpurGearEnv(gym.Env):
                 out[i] = 2.0 * (value - rng[0]) / (rng[1] - rng[0]) - 1.0
         return out
 
+    @property
+    def _state(self) -> NDArray[np.float64]:
+        return self._z[:12]
+
     def _observe(self) -> NDArray[np.float32]:
         obs = np.empty(N_LINEAR + 2, dtype=np.float32)
-        obs[:N_LINEAR] = self._rows @ self._state - self._offset
+        obs[:N_LINEAR] = self._rows @ self._z[:12] - self._offset
         obs[N_LINEAR:] = self._trig[self._phase]
         return obs
 
@@ -373,7 +380,7 @@ class SpurGearEnv(gym.Env):
                 f"phase must be an integer in [0, {self.samples_per_mesh}), got {phase!r}"
             )
         self._phase = int(phase)
-        self._state = self.plant.orbit[self._phase].copy()
+        self._z[:12] = self.plant.orbit[self._phase]
         if self.render_mode is not None:
             self._history = deque(maxlen=4 * self.samples_per_mesh)
         return self._observe(), self._info()
@@ -391,29 +398,33 @@ class SpurGearEnv(gym.Env):
         if clipped:
             value = min(max(value, -1.0), 1.0)
             self._n_clipped += 1
-        p, j = self.plant, self._phase
-        x = p.step_state[j] @ self._state
-        x += p.step_drift[j]
-        x += value * p.step_action[j]
-        self._state = x
+        j = self._phase
+        z = self._z
+        z[13] = value
+        y = z @ self._w[j]
+        z[:12] = y[:12]
         self._phase = j = (j + 1) % self.samples_per_mesh
-        force = p.stiffness[j] * float(p.force_row @ x)
-        vibration = ((x[Y1] - self._y1_static) / self.y1_rms_ref) ** 2
+        force = float(y[23])
+        vibration = float(y[24]) ** 2
         action_cost = value * value
         reward = -self.vibration_weight * vibration - self.action_weight * action_cost
-        finite = bool(np.all(np.isfinite(x)))
-        terminated = bool((not finite) or force < 0.0)
+        # A non-finite state makes the force and y1 non-finite too.
+        terminated = not (force >= 0.0 and math.isfinite(vibration))
         if terminated:
             reward -= self.separation_penalty
         if self._history is not None:
-            self._history.append((float(x[Y1]), float(p.stiffness[j])))
+            self._history.append((float(z[Y1]), float(self.plant.stiffness[j])))
+        obs = np.empty(N_LINEAR + 2, dtype=np.float32)
+        obs[:N_LINEAR] = y[12:23]
+        obs[N_LINEAR:] = self._trig[j]
         info = self._info(
             vibration=vibration,
             action_cost=action_cost,
             mesh_force=force,
             clipped=clipped,
-            tooth_separation=bool(force < 0.0),
+            tooth_separation=force < 0.0,
         )
+        return obs, float(reward), terminated, False, info
         return self._observe(), float(reward), terminated, False, info
 
     # ------------------------------------------------------------------ CR mode

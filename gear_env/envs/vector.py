@@ -12,7 +12,6 @@ from numpy.typing import NDArray
 
 from gear_env.envs.plant import N_LINEAR
 from gear_env.envs.spur_gear import DEFAULT_MAX_EPISODE_STEPS, SpurGearEnv
-from gear_env.gearbox import Y1
 
 __all__ = ["SpurGearVectorEnv"]
 
@@ -36,6 +35,10 @@ class SpurGearVectorEnv(VectorEnv):
         Number of environments.
     max_episode_steps : int
         Truncation length (default the registered 2048).
+    autoreset_mode : AutoresetMode
+        ``NEXT_STEP`` (default) or ``SAME_STEP``: an ended environment is reset within
+        the same step, its last observation in ``infos["final_obs"]`` (mask
+        ``infos["_final_obs"]``), as Stable-Baselines3 expects.
     **kwargs
         Arguments of :class:`SpurGearEnv`.
     """
@@ -46,7 +49,11 @@ class SpurGearVectorEnv(VectorEnv):
     }
 
     def __init__(
-        self, num_envs: int = 1, max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS, **kwargs: Any
+        self,
+        num_envs: int = 1,
+        max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        **kwargs: Any,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
@@ -54,6 +61,11 @@ class SpurGearVectorEnv(VectorEnv):
             raise ValueError(
                 f"max_episode_steps must be a positive integer, got {max_episode_steps!r}"
             )
+        mode = AutoresetMode(autoreset_mode)
+        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+            raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode!r}")
+        self.autoreset_mode = mode
+        self.metadata = {**self.metadata, "autoreset_mode": mode}
         if kwargs.get("render_mode") is not None:
             raise ValueError("the vector environment does not render; use SpurGearEnv")
         self.num_envs = num_envs
@@ -68,42 +80,33 @@ class SpurGearVectorEnv(VectorEnv):
         self.spm = first.samples_per_mesh
         self._steps = np.zeros(num_envs, dtype=np.int64)
         self._done = np.zeros(num_envs, dtype=bool)
-        self._states = np.zeros((num_envs, 12))
+        self._x = np.zeros((num_envs, 14))
+        self._x[:, 12] = 1.0
         self._phases = np.zeros(num_envs, dtype=np.int64)
+        self._any_done = False
         self._n_clipped = np.zeros(num_envs, dtype=np.int64)
         self._shared = True
 
     # ------------------------------------------------------------------ batching
+    # The state of env n lives in self._x[n, :12]; column 12 holds 1 and column 13 the
+    # action, so that one product with a (14, 25) map per phase gives the new state
+    # (columns 0-11), the 11 linear observation entries (12-22), the mesh force after
+    # the step (23) and (y1 - y1_static) / y1_rms_ref (24). Shared operating point:
+    # one map stack W[j] for all envs. Per-env points: stacks W[j, n], laid out phase
+    # first so that envs in the same phase use a contiguous slice.
+
     def _gather(self, rows: NDArray[np.int64] | None = None) -> None:
-        """Stack the per-env arrays the step uses; after a partial reset, only ``rows``."""
-        envs = self.envs
-        plants = [env.plant for env in envs]
+        """Build the fused maps; after a partial reset, update only ``rows``."""
+        plants = [env.plant for env in self.envs]
         shared = all(p is plants[0] for p in plants)
         if shared:
-            p = plants[0]
-            self._phi, self._drift, self._act = p.step_state, p.step_drift, p.step_action
-            self._k, self._rows = p.stiffness, envs[0]._rows
-            self._offset, self._y1s = envs[0]._offset, envs[0]._y1_static
+            self._w = self.envs[0]._w
         elif rows is not None and not self._shared:
             for i in rows:
-                p = plants[i]
-                self._phi[i], self._drift[i], self._act[i] = (
-                    p.step_state,
-                    p.step_drift,
-                    p.step_action,
-                )
-                self._k[i], self._rows[i] = p.stiffness, envs[i]._rows
-                self._offset[i], self._y1s[i] = envs[i]._offset, envs[i]._y1_static
+                self._w[:, i] = self.envs[i]._w
         else:
-            self._phi = np.stack([p.step_state for p in plants])
-            self._drift = np.stack([p.step_drift for p in plants])
-            self._act = np.stack([p.step_action for p in plants])
-            self._k = np.stack([p.stiffness for p in plants])
-            self._rows = np.stack([e._rows for e in envs])
-            self._offset = np.stack([e._offset for e in envs])
-            self._y1s = np.array([e._y1_static for e in envs])
+            self._w = np.stack([env._w for env in self.envs], axis=1)
         self._shared = shared
-        self._force_row = plants[0].force_row
 
     def _reset_env(
         self, i: int, seed: int | None, options: dict[str, Any] | None
@@ -112,23 +115,16 @@ class SpurGearVectorEnv(VectorEnv):
         self._steps[i] = 0
         self._n_clipped[i] = 0
         if self.action_mode == "torque":
-            self._states[i] = self.envs[i]._state
+            self._x[i, :12] = self.envs[i]._z[:12]
             self._phases[i] = self.envs[i]._phase
-        return obs
-
-    def _observe(self) -> NDArray[np.float32]:
-        obs = np.empty((self.num_envs, N_LINEAR + 2), dtype=np.float32)
-        x = self._states
-        if self._shared:
-            obs[:, :N_LINEAR] = x @ self._rows.T - self._offset
-        else:
-            obs[:, :N_LINEAR] = np.einsum("nij,nj->ni", self._rows, x) - self._offset
-        obs[:, N_LINEAR:] = self.envs[0]._trig[self._phases]
         return obs
 
     # ------------------------------------------------------------------ API
     def reset(
-        self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None
+        self,
+        *,
+        seed: int | list[int] | None = None,
+        options: dict[str, Any] | list[dict[str, Any]] | None = None,
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         if seed is None:
             seeds: list[int | None] = [None] * self.num_envs
@@ -139,11 +135,30 @@ class SpurGearVectorEnv(VectorEnv):
             seeds = list(seed)
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed list must have {self.num_envs} entries, got {len(seeds)}")
-        obs = np.stack([self._reset_env(i, s, options) for i, s in enumerate(seeds)])
+        if options is None or isinstance(options, dict):
+            per_env = [options] * self.num_envs
+        else:
+            per_env = list(options)
+            if len(per_env) != self.num_envs:
+                raise ValueError(f"options list must have {self.num_envs} entries")
+        pairs = enumerate(zip(seeds, per_env, strict=True))
+        obs = np.stack([self._reset_env(i, s, o) for i, (s, o) in pairs])
         self._done[:] = False
+        self._any_done = False
         if self.action_mode == "torque":
             self._gather()
         return obs, {}
+
+    def _advance(self, j: NDArray[np.int64]) -> NDArray[np.float64]:
+        x = self._x
+        if bool(np.all(j == j[0])):
+            w = self._w[int(j[0])]
+            if self._shared:
+                return x @ w
+            return np.matmul(x[:, None, :], w)[:, 0, :]
+        if self._shared:
+            return np.matmul(x[:, None, :], self._w[j])[:, 0, :]
+        return np.matmul(x[:, None, :], self._w[j, np.arange(self.num_envs)])[:, 0, :]
 
     def step(self, actions: Any) -> tuple[Any, NDArray[np.float64], Any, Any, dict[str, Any]]:
         if self.action_mode == "contact_ratio":
@@ -155,38 +170,28 @@ class SpurGearVectorEnv(VectorEnv):
         if not np.all(np.isfinite(a)):
             raise ValueError("actions must be finite (got NaN or inf)")
         clipped = np.abs(a) > 1.0
-        a = np.clip(a, -1.0, 1.0)
-        self._n_clipped += clipped
-        x, j = self._states, self._phases
-        same_phase = bool(np.all(j == j[0]))
-        if self._shared and same_phase:
-            j0 = int(j[0])
-            x = x @ self._phi[j0].T + self._drift[j0] + a[:, None] * self._act[j0]
-        elif self._shared:
-            x = (
-                np.einsum("nij,nj->ni", self._phi[j], x)
-                + self._drift[j]
-                + a[:, None] * self._act[j]
-            )
-        else:
-            n = np.arange(self.num_envs)
-            x = (
-                np.einsum("nij,nj->ni", self._phi[n, j], x)
-                + self._drift[n, j]
-                + a[:, None] * self._act[n, j]
-            )
-        j = (j + 1) % self.spm
-        k = self._k[j] if self._shared else self._k[np.arange(self.num_envs), j]
-        force = k * (x @ self._force_row)
-        vibration = ((x[:, Y1] - self._y1s) / self.envs[0].y1_rms_ref) ** 2
-        action_cost = a * a
+        if clipped.any():
+            a = np.clip(a, -1.0, 1.0)
+            self._n_clipped += clipped
+        self._x[:, 13] = a
+        j = self._phases
+        y = self._advance(j)
+        self._x[:, :12] = y[:, :12]
+        self._phases = j = (j + 1) % self.spm
         env0 = self.envs[0]
+        force = y[:, 23]
+        vibration = y[:, 24] ** 2
+        action_cost = a * a
         reward = -env0.vibration_weight * vibration - env0.action_weight * action_cost
-        terminated = ~np.all(np.isfinite(x), axis=1) | (force < 0.0)
+        # A non-finite state makes the force and the observation non-finite too.
+        terminated = ~(force >= 0.0) | ~np.isfinite(vibration)
+        if terminated.any():
+            reward[terminated] -= env0.separation_penalty
         self._steps += 1
         truncated = (self._steps >= self.max_episode_steps) & ~terminated
-        self._states, self._phases = x, j
-        obs = self._observe()
+        obs = np.empty((self.num_envs, N_LINEAR + 2), dtype=np.float32)
+        obs[:, :N_LINEAR] = y[:, 12:23]
+        obs[:, N_LINEAR:] = env0._trig[j]
         infos = {
             "vibration": vibration,
             "action_cost": action_cost,
@@ -194,9 +199,19 @@ class SpurGearVectorEnv(VectorEnv):
             "clipped": clipped,
             "n_clipped": self._n_clipped.copy(),
         }
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            done = terminated | truncated
+            if done.any():
+                restart = np.flatnonzero(done)
+                infos["final_obs"] = obs.copy()
+                infos["_final_obs"] = done
+                for i in restart:
+                    obs[i] = self._reset_env(int(i), None, None)
+                self._gather(restart)
+            return obs, reward, terminated, truncated, infos
         # NEXT_STEP autoreset: environments that ended last step start anew now.
-        restart = np.flatnonzero(self._done)
-        if restart.size:
+        if self._any_done:
+            restart = np.flatnonzero(self._done)
             for i in restart:
                 obs[i] = self._reset_env(int(i), None, None)
             reward[restart] = 0.0
@@ -204,6 +219,7 @@ class SpurGearVectorEnv(VectorEnv):
             truncated[restart] = False
             self._gather(restart)
         self._done = terminated | truncated
+        self._any_done = bool(self._done.any())
         return obs, reward, terminated, truncated, infos
 
     def _step_contact_ratio(
@@ -224,6 +240,7 @@ class SpurGearVectorEnv(VectorEnv):
             reward[i] = 0.0
             truncated[i] = False
         self._done = terminated | truncated
+        self._any_done = bool(self._done.any())
         infos = {"y1_rms": np.array([o[4]["y1_rms"] for o in out])}
         return obs, reward, terminated, truncated, infos
 

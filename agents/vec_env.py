@@ -1,0 +1,108 @@
+"""A Stable-Baselines3 ``VecEnv`` over the native batched ``SpurGear-v0``."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode
+from stable_baselines3.common.vec_env.base_vec_env import (
+    VecEnv,
+    VecEnvIndices,
+    VecEnvObs,
+    VecEnvStepReturn,
+)
+
+from gear_env.envs.spur_gear import DEFAULT_MAX_EPISODE_STEPS
+from gear_env.envs.vector import SpurGearVectorEnv
+
+__all__ = ["SpurGearVecEnv"]
+
+
+class SpurGearVecEnv(VecEnv):
+    """``num_envs`` SpurGear-v0 environments stepped as one batch, for SB3 algorithms.
+
+    Same trajectories as ``DummyVecEnv([lambda: gym.make("SpurGear-v0", ...)] * n)``
+    (a test), at the batched environment's speed. Resets are same-step, with
+    ``info["terminal_observation"]`` and ``info["TimeLimit.truncated"]`` as SB3 expects;
+    ``seed(s)`` seeds environment i with ``s + i``.
+
+    Parameters
+    ----------
+    num_envs : int
+    max_episode_steps : int
+        Truncation length (the registered 2048 by default).
+    **kwargs
+        Arguments of :class:`gear_env.envs.spur_gear.SpurGearEnv`.
+    """
+
+    def __init__(
+        self, num_envs: int, max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS, **kwargs: Any
+    ) -> None:
+        self.venv = SpurGearVectorEnv(
+            num_envs,
+            max_episode_steps=max_episode_steps,
+            autoreset_mode=AutoresetMode.SAME_STEP,
+            **kwargs,
+        )
+        super().__init__(
+            num_envs, self.venv.single_observation_space, self.venv.single_action_space
+        )
+        self._actions: np.ndarray | None = None
+
+    def reset(self) -> VecEnvObs:
+        seeds = [None if s is None else int(s) for s in self._seeds]
+        options = [o or None for o in self._options]
+        if all(s is None for s in seeds):
+            obs, _ = self.venv.reset(options=options)
+        else:
+            obs, _ = self.venv.reset(seed=seeds, options=options)
+        self._reset_seeds()
+        self._reset_options()
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        actions = self._actions
+        if self.venv.action_mode == "torque":
+            actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, 1)
+        obs, reward, terminated, truncated, info = self.venv.step(actions)
+        dones = terminated | truncated
+        keys = [k for k in info if not k.startswith("_") and k != "final_obs"]
+        infos: list[dict[str, Any]] = []
+        for i in range(self.num_envs):
+            item = {k: info[k][i] for k in keys}
+            item["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+            if dones[i]:
+                item["terminal_observation"] = info["final_obs"][i]
+            infos.append(item)
+        return obs, reward.astype(np.float32), dones, infos
+
+    def close(self) -> None:
+        self.venv.close()
+
+    def _targets(self, indices: VecEnvIndices) -> Sequence[gym.Env]:
+        return [self.venv.envs[i] for i in self._get_indices(indices)]
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        return [getattr(env, attr_name) for env in self._targets(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        for env in self._targets(indices):
+            setattr(env, attr_name, value)
+
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **kwargs: Any
+    ) -> list[Any]:
+        return [
+            getattr(env, method_name)(*method_args, **kwargs) for env in self._targets(indices)
+        ]
+
+    def env_is_wrapped(
+        self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
+    ) -> list[bool]:
+        return [False for _ in self._targets(indices)]

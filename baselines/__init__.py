@@ -1,0 +1,1 @@
+"""Linearised analysis and classical controllers with python-control (to come, issue 5)."""

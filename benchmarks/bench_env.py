@@ -1,0 +1,83 @@
+"""Benchmark: SpurGear-v0 speed, against CartPole-v1 measured in the same run.
+
+Targets (issue 4): the single environment through gym.make at least 0.6x CartPole-v1's
+steps per second; the native vector env at 1024 envs at least 10 million env-steps per
+second with a shared operating point and 1.5 million with one per env; a reset with a
+new operating point under 5 ms. Not a test: nothing asserts a time.
+
+    .venv/bin/python benchmarks/bench_env.py
+"""
+
+from __future__ import annotations
+
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import gear_env  # noqa: F401  (registers SpurGear-v0)
+
+
+def steps_per_second(env: gym.Env, n: int) -> float:
+    env.reset(seed=0)
+    actions = [env.action_space.sample() for _ in range(n)]
+    t0 = time.perf_counter()
+    for a in actions:
+        _, _, terminated, truncated, _ = env.step(a)
+        if terminated or truncated:
+            env.reset()
+    return n / (time.perf_counter() - t0)
+
+
+def vector_rate(n_envs: int, n_steps: int, **kw) -> float:
+    venv = gym.make_vec(
+        "SpurGear-v0", num_envs=n_envs, vectorization_mode="vector_entry_point", **kw
+    )
+    venv.reset(seed=0)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-0.2, 0.2, (8, n_envs, 1)).astype(np.float32)
+    venv.step(actions[0])
+    t0 = time.perf_counter()
+    for i in range(n_steps):
+        venv.step(actions[i % 8])
+    return n_envs * n_steps / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    cart = max(steps_per_second(gym.make("CartPole-v1"), 20_000) for _ in range(3))
+    gear = max(steps_per_second(gym.make("SpurGear-v0"), 20_000) for _ in range(3))
+    print(f"CartPole-v1 via gym.make: {cart:,.0f} steps/s")
+    print(
+        f"SpurGear-v0 via gym.make: {gear:,.0f} steps/s, ratio {gear / cart:.2f} (target >= 0.6)"
+    )
+
+    shared = vector_rate(1024, 2000)
+    print(
+        f"vector env, 1024 envs, shared operating point: {shared / 1e6:.1f} M env-steps/s "
+        f"(target >= 10), {shared / cart:.0f}x CartPole"
+    )
+    own = vector_rate(
+        1024, 500, mesh_frequency_range=(400.0, 900.0), load_torque_range=(20.0, 40.0)
+    )
+    print(
+        f"vector env, 1024 envs, one operating point each: {own / 1e6:.2f} M env-steps/s "
+        f"(target >= 1.5)"
+    )
+
+    env = gym.make(
+        "SpurGear-v0", mesh_frequency_range=(200.0, 2000.0), contact_ratio_range=(1.6, 2.1)
+    )
+    env.reset(seed=0)
+    times = []
+    for _ in range(50):
+        t0 = time.perf_counter()
+        env.reset()
+        times.append(time.perf_counter() - t0)
+    print(
+        f"reset with a new operating point: median {np.median(times) * 1e3:.2f} ms "
+        f"(target < 5 ms), {np.median(times) * cart:.0f} CartPole steps"
+    )
+
+
+if __name__ == "__main__":
+    main()
