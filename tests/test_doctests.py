@@ -1,0 +1,20 @@
+"""The examples in the docstrings run and print what they say."""
+
+import doctest
+import importlib
+
+import pytest
+
+MODULES = [
+    "gear_env.params",
+    "gear_env.geometry",
+    "gear_env.mesh_stiffness",
+    "gear_env.gearbox",
+    "gear_env.envs.spur_gear",
+]
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_docstring_examples(name):
+    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0 and result.failed == 0
