@@ -239,7 +239,7 @@ def test_vector_env_equals_n_single_envs(case):
     done = [False] * n
     ended = 0
     for _ in range(steps):
-        actions = rng.uniform(-1.2, 1.2, (n, 1)).astype(np.float32)
+        actions = rng.uniform(-0.1, 0.1, (n, 1)).astype(np.float32)
         if case == "separating":
             actions = np.sign(actions)
         obs_v, r_v, te_v, tr_v, _ = venv.step(actions)

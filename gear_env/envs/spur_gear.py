@@ -87,7 +87,7 @@ class SpurGearEnv(gym.Env):
     ## Observation Space
 
     Torque mode, ``Box(-1e4, 1e4, (13,), float32)`` (an envelope: a sustained full-scale
-    torque moves y1 to about 50, random full-scale actions to about 10); deviations are
+    torque moves y1 to about 250); deviations are
     from the static preload with the mean stiffness, each linear entry divided by its
     scale. Vibrating entries are scaled by their peak deviation on the open-loop periodic
     orbit of the reference design (eps = 1.6456, nominal mesh frequency and load), so
@@ -161,9 +161,11 @@ class SpurGearEnv(gym.Env):
     - ``mesh_frequency_range``, ``load_torque_range``, ``contact_ratio_range``: (low,
       high) to draw operating points from at reset (contact-ratio mode: each step; its
       defaults are 200-2000 Hz and 15-45 N m).
-    - ``control_periods_per_mesh`` (32), ``max_torque`` (N m of action 1, default 5.0,
-      about 40 % of M1), ``load_damping`` (N m s/rad, default 2.0: the speed loop's time
-      constant J/(c_L (Rb1/Rb2)^2) is 18 ms), ``vibration_weight`` (1.0),
+    - ``control_periods_per_mesh`` (32), ``max_torque`` (N m of action 1, default 25,
+      about 2.1 M1: the periodic optimum of ``baselines`` peaks near 21 N m at the
+      nominal point, so the bound is inactive there; random full-scale actions separate
+      the teeth within a few steps), ``load_damping`` (N m s/rad, default 5: the speed
+      loop's time constant J/(c_L (Rb1/Rb2)^2) is 7 ms), ``vibration_weight`` (1.0),
       ``action_weight`` (0.01), ``separation_penalty`` (1000), ``contact_ratios`` (grid
       of the contact-ratio mode,
       default the seed's nine), ``render_mode``.
@@ -196,8 +198,8 @@ class SpurGearEnv(gym.Env):
         load_torque_range: tuple[float, float] | None = None,
         contact_ratio_range: tuple[float, float] | None = None,
         control_periods_per_mesh: int = 32,
-        max_torque: float = 5.0,
-        load_damping: float = 2.0,
+        max_torque: float = 25.0,
+        load_damping: float = 5.0,
         vibration_weight: float = 1.0,
         action_weight: float = 0.01,
         separation_penalty: float = 1000.0,
