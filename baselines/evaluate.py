@@ -146,11 +146,9 @@ def write_table(results: list[EvaluationResult], directory: str | Path, name: st
         for r in results
     )
     first = results[0]
-    text = (
-        f"# Evaluation: {first.episodes} episodes, seeds {first.seed}..{first.seed + first.episodes - 1}\n\n"
-        + header
-        + rows
-    )
+    last_seed = first.seed + first.episodes - 1
+    text = f"# Evaluation: {first.episodes} episodes, seeds {first.seed}..{last_seed}\n\n"
+    text += header + rows
     md = directory / f"{name}.md"
     tmp = md.with_suffix(".md.tmp")
     tmp.write_text(text)

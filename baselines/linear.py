@@ -60,7 +60,13 @@ def averaged_system(params: GearboxParams, contact_ratio: float) -> control.Stat
     d = np.zeros((len(OUTPUTS), 3))
     d[3, 2] = delta_s  # the force dk delta_s passes straight to the mesh force
     return control.ss(
-        a, b, c, d, states=list(STATE_NAMES), inputs=list(INPUTS), outputs=list(OUTPUTS),
+        a,
+        b,
+        c,
+        d,
+        states=list(STATE_NAMES),
+        inputs=list(INPUTS),
+        outputs=list(OUTPUTS),
         name="gearbox_averaged",
     )
 
@@ -120,7 +126,9 @@ class ModalAnalysis:
 
         if ax is None:
             _, ax = plt.subplots(figsize=(8, 4))
-        picks = [i for i, k in enumerate(self.kind) if k != "overdamped" and self.poles[i].imag >= 0]
+        picks = [
+            i for i, k in enumerate(self.kind) if k != "overdamped" and self.poles[i].imag >= 0
+        ]
         width = 0.8 / max(len(picks), 1)
         x = np.arange(N_DOF)
         for n, i in enumerate(picks):
@@ -151,8 +159,9 @@ def modal_analysis(params: GearboxParams, contact_ratio: float) -> ModalAnalysis
     r = r / np.abs(r).max()
     kind = []
     for i, p in enumerate(poles):
-        rigid = np.abs(np.abs(shapes[:, i]) - np.abs(r)).max() < 1e-3 and abs(p.imag) < 1e-6
-        if rigid:
+        # By shape: the double zero of the rigid rotation splits numerically into a
+        # tiny real or complex pair, so its poles cannot tell it apart.
+        if np.abs(np.abs(shapes[:, i]) - np.abs(r)).max() < 0.05:
             kind.append("rigid-body")
         elif abs(p.imag) > 1e-6 * abs(p):
             kind.append("oscillatory")

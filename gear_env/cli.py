@@ -80,6 +80,79 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_modal(args: argparse.Namespace) -> int:
+    import csv
+
+    import numpy as np
+
+    from baselines.figures import campbell_figure, frequency_response_figure, stability_figure
+    from baselines.linear import modal_analysis
+
+    p = _params(args)
+    m = modal_analysis(p, args.contact_ratio)
+    rows = m.table()
+    print(f"{'f_n [Hz]':>12} {'f_d [Hz]':>12} {'zeta':>8}  {'kind':<12} dominant DOF")
+    for r in rows:
+        print(
+            f"{r['natural_frequency_hz']:12.5g} {r['damped_frequency_hz']:12.5g} "
+            f"{r['damping_ratio']:8.4f}  {r['kind']:<12} {r['dominant_dof']}"
+        )
+    if args.out is not None:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        out = args.out
+        if out.exists() and not args.overwrite:
+            raise FileExistsError(f"{out} exists; pass --overwrite to replace its files")
+        out.mkdir(parents=True, exist_ok=True)
+        with (out / "modal.csv").open("w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]), lineterminator="\n")
+            w.writeheader()
+            w.writerows(rows)
+        fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
+        m.plot_shapes(ax)
+        ax.set_title(f"Mode shapes, averaged model, eps = {args.contact_ratio:g}")
+        fig.savefig(out / "mode_shapes.png", dpi=110)
+        plt.close(fig)
+        frequency_response_figure(p, args.contact_ratio, out / "frequency_response.png")
+        campbell_figure(p, out / "campbell.png")
+        grid = stability_figure(
+            p,
+            out / "floquet_stability.png",
+            np.linspace(1.6456, 2.1256, 25),
+            np.linspace(200.0, 2000.0, 19),
+        )
+        print(f"largest elastic Floquet multiplier over the chart: {grid.max():.4f}")
+        print(f"wrote {out}")
+    return 0
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from baselines.controllers import POLICIES, make_policy
+    from baselines.evaluate import evaluate, write_table
+
+    names = list(POLICIES) if args.policy == "all" else [args.policy]
+    results = []
+    for name in names:
+        r = evaluate(
+            make_policy(name),
+            episodes=args.episodes,
+            seed=args.seed,
+            max_episode_steps=args.steps,
+        )
+        results.append(r)
+        print(
+            f"{r.policy:>14}: return {r.mean_return:9.1f} +- {r.return_ci95:6.1f}, "
+            f"{r.reduction_db:6.2f} dB, |a| {r.mean_abs_action:.3f}, "
+            f"saturated {100 * r.saturated_fraction:.1f}%"
+        )
+    path = write_table(results, args.out, f"evaluate_{args.policy}_seed{args.seed}")
+    print(f"wrote {path}")
+    return 0
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="spurgear", description="Spur gearbox dynamics with time-varying mesh stiffness."
@@ -110,6 +183,25 @@ def _build_parser() -> argparse.ArgumentParser:
         "--force", action="store_true", help="replace --out if it exists (else refused)"
     )
     rep.set_defaults(func=_cmd_reproduce)
+
+    mod = sub.add_parser("modal", help="linearised modal analysis (baselines)")
+    _add_params_options(mod)
+    mod.add_argument("--contact-ratio", type=float, default=1.6456)
+    mod.add_argument("--out", type=Path, help="write modal.csv and figures here")
+    mod.add_argument("--overwrite", action="store_true")
+    mod.set_defaults(func=_cmd_modal)
+
+    ev = sub.add_parser("evaluate", help="the evaluation protocol for a controller")
+    ev.add_argument(
+        "policy",
+        choices=("zero", "lqr", "feedforward", "periodic-lqr", "all"),
+        help="a baseline controller, or all of them",
+    )
+    ev.add_argument("--episodes", type=int, default=10)
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--steps", type=int, default=None, help="episode length (default 2048)")
+    ev.add_argument("--out", type=Path, default=Path("runs/evaluate"))
+    ev.set_defaults(func=_cmd_evaluate)
     return parser
 
 
