@@ -24,7 +24,14 @@ import gear_env  # noqa: F401  (registers SpurGear-v0)
 from baselines.controllers import Policy, ZeroPolicy
 from gear_env.gearbox import Y1
 
-__all__ = ["EvaluationResult", "evaluate", "write_table"]
+__all__ = ["RANDOM_OPERATING_POINTS", "EvaluationResult", "evaluate", "write_table"]
+
+#: Operating-point ranges of the protocol's randomised variant (``--random-operating-points``).
+RANDOM_OPERATING_POINTS = {
+    "mesh_frequency_range": (400.0, 900.0),
+    "load_torque_range": (20.0, 40.0),
+    "contact_ratio_range": (1.6, 1.95),
+}
 
 
 @dataclass(frozen=True)

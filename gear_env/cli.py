@@ -131,15 +131,17 @@ def _cmd_modal(args: argparse.Namespace) -> int:
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from baselines.controllers import POLICIES, make_policy
-    from baselines.evaluate import evaluate, write_table
+    from baselines.evaluate import RANDOM_OPERATING_POINTS, evaluate, write_table
 
     names = list(POLICIES) if args.policy == "all" else [args.policy]
+    env_kwargs = dict(RANDOM_OPERATING_POINTS) if args.random_operating_points else {}
     results = []
     for name in names:
         r = evaluate(
             make_policy(name),
             episodes=args.episodes,
             seed=args.seed,
+            env_kwargs=env_kwargs,
             max_episode_steps=args.steps,
         )
         results.append(r)
@@ -148,7 +150,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             f"{r.reduction_db:6.2f} dB, |a| {r.mean_abs_action:.3f}, "
             f"saturated {100 * r.saturated_fraction:.1f}%"
         )
-    path = write_table(results, args.out, f"evaluate_{args.policy}_seed{args.seed}")
+    tag = "_random" if args.random_operating_points else ""
+    path = write_table(results, args.out, f"evaluate_{args.policy}{tag}_seed{args.seed}")
     print(f"wrote {path}")
     return 0
 
@@ -200,6 +203,12 @@ def _build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--episodes", type=int, default=10)
     ev.add_argument("--seed", type=int, default=0)
     ev.add_argument("--steps", type=int, default=None, help="episode length (default 2048)")
+    ev.add_argument(
+        "--random-operating-points",
+        action="store_true",
+        help="draw each episode's mesh frequency (400-900 Hz), load (20-40 N m) and "
+        "contact ratio (1.6-1.95) from its seed",
+    )
     ev.add_argument("--out", type=Path, default=Path("runs/evaluate"))
     ev.set_defaults(func=_cmd_evaluate)
     return parser
