@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 from baselines.linear import averaged_system
 from gear_env.envs.plant import Plant
 from gear_env.gearbox import N_STATE, Y1
+from gear_env.propagation import periodic_fixed_point
 
 __all__ = [
     "POLICIES",
@@ -123,22 +124,16 @@ def periodic_response(p: Plant, actions: NDArray[np.float64]) -> NDArray[np.floa
     """Periodic steady state under a phase-locked action sequence, states at each phase.
 
     ``actions[j]`` is held over control period j; returns x_j (start of period j),
-    shape (spm, 12), with the rigid rotation's gauge r^T M q = 0 as in
-    :func:`gear_env.propagation.periodic_state`.
+    shape (spm, 12), with the rigid rotation's gauge r^T M q = 0
+    (:func:`gear_env.propagation.periodic_fixed_point`).
     """
     spm = p.samples_per_mesh
     phi, drift = np.eye(N_STATE), np.zeros(N_STATE)
     for j in range(spm):
         phi = p.step_state[j] @ phi
         drift = p.step_state[j] @ drift + p.step_drift[j] + actions[j] * p.step_action[j]
-    model = p.model
-    r = model.rigid_body_mode
-    rigid_end = model.rigid_body_motion(1.0 / p.point.mesh_frequency)
-    system = np.vstack([np.eye(N_STATE) - phi, np.concatenate([model.mass_matrix @ r, 0 * r])])
-    rhs = np.concatenate([drift - rigid_end, [0.0]])
-    col = np.abs(system).max(axis=0)
-    col[col == 0] = 1.0
-    z = np.linalg.lstsq(system / col, rhs, rcond=None)[0] / col
+    rigid_end = p.model.rigid_body_motion(1.0 / p.point.mesh_frequency)
+    z = periodic_fixed_point(phi, drift, p.model, rigid_end)
     out = np.empty((spm, N_STATE))
     x = z
     for j in range(spm):

@@ -25,7 +25,14 @@ from scipy.linalg import expm, matrix_balance
 from gear_env.gearbox import N_STATE, GearboxModel
 from gear_env.mesh_stiffness import MeshStiffness
 
-__all__ = ["PeriodMaps", "period_maps", "propagate", "zoh_map"]
+__all__ = [
+    "PeriodMaps",
+    "period_maps",
+    "periodic_fixed_point",
+    "periodic_state",
+    "propagate",
+    "zoh_map",
+]
 
 #: Period starts computed per batched product in :func:`propagate`.
 _CHUNK = 32
@@ -251,31 +258,33 @@ def propagate(
     return out[: int(n_steps) + 1]
 
 
-def periodic_state(maps: PeriodMaps, model: GearboxModel, u: ArrayLike) -> NDArray[np.float64]:
-    """State at phase 0 on the periodic steady-state orbit under constant inputs ``u``.
+def periodic_fixed_point(
+    period_state: NDArray[np.float64],
+    period_drift: NDArray[np.float64],
+    model: GearboxModel,
+    rigid_end: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Start z of a periodic orbit of x(T) = P x(0) + p, up to a known rigid motion.
 
-    The elastic motion is T-periodic (T = 1 / f_mesh); the rigid rotation is the one of
-    :meth:`GearboxModel.static_state`, x_rigid(t) = (r a t^2 / 2, r a t), zero at t = 0.
-    With the period map x(T) = P x(0) + p and x_rigid(T) = c, the orbit solves
-    (I - P) z = p - c with the gauge r^T M q = 0 (P has the rigid rotation (r, 0) as a
-    fixed vector). The solution is found by least squares on the 13 equations and its
-    residual checked.
+    Solves (I - P) z = p - x_r(T) with the gauge r^T M q = 0 (P has the rigid rotation
+    (r, 0) as a fixed vector), by least squares on the 13 equations with rows and
+    columns scaled so that metres, radians and rates weigh alike, and checks the
+    residual.
 
-    Returns
-    -------
-    ndarray, shape (12,)
-        Initial state whose motion, propagated with ``u``, is periodic in every elastic
-        coordinate (twists, lateral motions, mesh deflection and their rates); with
-        ``propagate(..., offset=x_rigid(one sample))`` the propagated states are periodic.
+    Parameters
+    ----------
+    period_state, period_drift : ndarray, shapes (12, 12), (12,)
+        P and p of one period.
+    model : GearboxModel
+    rigid_end : ndarray, shape (12,)
+        x_r(T), the rigid part of the motion over one period (zero for balanced
+        torques).
     """
-    u = np.asarray(u, dtype=float)
-    phi = maps.cum_state[-1]
-    drift = maps.cum_input[-1] @ u
-    rigid_end = model.rigid_body_motion(1.0 / maps.mesh_frequency, u)
     r = model.rigid_body_mode
-    system = np.vstack([np.eye(N_STATE) - phi, np.concatenate([model.mass_matrix @ r, 0 * r])])
-    rhs = np.concatenate([drift - rigid_end, [0.0]])
-    # Scale rows and columns so that metres, radians and rates weigh alike.
+    system = np.vstack(
+        [np.eye(N_STATE) - period_state, np.concatenate([model.mass_matrix @ r, 0 * r])]
+    )
+    rhs = np.concatenate([period_drift - rigid_end, [0.0]])
     col = np.abs(system).max(axis=0)
     col[col == 0.0] = 1.0
     row = np.abs(system / col).max(axis=1)
@@ -286,3 +295,22 @@ def periodic_state(maps: PeriodMaps, model: GearboxModel, u: ArrayLike) -> NDArr
     if not residual <= 1e-8 * max(np.abs(rhs).max(), np.abs(system @ z).max(), 1e-300):
         raise RuntimeError(f"no periodic orbit found (residual {residual:.3e})")
     return z
+
+
+def periodic_state(maps: PeriodMaps, model: GearboxModel, u: ArrayLike) -> NDArray[np.float64]:
+    """State at phase 0 on the periodic steady-state orbit under constant inputs ``u``.
+
+    The elastic motion is T-periodic (T = 1 / f_mesh); the rigid part of the motion is
+    :meth:`GearboxModel.rigid_body_motion`, zero at t = 0. With the period map
+    x(T) = P x(0) + p the orbit's start is :func:`periodic_fixed_point`.
+
+    Returns
+    -------
+    ndarray, shape (12,)
+        Initial state whose motion, propagated with ``u``, is periodic in every elastic
+        coordinate (twists, lateral motions, mesh deflection and their rates); with
+        ``propagate(..., offset=x_rigid(one sample))`` the propagated states are periodic.
+    """
+    u = np.asarray(u, dtype=float)
+    rigid_end = model.rigid_body_motion(1.0 / maps.mesh_frequency, u)
+    return periodic_fixed_point(maps.cum_state[-1], maps.cum_input[-1] @ u, model, rigid_end)

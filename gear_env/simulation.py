@@ -24,6 +24,7 @@ from gear_env.geometry import contact_ratio as geometric_contact_ratio
 from gear_env.mesh_stiffness import DEFAULT_N_HARMONICS, MeshStiffness, mesh_stiffness_model
 from gear_env.params import GearboxParams
 from gear_env.propagation import period_maps, periodic_state, propagate
+from gear_env.validation import positive_number
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -309,14 +310,6 @@ class Simulation:
         return target
 
 
-def _positive(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    if value <= 0:
-        raise ValueError(f"{name} must be positive, got {value!r}")
-    return float(value)
-
-
 def simulate(
     params: GearboxParams,
     contact_ratio: float | None = None,
@@ -381,10 +374,10 @@ def simulate(
     """
     if not isinstance(params, GearboxParams):
         raise ValueError(f"params must be a GearboxParams, got {type(params).__name__}")
-    f = _positive(
+    f = positive_number(
         "mesh_frequency", params.mesh_frequency if mesh_frequency is None else mesh_frequency
     )
-    duration = _positive("duration", duration)
+    duration = positive_number("duration", duration)
     if (
         isinstance(samples_per_mesh, bool)
         or not isinstance(samples_per_mesh, numbers.Integral)
@@ -447,7 +440,7 @@ def simulate(
         states = propagate(maps, x0, n_steps, u, offset=offset)
         options["substeps"] = int(sub)
     else:
-        rtol = _positive("rtol", rtol)
+        rtol = positive_number("rtol", rtol)
         if atol is None:
             atol = default_atol(model, model_k.mean, rtol)
         states = _solve_scipy(model, model_k, f, t, x0, u, _SCIPY_METHODS[method], rtol, atol)

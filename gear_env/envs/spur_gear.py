@@ -24,6 +24,7 @@ from gear_env.envs.plant import (
 from gear_env.gearbox import Y1
 from gear_env.paper import CONTACT_RATIOS
 from gear_env.params import GearboxParams
+from gear_env.validation import positive_number
 
 __all__ = ["DEFAULT_MAX_EPISODE_STEPS", "SpurGearEnv"]
 
@@ -48,14 +49,6 @@ def _range(name: str, value: Any, lower: float) -> tuple[float, float] | None:
     if not (math.isfinite(lo) and math.isfinite(hi) and lower <= lo <= hi):
         raise ValueError(f"{name} must satisfy {lower} <= low <= high (finite), got {value!r}")
     return lo, hi
-
-
-def _positive(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    if value <= 0:
-        raise ValueError(f"{name} must be positive, got {value!r}")
-    return float(value)
 
 
 class SpurGearEnv(gym.Env):
@@ -240,7 +233,7 @@ class SpurGearEnv(gym.Env):
         self.action_mode = action_mode
         self.base_params = params.replace(load_damping=float(load_damping))
         self.samples_per_mesh = int(spm)
-        self.max_torque = _positive("max_torque", max_torque)
+        self.max_torque = positive_number("max_torque", max_torque)
         self.vibration_weight = float(vibration_weight)
         self.action_weight = float(action_weight)
         self.separation_penalty = float(separation_penalty)
@@ -248,8 +241,8 @@ class SpurGearEnv(gym.Env):
         if load_torque is None:
             load_torque = params.motor_torque / ratio
         self.nominal = OperatingPoint(
-            _positive("mesh_frequency", mesh_frequency),
-            _positive("load_torque", load_torque),
+            positive_number("mesh_frequency", mesh_frequency),
+            positive_number("load_torque", load_torque),
             float(contact_ratio),
         )
         if action_mode == "contact_ratio":
