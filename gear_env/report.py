@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from gear_env.energy import energy_balance
 from gear_env.geometry import addendum_for_contact_ratio
@@ -604,7 +605,10 @@ def reproduce(
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.parent))
     try:
-        _run(tmp, duration, jobs, quiet, list(fine_contact_ratios), list(speed_sweep))
+        # One BLAS thread everywhere, in this process and in the workers: the numbers
+        # then do not depend on the machine's core count or on --jobs.
+        with threadpool_limits(1):
+            _run(tmp, duration, jobs, quiet, list(fine_contact_ratios), list(speed_sweep))
         if target.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
             target.rename(old / target.name)

@@ -8,6 +8,7 @@ arguments and results are gathered in task order.
 
 from __future__ import annotations
 
+import multiprocessing
 import sys
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -80,7 +81,12 @@ def run_parallel(
                 bar.update()
             return out
         chunk = max(1, len(tasks) // (jobs * 16))
-        with ProcessPoolExecutor(max_workers=jobs, initializer=_single_threaded_blas) as pool:
+        # 'spawn': a fresh interpreter per worker; forking a process that holds BLAS and
+        # other threads can deadlock.
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(
+            max_workers=jobs, mp_context=context, initializer=_single_threaded_blas
+        ) as pool:
             out = []
             for r in pool.map(func, tasks, chunksize=chunk):
                 out.append(r)
