@@ -37,6 +37,16 @@ def _register() -> None:
             vector_entry_point="gear_env.envs.vector:SpurGearVectorEnv",
             max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
         )
+    if "SpurGearContactRatio-v0" not in registry:
+        # The same environment in contact-ratio mode, under its own id so that tools
+        # keyed by id (rl-zoo3's hyperparameter files) can name it; 64 designs a episode.
+        register(
+            id="SpurGearContactRatio-v0",
+            entry_point="gear_env.envs.spur_gear:SpurGearEnv",
+            vector_entry_point="gear_env.envs.vector:SpurGearVectorEnv",
+            max_episode_steps=64,
+            kwargs={"action_mode": "contact_ratio"},
+        )
 
 
 _register()

@@ -133,6 +133,18 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     from baselines.controllers import POLICIES, make_policy
     from baselines.evaluate import RANDOM_OPERATING_POINTS, evaluate, write_table
 
+    if Path(args.policy).is_dir():
+        from agents.evaluate import evaluate_run
+
+        path = evaluate_run(args.policy, episodes=args.episodes, seed=args.seed)
+        print(path.read_text())
+        print(f"wrote {path}")
+        return 0
+    if args.policy not in (*POLICIES, "all"):
+        raise ValueError(
+            f"policy must be a run directory or one of {', '.join(POLICIES)}, all; "
+            f"got {args.policy!r}"
+        )
     names = list(POLICIES) if args.policy == "all" else [args.policy]
     env_kwargs = dict(RANDOM_OPERATING_POINTS) if args.random_operating_points else {}
     results = []
@@ -153,6 +165,24 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     tag = "_random" if args.random_operating_points else ""
     path = write_table(results, args.out, f"evaluate_{args.policy}{tag}_seed{args.seed}")
     print(f"wrote {path}")
+    return 0
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from agents.train import train
+
+    run = train(
+        algo=args.algo,
+        action_mode=args.action_mode,
+        timesteps=args.timesteps,
+        n_envs=args.n_envs,
+        seed=args.seed,
+        out=args.out,
+        config=args.config,
+        resume=args.resume,
+        progress_bar=not args.quiet and sys.stderr.isatty(),
+    )
+    print(f"wrote {run}")
     return 0
 
 
@@ -194,11 +224,23 @@ def _build_parser() -> argparse.ArgumentParser:
     mod.add_argument("--overwrite", action="store_true")
     mod.set_defaults(func=_cmd_modal)
 
+    tr = sub.add_parser("train", help="train a Stable-Baselines3 agent (agents)")
+    tr.add_argument("--algo", choices=("ppo", "sac"), default="ppo")
+    tr.add_argument("--action-mode", choices=("torque", "contact_ratio"), default="torque")
+    tr.add_argument("--timesteps", type=int, help="default: the hyperparameter file's")
+    tr.add_argument("--n-envs", type=int, help="default: the hyperparameter file's")
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--out", type=Path, default=Path("runs/agent"))
+    tr.add_argument("--config", type=Path, help="rl-zoo3-format YAML (default: shipped)")
+    tr.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
+    tr.add_argument("--quiet", action="store_true", help="no progress bar")
+    tr.set_defaults(func=_cmd_train)
+
     ev = sub.add_parser("evaluate", help="the evaluation protocol for a controller")
     ev.add_argument(
         "policy",
-        choices=("zero", "lqr", "feedforward", "periodic-lqr", "all"),
-        help="a baseline controller, or all of them",
+        help="a baseline (zero, lqr, feedforward, periodic-lqr), all of them, or a "
+        "spurgear train run directory (evaluated beside every baseline)",
     )
     ev.add_argument("--episodes", type=int, default=10)
     ev.add_argument("--seed", type=int, default=0)
@@ -221,7 +263,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     func: Callable[[argparse.Namespace], int] = args.func
     try:
         return func(args)
-    except (ValueError, FileExistsError) as exc:
+    except (ValueError, FileExistsError, FileNotFoundError) as exc:
         print(f"spurgear {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

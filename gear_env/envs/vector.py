@@ -234,6 +234,14 @@ class SpurGearVectorEnv(VectorEnv):
         self._steps += 1
         terminated = np.zeros(self.num_envs, dtype=bool)
         truncated = self._steps >= self.max_episode_steps
+        infos: dict[str, Any] = {"y1_rms": np.array([o[4]["y1_rms"] for o in out])}
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            if truncated.any():
+                infos["final_obs"] = obs.copy()
+                infos["_final_obs"] = truncated.copy()
+                for i in np.flatnonzero(truncated):
+                    obs[i] = self._reset_env(int(i), None, None)
+            return obs, reward, terminated, truncated, infos
         restart = np.flatnonzero(self._done)
         for i in restart:
             obs[i] = self._reset_env(int(i), None, None)
@@ -241,7 +249,6 @@ class SpurGearVectorEnv(VectorEnv):
             truncated[i] = False
         self._done = terminated | truncated
         self._any_done = bool(self._done.any())
-        infos = {"y1_rms": np.array([o[4]["y1_rms"] for o in out])}
         return obs, reward, terminated, truncated, infos
 
     def close_extras(self, **kwargs: Any) -> None:

@@ -1,0 +1,129 @@
+"""``spurgear evaluate RUN_DIR``: a trained agent against every baseline, same episodes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import yaml
+
+import gear_env  # noqa: F401  (registers the environments)
+from agents.train import load_agent
+from baselines.controllers import POLICIES, make_policy
+from baselines.evaluate import evaluate, write_table
+from gear_env.gearbox import Y1
+
+__all__ = ["contact_ratio_regret", "evaluate_run", "plot_y1"]
+
+
+def contact_ratio_regret(policy: Any, points: int = 64, seed: int = 0) -> dict[str, float]:
+    """Regret of a contact-ratio policy against brute force on ``points`` operating points.
+
+    Operating point i is the first of an episode reset with seed + i. Returns the mean
+    regret (best reward - reward; rewards are -y1_rms / y1_rms of the standard design),
+    the fraction of points where the policy picked the best design, and its mean reward.
+    """
+    env = gym.make("SpurGearContactRatio-v0")
+    regrets, hits, rewards = [], 0, []
+    for i in range(points):
+        obs, info = env.reset(seed=seed + i)
+        best = env.unwrapped.brute_force()
+        action = int(np.asarray(policy.act(obs, info)).reshape(()))
+        reward = best["rewards"][action]
+        regrets.append(best["best_reward"] - reward)
+        rewards.append(reward)
+        hits += action == best["best_action"]
+    env.close()
+    return {
+        "mean_regret": float(np.mean(regrets)),
+        "max_regret": float(np.max(regrets)),
+        "optimal_fraction": hits / points,
+        "mean_reward": float(np.mean(rewards)),
+    }
+
+
+class _FixedDesign:
+    def __init__(self, index: int, eps: float):
+        self.index, self.name = index, f"always eps = {eps:.4f}"
+
+    def act(self, obs: Any, info: Any) -> np.ndarray:
+        return np.array(self.index)
+
+
+def plot_y1(policies: list[Any], path: Path, seed: int, steps: int = 320) -> None:
+    """y1 (dynamic part) over one episode, with and without control."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(9, 4), constrained_layout=True)
+    for policy in policies:
+        env = gym.make("SpurGear-v0", max_episode_steps=steps)
+        obs, info = env.reset(seed=seed)
+        policy.reset(env)
+        static = env.unwrapped.plant.static[Y1]
+        f = env.unwrapped.plant.point.mesh_frequency * env.unwrapped.samples_per_mesh
+        y = []
+        done = False
+        while not done:
+            obs, _, terminated, truncated, info = env.step(policy.act(obs, info))
+            y.append(info["state"][Y1] - static)
+            done = terminated or truncated
+        ax.plot(np.arange(1, len(y) + 1) / f * 1e3, np.array(y) * 1e9, label=policy.name)
+    ax.set_xlabel("time [ms]")
+    ax.set_ylabel("y1 - static [nm]")
+    ax.set_title("Pinion displacement with and without control")
+    ax.legend()
+    fig.savefig(path, dpi=110, metadata={"Software": None})
+    plt.close(fig)
+
+
+def evaluate_run(
+    run: str | Path, episodes: int = 10, seed: int = 0, out: str | Path | None = None
+) -> Path:
+    """Evaluate a run's agent with the protocol, beside every baseline; returns the table.
+
+    Torque mode: :func:`baselines.evaluate.evaluate` for the agent and each controller
+    on the same seeds, a table (Markdown and JSON) and ``y1_control.png``. Contact-ratio
+    mode: regret against brute force for the agent and for fixed designs.
+    """
+    run = Path(run)
+    config = yaml.safe_load((run / "config.yml").read_text())
+    out = run if out is None else Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    agent = load_agent(run)
+    if config["action_mode"] == "torque":
+        results = [evaluate(make_policy(name), episodes=episodes, seed=seed) for name in POLICIES]
+        results.append(evaluate(agent, episodes=episodes, seed=seed))
+        path = write_table(results, out, "evaluation")
+        plot_y1(
+            [make_policy("zero"), agent, make_policy("periodic-lqr")], out / "y1_control.png", seed
+        )
+        return path
+    env = gym.make("SpurGearContactRatio-v0")
+    grid = env.unwrapped.contact_ratios
+    env.close()
+    rows = {"agent": contact_ratio_regret(agent, points=episodes, seed=seed)}
+    for i in (0, int(np.argmin([abs(c - 2.0) for c in grid]))):
+        rows[_FixedDesign(i, grid[i]).name] = contact_ratio_regret(
+            _FixedDesign(i, grid[i]), points=episodes, seed=seed
+        )
+    lines = [
+        f"# Contact-ratio mode: {episodes} operating points, seeds {seed}..{seed + episodes - 1}",
+        "",
+        "| policy | mean regret | max regret | optimal choices | mean reward |",
+        "|---|---|---|---|---|",
+    ]
+    lines += [
+        f"| {name} | {r['mean_regret']:.4f} | {r['max_regret']:.4f} | "
+        f"{100 * r['optimal_fraction']:.0f}% | {r['mean_reward']:.4f} |"
+        for name, r in rows.items()
+    ]
+    path = out / "evaluation.md"
+    path.write_text("\n".join(lines) + "\n")
+    (out / "evaluation.json").write_text(json.dumps(rows, indent=2) + "\n")
+    return path

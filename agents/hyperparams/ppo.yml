@@ -1,0 +1,32 @@
+# PPO hyperparameters in rl-zoo3's format (one entry per environment id).
+#   spurgear train --algo ppo                     (torque mode, SpurGear-v0)
+#   spurgear train --algo ppo --action-mode contact_ratio   (SpurGearContactRatio-v0)
+#   python -m rl_zoo3.train --algo ppo --env SpurGear-v0 --gym-packages gear_env
+SpurGear-v0:
+  n_envs: 8
+  n_timesteps: !!float 8e6
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  n_steps: 512
+  batch_size: 1024
+  n_epochs: 5
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(log_std_init=-2.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
+
+SpurGearContactRatio-v0:
+  n_envs: 4
+  n_timesteps: !!float 2e4
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': False, 'norm_reward': False}"
+  n_steps: 64
+  batch_size: 64
+  n_epochs: 10
+  gamma: 0.0
+  learning_rate: !!float 1e-3
+  ent_coef: 0.01
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]))"
