@@ -107,7 +107,7 @@ def evaluate_run(
     env = gym.make("SpurGearContactRatio-v0")
     grid = env.unwrapped.contact_ratios
     env.close()
-    rows = {"agent": contact_ratio_regret(agent, points=episodes, seed=seed)}
+    rows = {agent.name: contact_ratio_regret(agent, points=episodes, seed=seed)}
     for i in (0, int(np.argmin([abs(c - 2.0) for c in grid]))):
         rows[_FixedDesign(i, grid[i]).name] = contact_ratio_regret(
             _FixedDesign(i, grid[i]), points=episodes, seed=seed
