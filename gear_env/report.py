@@ -10,8 +10,6 @@ from __future__ import annotations
 import csv
 import json
 import os
-import shutil
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -19,6 +17,7 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from gear_env.atomic import atomic_directory
 from gear_env.energy import energy_balance
 from gear_env.geometry import addendum_for_contact_ratio
 from gear_env.mesh_stiffness import DEFAULT_N_HARMONICS, mesh_stiffness_model
@@ -602,23 +601,10 @@ def reproduce(
     jobs = (os.cpu_count() or 1) if jobs is None else int(jobs)
     if jobs < 1:
         raise ValueError(f"jobs must be at least 1, got {jobs!r}")
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.parent))
-    try:
-        # One BLAS thread everywhere, in this process and in the workers: the numbers
-        # then do not depend on the machine's core count or on --jobs.
-        with threadpool_limits(1):
-            _run(tmp, duration, jobs, quiet, list(fine_contact_ratios), list(speed_sweep))
-        if target.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
-            target.rename(old / target.name)
-            tmp.rename(target)
-            shutil.rmtree(old)
-        else:
-            tmp.rename(target)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    # One BLAS thread everywhere, in this process and in the workers: the numbers
+    # then do not depend on the machine's core count or on --jobs.
+    with atomic_directory(target, replace=force) as tmp, threadpool_limits(1):
+        _run(tmp, duration, jobs, quiet, list(fine_contact_ratios), list(speed_sweep))
     return target
 
 

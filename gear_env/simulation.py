@@ -7,8 +7,6 @@ import json
 import math
 import numbers
 import os
-import shutil
-import tempfile
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -19,6 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 from scipy.signal import welch
 
+from gear_env.atomic import atomic_directory
 from gear_env.gearbox import N_DOF, N_STATE, STATE_NAMES, GearboxModel
 from gear_env.geometry import contact_ratio as geometric_contact_ratio
 from gear_env.mesh_stiffness import DEFAULT_N_HARMONICS, MeshStiffness, mesh_stiffness_model
@@ -279,9 +278,7 @@ class Simulation:
         target = Path(directory)
         if target.exists() and not overwrite:
             raise FileExistsError(f"{target} exists; pass overwrite=True to replace it")
-        target.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
-        try:
+        with atomic_directory(target, replace=overwrite) as tmp:
             np.savez_compressed(
                 tmp / "signals.npz",
                 t=self.t,
@@ -301,12 +298,6 @@ class Simulation:
             }
             (tmp / "metrics.json").write_text(json.dumps(info, indent=2) + "\n")
             self.params.save(tmp / "params.toml")
-            if target.exists():
-                shutil.rmtree(target)
-            tmp.rename(target)
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
         return target
 
 
