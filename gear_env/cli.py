@@ -103,27 +103,27 @@ def _cmd_modal(args: argparse.Namespace) -> int:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
+        from gear_env.atomic import atomic_directory
+
+        with atomic_directory(args.out, replace=args.overwrite) as out:
+            with (out / "modal.csv").open("w", newline="") as fh:
+                w = csv.DictWriter(fh, fieldnames=list(rows[0]), lineterminator="\n")
+                w.writeheader()
+                w.writerows(rows)
+            fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
+            m.plot_shapes(ax)
+            ax.set_title(f"Mode shapes, averaged model, eps = {args.contact_ratio:g}")
+            fig.savefig(out / "mode_shapes.png", dpi=110)
+            plt.close(fig)
+            frequency_response_figure(p, args.contact_ratio, out / "frequency_response.png")
+            campbell_figure(p, out / "campbell.png")
+            grid = stability_figure(
+                p,
+                out / "floquet_stability.png",
+                np.linspace(1.6456, 2.1256, 25),
+                np.linspace(200.0, 2000.0, 19),
+            )
         out = args.out
-        if out.exists() and not args.overwrite:
-            raise FileExistsError(f"{out} exists; pass --overwrite to replace its files")
-        out.mkdir(parents=True, exist_ok=True)
-        with (out / "modal.csv").open("w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=list(rows[0]), lineterminator="\n")
-            w.writeheader()
-            w.writerows(rows)
-        fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
-        m.plot_shapes(ax)
-        ax.set_title(f"Mode shapes, averaged model, eps = {args.contact_ratio:g}")
-        fig.savefig(out / "mode_shapes.png", dpi=110)
-        plt.close(fig)
-        frequency_response_figure(p, args.contact_ratio, out / "frequency_response.png")
-        campbell_figure(p, out / "campbell.png")
-        grid = stability_figure(
-            p,
-            out / "floquet_stability.png",
-            np.linspace(1.6456, 2.1256, 25),
-            np.linspace(200.0, 2000.0, 19),
-        )
         print(f"largest elastic Floquet multiplier over the chart: {grid.max():.4f}")
         print(f"wrote {out}")
     return 0
