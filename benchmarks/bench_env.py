@@ -35,7 +35,8 @@ def vector_rate(n_envs: int, n_steps: int, **kw) -> float:
     )
     venv.reset(seed=0)
     rng = np.random.default_rng(0)
-    actions = rng.uniform(-0.2, 0.2, (8, n_envs, 1)).astype(np.float32)
+    # Random torques of +-1 N m: large ones separate the teeth and the run measures resets.
+    actions = rng.uniform(-0.04, 0.04, (8, n_envs, 1)).astype(np.float32)
     venv.step(actions[0])
     t0 = time.perf_counter()
     for i in range(n_steps):

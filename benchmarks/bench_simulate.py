@@ -36,10 +36,16 @@ def main() -> None:
     p = gear_env.GearboxParams.paper().balanced()
     kw = dict(contact_ratio=1.6456, mesh_frequency=570.0, samples_per_mesh=64)
 
-    period_maps.cache_clear()
     t0 = time.perf_counter()
-    gear_env.simulate(p, duration=1.0, **kw)
-    cold = time.perf_counter() - t0
+    gear_env.simulate(p, duration=1.0, contact_ratio=1.7, mesh_frequency=600.0)
+    first = time.perf_counter() - t0  # includes the process's one-time start-up
+    colds = []
+    for _ in range(10):
+        period_maps.cache_clear()
+        t0 = time.perf_counter()
+        gear_env.simulate(p, duration=1.0, **kw)
+        colds.append(time.perf_counter() - t0)
+    cold = statistics.median(colds)
     warm = []
     for _ in range(20):
         t0 = time.perf_counter()
@@ -63,7 +69,10 @@ def main() -> None:
         for s in SIGNALS
     )
     ratio = bdf_t / warm_t
-    print(f"exact, 1 s: cold {cold * 1e3:.2f} ms (maps built), warm {warm_t * 1e3:.2f} ms")
+    print(
+        f"exact, 1 s: cold {cold * 1e3:.2f} ms (maps built), warm {warm_t * 1e3:.2f} ms "
+        f"(maps cached); first call of the process {first * 1e3:.1f} ms"
+    )
     print(f"BDF rtol={rtol:.0e}: {bdf_t:.2f} s per simulated second, error {err:.2e}")
     print(f"ratio BDF / exact (warm): {ratio:.0f}x, (cold): {bdf_t / cold:.0f}x")
     print(f"target >= 5000x: {'met' if ratio >= 5000 else 'MISSED'}")

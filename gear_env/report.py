@@ -15,9 +15,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from gear_env.atomic import atomic_directory
+from gear_env.blas import single_thread
 from gear_env.energy import energy_balance
 from gear_env.geometry import addendum_for_contact_ratio
 from gear_env.mesh_stiffness import DEFAULT_N_HARMONICS, mesh_stiffness_model
@@ -603,7 +603,7 @@ def reproduce(
         raise ValueError(f"jobs must be at least 1, got {jobs!r}")
     # One BLAS thread everywhere, in this process and in the workers: the numbers
     # then do not depend on the machine's core count or on --jobs.
-    with atomic_directory(target, replace=force) as tmp, threadpool_limits(1):
+    with atomic_directory(target, replace=force) as tmp, single_thread():
         _run(tmp, duration, jobs, quiet, list(fine_contact_ratios), list(speed_sweep))
     return target
 

@@ -18,6 +18,7 @@ from scipy.integrate import solve_ivp
 from scipy.signal import welch
 
 from gear_env.atomic import atomic_directory
+from gear_env.blas import single_thread
 from gear_env.gearbox import N_DOF, N_STATE, STATE_NAMES, GearboxModel
 from gear_env.geometry import contact_ratio as geometric_contact_ratio
 from gear_env.mesh_stiffness import DEFAULT_N_HARMONICS, MeshStiffness, mesh_stiffness_model
@@ -420,17 +421,18 @@ def simulate(
     sub = model_k.default_substeps if substeps is None else substeps
     if isinstance(sub, bool) or not isinstance(sub, numbers.Integral) or sub < 1:
         raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
-    if method == "exact" or periodic:
-        maps = period_maps(model, model_k, f, spm, int(sub))
-    if periodic:
-        x0 = periodic_state(maps, model, u)
-    # Propagate x - x_rigid(t): the rigid rotation of an unbalanced train is exact and
-    # known, and left in the state it would grow as t^2 and swamp the elastic motion.
-    if method == "exact":
-        offset = model.rigid_body_motion(1.0 / (f * spm))
-        states = propagate(maps, x0, n_steps, u, offset=offset)
-        options["substeps"] = int(sub)
-    else:
+    with single_thread():
+        if method == "exact" or periodic:
+            maps = period_maps(model, model_k, f, spm, int(sub))
+        if periodic:
+            x0 = periodic_state(maps, model, u)
+        # Propagate x - x_rigid(t): the rigid rotation of an unbalanced train is exact and
+        # known, and left in the state it would grow as t^2 and swamp the elastic motion.
+        if method == "exact":
+            offset = model.rigid_body_motion(1.0 / (f * spm))
+            states = propagate(maps, x0, n_steps, u, offset=offset)
+            options["substeps"] = int(sub)
+    if method != "exact":
         rtol = positive_number("rtol", rtol)
         if atol is None:
             atol = default_atol(model, model_k.mean, rtol)

@@ -18,6 +18,7 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
+from gear_env.blas import single_thread
 from gear_env.gearbox import GearboxModel
 from gear_env.mesh_stiffness import DEFAULT_N_HARMONICS, mesh_stiffness_model
 from gear_env.paper import published_table
@@ -63,7 +64,6 @@ def run_parallel(
 
     The progress bar (tqdm, on stderr) is shown only on a terminal and not when quiet.
     """
-    from threadpoolctl import threadpool_limits
     from tqdm import tqdm
 
     show = not quiet and sys.stderr.isatty()
@@ -71,7 +71,7 @@ def run_parallel(
     # per core they oversubscribe the machine (measured: a 2-process sweep 5x slower).
     # Limiting the parent before forking limits the workers too.
     with (
-        threadpool_limits(1),
+        single_thread(),
         tqdm(total=len(tasks), desc=desc, disable=not show, unit="run", leave=False) as bar,
     ):
         if jobs <= 1 or len(tasks) < 2:
@@ -95,7 +95,7 @@ def run_parallel(
 
 
 def _single_threaded_blas() -> None:
-    """Worker initialiser: one BLAS thread per process (also under 'spawn')."""
+    """Worker initialiser: one BLAS thread per process for its whole life."""
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections import deque
+from collections import OrderedDict, deque
 from typing import Any
 
 import gymnasium as gym
@@ -32,6 +32,8 @@ __all__ = ["DEFAULT_MAX_EPISODE_STEPS", "SpurGearEnv"]
 DEFAULT_MAX_EPISODE_STEPS = 2048
 #: Bound of the torque-mode observation box: an envelope (see the class docstring).
 OBSERVATION_BOUND = 1.0e4
+#: Operating points whose fused maps an environment keeps.
+FUSED_CACHE_SIZE = 16
 #: Contact ratio of the reference design that sets the observation and reward scales.
 REFERENCE_CONTACT_RATIO = 1.6456
 #: Mesh-frequency and load ranges the contact-ratio mode samples by default.
@@ -291,6 +293,8 @@ class SpurGearEnv(gym.Env):
         self._phase = 0
         self._n_clipped = 0
         self._history: deque[tuple[float, float]] | None = None
+        # Fused maps per operating point (reset to a seen point rebuilds nothing).
+        self._fused: OrderedDict[OperatingPoint, tuple[Any, ...]] = OrderedDict()
         self._figure = None
         self._load_plant(reference)
 
@@ -300,11 +304,19 @@ class SpurGearEnv(gym.Env):
 
     def _load_plant(self, p: Plant) -> None:
         self.plant = p
-        rows = p.linear_rows / self.scale[:, None]
-        self._rows = rows
-        self._offset = rows @ p.static
+        cached = self._fused.get(p.point)
+        if cached is None or cached[0] is not p:
+            rows = p.linear_rows / self.scale[:, None]
+            offset = rows @ p.static
+            w = fused_maps(p, rows, offset, p.static[Y1], self.y1_rms_ref)
+            cached = (p, rows, offset, w)
+            self._fused[p.point] = cached
+            if len(self._fused) > FUSED_CACHE_SIZE:
+                self._fused.popitem(last=False)
+        else:
+            self._fused.move_to_end(p.point)
+        _, self._rows, self._offset, self._w = cached
         self._y1_static = p.static[Y1]
-        self._w = fused_maps(p, rows, self._offset, self._y1_static, self.y1_rms_ref)
 
     def _draw_point(self, options: dict[str, Any]) -> OperatingPoint:
         values = {}
