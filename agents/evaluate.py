@@ -26,7 +26,7 @@ def contact_ratio_regret(policy: Any, points: int = 64, seed: int = 0) -> dict[s
     regret (best reward - reward; rewards are -y1_rms / y1_rms of the standard design),
     the fraction of points where the policy picked the best design, and its mean reward.
     """
-    env = gym.make("SpurGearContactRatio-v0")
+    env = gym.make("SpurGearContactRatio-v0", **getattr(policy, "env_kwargs", {}))
     regrets, hits, rewards = [], 0, []
     for i in range(points):
         obs, info = env.reset(seed=seed + i)
@@ -62,7 +62,8 @@ def plot_y1(policies: list[Any], path: Path, seed: int, steps: int = 320) -> Non
 
     fig, ax = plt.subplots(figsize=(9, 4), constrained_layout=True)
     for policy in policies:
-        env = gym.make("SpurGear-v0", max_episode_steps=steps)
+        kwargs = getattr(policy, "env_kwargs", {})
+        env = gym.make("SpurGear-v0", max_episode_steps=steps, **kwargs)
         obs, info = env.reset(seed=seed)
         policy.reset(env)
         static = env.unwrapped.plant.static[Y1]
@@ -98,7 +99,7 @@ def evaluate_run(
     agent = load_agent(run)
     if config["action_mode"] == "torque":
         results = [evaluate(make_policy(name), episodes=episodes, seed=seed) for name in POLICIES]
-        results.append(evaluate(agent, episodes=episodes, seed=seed))
+        results.append(evaluate(agent, episodes=episodes, seed=seed, env_kwargs=agent.env_kwargs))
         path = write_table(results, out, "evaluation")
         plot_y1(
             [make_policy("zero"), agent, make_policy("periodic-lqr")], out / "y1_control.png", seed

@@ -51,7 +51,15 @@ ENV_IDS = {"torque": "SpurGear-v0", "contact_ratio": "SpurGearContactRatio-v0"}
 EPISODE_STEPS = {"torque": 2048, "contact_ratio": 64}
 HYPERPARAMS = Path(__file__).parent / "hyperparams"
 #: Keys of an rl-zoo3 entry that are not arguments of the algorithm.
-_NOT_ALGO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "frame_stack")
+_NOT_ALGO_KEYS = (
+    "n_envs",
+    "n_timesteps",
+    "policy",
+    "normalize",
+    "env_wrapper",
+    "frame_stack",
+    "env_kwargs",
+)
 
 
 def load_hyperparams(
@@ -76,7 +84,7 @@ def load_hyperparams(
         raise ValueError(f"{path}: no entry for {env_id}")
     hp = dict(data[env_id])
     scope = {"dict": dict, "nn": torch.nn, "__builtins__": {}}
-    for key in ("policy_kwargs", "normalize"):
+    for key in ("policy_kwargs", "normalize", "env_kwargs"):
         if isinstance(hp.get(key), str):
             hp[key] = eval(hp[key], scope)
     return hp
@@ -88,9 +96,14 @@ def make_env(
     seed: int,
     normalize: dict[str, Any] | bool | None,
     training: bool = True,
+    env_kwargs: dict[str, Any] | None = None,
 ) -> VecEnv:
-    """The batched environment (VecNormalize on top when the settings ask for it)."""
-    kwargs: dict[str, Any] = {"action_mode": action_mode}
+    """The batched environment (VecNormalize on top when the settings ask for it).
+
+    ``env_kwargs`` (a gear_env extension of the rl-zoo3 format: an ``env_kwargs`` entry
+    in the hyperparameter file) are passed to :class:`SpurGearEnv`.
+    """
+    kwargs: dict[str, Any] = {**(env_kwargs or {}), "action_mode": action_mode}
     venv: VecEnv = VecMonitor(
         SpurGearVecEnv(n_envs, max_episode_steps=EPISODE_STEPS[action_mode], **kwargs)
     )
@@ -111,8 +124,16 @@ class ProtocolMetrics(BaseCallback):
     brute-force best design. Written to TensorBoard and ``eval/protocol.jsonl``.
     """
 
-    def __init__(self, action_mode: str, path: Path, episodes: int = 2, steps: int = 512):
+    def __init__(
+        self,
+        action_mode: str,
+        path: Path,
+        episodes: int = 2,
+        steps: int = 512,
+        env_kwargs: dict[str, Any] | None = None,
+    ):
         super().__init__()
+        self.env_kwargs = dict(env_kwargs or {})
         self.action_mode = action_mode
         self.path = path
         self.episodes = episodes
@@ -121,11 +142,19 @@ class ProtocolMetrics(BaseCallback):
     def _on_step(self) -> bool:
         from agents.evaluate import contact_ratio_regret
 
-        policy = AgentPolicy(self.model, _find_vecnormalize(self.training_env))
+        policy = AgentPolicy(
+            self.model, _find_vecnormalize(self.training_env), env_kwargs=self.env_kwargs
+        )
         if self.action_mode == "torque":
             from baselines.evaluate import evaluate
 
-            r = evaluate(policy, episodes=self.episodes, seed=10_000, max_episode_steps=self.steps)
+            r = evaluate(
+                policy,
+                episodes=self.episodes,
+                seed=10_000,
+                env_kwargs=self.env_kwargs,
+                max_episode_steps=self.steps,
+            )
             metrics = {
                 "reduction_db": r.reduction_db,
                 "mean_abs_action": r.mean_abs_action,
@@ -151,10 +180,18 @@ def _find_vecnormalize(env: VecEnv | None) -> VecNormalize | None:
 class AgentPolicy:
     """A trained SB3 model behind the baselines' policy interface (deterministic)."""
 
-    def __init__(self, model: Any, vecnormalize: VecNormalize | None, name: str = "agent"):
+    def __init__(
+        self,
+        model: Any,
+        vecnormalize: VecNormalize | None,
+        name: str = "agent",
+        env_kwargs: dict[str, Any] | None = None,
+    ):
         self.model = model
         self.vecnormalize = vecnormalize
         self.name = name
+        #: Environment arguments the agent was trained with (its observation encoding).
+        self.env_kwargs = dict(env_kwargs or {})
 
     def reset(self, env: Any) -> None:
         pass
@@ -181,11 +218,21 @@ def load_agent(run: str | Path, which: str = "model") -> AgentPolicy:
     model = cls.load(model_path, device="cpu")
     vecnorm = None
     if stats.exists():
-        dummy = make_env(config["action_mode"], 1, 0, None)
+        env_kwargs = _env_kwargs(config)
+        dummy = make_env(config["action_mode"], 1, 0, None, env_kwargs=env_kwargs)
         vecnorm = VecNormalize.load(str(stats), dummy)
         vecnorm.training = False
         vecnorm.norm_reward = False
-    return AgentPolicy(model, vecnorm, name=f"{config['algo']} agent")
+    return AgentPolicy(
+        model, vecnorm, name=f"{config['algo']} agent", env_kwargs=_env_kwargs(config)
+    )
+
+
+def _env_kwargs(config: dict[str, Any]) -> dict[str, Any]:
+    raw = config.get("hyperparams", {}).get("env_kwargs")
+    if isinstance(raw, str):
+        return eval(raw, {"dict": dict, "__builtins__": {}})
+    return dict(raw or {})
 
 
 class _SaveNormalizeWithBest(BaseCallback):
@@ -265,12 +312,17 @@ def train(
         "timesteps": total,
         "n_envs": n_envs,
         "seed": seed,
-        "hyperparams": {k: (repr(v) if k == "policy_kwargs" else v) for k, v in hp.items()},
+        "hyperparams": {
+            k: (repr(v) if k in ("policy_kwargs", "env_kwargs") else v) for k, v in hp.items()
+        },
     }
     (run / "config.yml").write_text(yaml.safe_dump(settings, sort_keys=False))
 
-    env = make_env(action_mode, n_envs, seed, normalize)
-    eval_env = make_env(action_mode, 1, seed + 1000, normalize, training=False)
+    env_kwargs = hp.get("env_kwargs") or {}
+    env = make_env(action_mode, n_envs, seed, normalize, env_kwargs=env_kwargs)
+    eval_env = make_env(
+        action_mode, 1, seed + 1000, normalize, training=False, env_kwargs=env_kwargs
+    )
     cls = ALGOS[algo]
     done = 0
     if resume:
@@ -298,7 +350,9 @@ def train(
         log_path=str(run / "eval"),
         best_model_save_path=str(run / "best"),
         deterministic=True,
-        callback_after_eval=ProtocolMetrics(action_mode, run / "eval" / "protocol.jsonl"),
+        callback_after_eval=ProtocolMetrics(
+            action_mode, run / "eval" / "protocol.jsonl", env_kwargs=env_kwargs
+        ),
         callback_on_new_best=_SaveNormalizeWithBest(run / "best" / "vecnormalize.pkl"),
         verbose=0,
     )

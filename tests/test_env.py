@@ -271,3 +271,29 @@ def test_package_registers_once():
 
     importlib.reload(gear_env)
     assert "SpurGear-v0" in gym.registry
+
+
+def test_one_hot_phase_encoding():
+    env = gym.make("SpurGear-v0", phase_encoding="one_hot")
+    obs, _ = env.reset(seed=0, options={"phase": 5})
+    assert obs.shape == (11 + 32,) and env.observation_space.shape == (43,)
+    np.testing.assert_array_equal(obs[11:], np.eye(32)[5])
+    obs, *_ = env.step(np.zeros(1, np.float32))
+    np.testing.assert_array_equal(obs[11:], np.eye(32)[6])
+    plain = gym.make("SpurGear-v0")
+    ref, _ = plain.reset(seed=0, options={"phase": 5})
+    ref, *_ = plain.step(np.zeros(1, np.float32))
+    np.testing.assert_array_equal(obs[:11], ref[:11])
+    venv = gym.make_vec(
+        "SpurGear-v0",
+        num_envs=2,
+        vectorization_mode="vector_entry_point",
+        phase_encoding="one_hot",
+    )
+    vobs, _ = venv.reset(seed=0)
+    assert vobs.shape == (2, 43)
+    vobs, *_ = venv.step(np.zeros((2, 1), np.float32))
+    np.testing.assert_array_equal(vobs[:, 11:], np.eye(32)[[1, 1]])
+    _no_warnings(check_env, gym.make("SpurGear-v0", phase_encoding="one_hot").unwrapped)
+    with pytest.raises(ValueError, match="phase_encoding must be"):
+        SpurGearEnv(phase_encoding="binary")

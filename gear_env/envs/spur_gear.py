@@ -14,7 +14,6 @@ from numpy.typing import NDArray
 
 from gear_env.envs.plant import (
     N_LINEAR,
-    OBSERVATION_NAMES,
     OperatingPoint,
     Plant,
     fused_maps,
@@ -163,7 +162,10 @@ class SpurGearEnv(gym.Env):
       loop's time constant J/(c_L (Rb1/Rb2)^2) is 7 ms), ``vibration_weight`` (1.0),
       ``action_weight`` (0.01), ``separation_penalty`` (1000), ``contact_ratios`` (grid
       of the contact-ratio mode,
-      default the seed's nine), ``render_mode``.
+      default the seed's nine), ``phase_encoding`` (``"trig"``: entries 11-12 as in the
+      table; ``"one_hot"``: entries 11 onwards are a one-hot of the control phase,
+      ``control_periods_per_mesh`` of them, for policies that need phase-scheduled
+      gains), ``render_mode``.
 
     ## Version History
 
@@ -199,6 +201,7 @@ class SpurGearEnv(gym.Env):
         action_weight: float = 0.01,
         separation_penalty: float = 1000.0,
         contact_ratios: tuple[float, ...] | None = None,
+        phase_encoding: str = "trig",
         render_mode: str | None = None,
     ) -> None:
         if action_mode not in ("torque", "contact_ratio"):
@@ -278,11 +281,20 @@ class SpurGearEnv(gym.Env):
         self.y1_rms_ref = reference.y1_rms()
         n = self.samples_per_mesh
         phase = np.arange(n) / n
-        self._trig = np.stack([np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)], axis=1)
+        if phase_encoding == "trig":
+            self._trig = np.stack([np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)], axis=1)
+        elif phase_encoding == "one_hot":
+            self._trig = np.eye(n)
+        else:
+            raise ValueError(f"phase_encoding must be 'trig' or 'one_hot', got {phase_encoding!r}")
+        self.phase_encoding = phase_encoding
         if action_mode == "torque":
             self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
             self.observation_space = spaces.Box(
-                -OBSERVATION_BOUND, OBSERVATION_BOUND, (len(OBSERVATION_NAMES),), np.float32
+                -OBSERVATION_BOUND,
+                OBSERVATION_BOUND,
+                (N_LINEAR + self._trig.shape[1],),
+                np.float32,
             )
         else:
             self.action_space = spaces.Discrete(len(grid))
@@ -344,7 +356,7 @@ class SpurGearEnv(gym.Env):
         return self._z[:12]
 
     def _observe(self) -> NDArray[np.float32]:
-        obs = np.empty(N_LINEAR + 2, dtype=np.float32)
+        obs = np.empty(N_LINEAR + self._trig.shape[1], dtype=np.float32)
         obs[:N_LINEAR] = self._rows @ self._z[:12] - self._offset
         obs[N_LINEAR:] = self._trig[self._phase]
         return obs
@@ -421,7 +433,7 @@ class SpurGearEnv(gym.Env):
             reward -= self.separation_penalty
         if self._history is not None:
             self._history.append((float(z[Y1]), float(self.plant.stiffness[j])))
-        obs = np.empty(N_LINEAR + 2, dtype=np.float32)
+        obs = np.empty(N_LINEAR + self._trig.shape[1], dtype=np.float32)
         obs[:N_LINEAR] = y[12:23]
         obs[N_LINEAR:] = self._trig[j]
         info = self._info(

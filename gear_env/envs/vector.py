@@ -189,7 +189,7 @@ class SpurGearVectorEnv(VectorEnv):
             reward[terminated] -= env0.separation_penalty
         self._steps += 1
         truncated = (self._steps >= self.max_episode_steps) & ~terminated
-        obs = np.empty((self.num_envs, N_LINEAR + 2), dtype=np.float32)
+        obs = np.empty((self.num_envs, N_LINEAR + env0._trig.shape[1]), dtype=np.float32)
         obs[:, :N_LINEAR] = y[:, 12:23]
         obs[:, N_LINEAR:] = env0._trig[j]
         infos = {
