@@ -21,6 +21,7 @@ import numpy as np
 from numpy.polynomial.legendre import leggauss
 from numpy.typing import NDArray
 
+from gear_env.blas import single_thread
 from gear_env.gearbox import N_DOF
 from gear_env.propagation import period_maps, zoh_map
 from gear_env.simulation import Simulation
@@ -82,6 +83,11 @@ def energy_balance(sim: Simulation, n_nodes: int = 12) -> EnergyBalance:
     """
     if sim.method != "exact":
         raise ValueError(f"energy_balance needs a method='exact' simulation, got {sim.method!r}")
+    with single_thread():
+        return _energy_balance(sim, n_nodes)
+
+
+def _energy_balance(sim: Simulation, n_nodes: int) -> EnergyBalance:
     model = sim.model
     spm = sim.samples_per_mesh
     maps = period_maps(

@@ -2,10 +2,17 @@
 
 import matplotlib
 import pytest
+import torch
+from threadpoolctl import threadpool_limits
 
 import gear_env
 
 matplotlib.use("Agg")
+
+# Two xdist workers on two cores: one thread each for torch and BLAS, or the small
+# matrices of these tests spend their time in oversubscribed thread pools.
+torch.set_num_threads(1)
+threadpool_limits(1)
 
 #: The seed's contact ratios and mesh frequencies.
 PAPER_CONTACT_RATIOS = [1.6456 + 0.06 * i for i in range(9)]

@@ -29,7 +29,9 @@ def test_energy_balance_closes(request, preset, start, eps):
 
 
 def test_energy_balance_with_a_smooth_stiffness(balanced):
-    sim = simulate(balanced, contact_ratio=1.7, mesh="fourier", n_harmonics=5, duration=0.01)
+    sim = simulate(
+        balanced, contact_ratio=1.7, mesh="fourier", n_harmonics=5, duration=0.01, substeps=4
+    )
     eb = energy_balance(sim, n_nodes=6)
     assert np.abs(eb.residual).max() < TOL * eb.scale
 
