@@ -352,8 +352,9 @@ def simulate(
     substeps : int, optional
         Exact method only; default the mesh model's (1 rectangular, 16 Fourier).
     rtol, atol : float
-        scipy methods only. ``atol`` defaults to 1e-9 rtol-scaled per state from the
-        static deflection and its rate scale (see docs/model.md).
+        scipy methods only. ``atol`` defaults to :func:`default_atol`: 1e-3 rtol times
+        the largest static deflection of each kind (lateral, angular), and that times
+        2 pi 10 kHz for the rates (see docs/model.md).
 
     Returns
     -------
