@@ -216,9 +216,8 @@ class PeriodicLQRPolicy:
         spm, gamma = p.samples_per_mesh, self.gamma
         xs = p.static
         d = np.einsum("jab,b->ja", p.step_state, xs) + p.step_drift - xs
-        big = np.zeros((N_STATE, N_STATE))
         s_next = np.zeros(N_STATE)
-        p_next = big
+        p_next = np.zeros((N_STATE, N_STATE))
         gains = np.zeros((spm, N_STATE))
         ff = np.zeros(spm)
         for _ in range(self.max_periods):

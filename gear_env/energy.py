@@ -101,6 +101,7 @@ def _energy_balance(sim: Simulation, n_nodes: int) -> EnergyBalance:
     j_of = np.arange(n_int) % spm
     xi, w = leggauss(n_nodes)
 
+    node_maps: dict[tuple[float, int], list[tuple[NDArray[np.float64], NDArray[np.float64]]]] = {}
     dissipated = np.zeros(n_int)
     jumps = np.zeros(n_int)  # energy injected inside (t_n, t_n+1]
     first_level = np.empty(spm)
@@ -115,9 +116,13 @@ def _energy_balance(sim: Simulation, n_nodes: int) -> EnergyBalance:
         for i in np.flatnonzero(maps.piece_sample == j):
             k = maps.levels[i]
             h = (maps.breaks[i + 1] - maps.breaks[i]) / sim.mesh_frequency
-            a = model.state_matrix(k)
-            for node, weight in zip(0.5 * h * (1.0 + xi), 0.5 * h * w, strict=True):
-                phi, gamma = zoh_map(a, b, node)
+            # Pieces of equal stiffness and length share their node maps (as in
+            # period_maps, keyed on 1e-12 of a period).
+            key = (float(k), round((maps.breaks[i + 1] - maps.breaks[i]) * 1e12))
+            if key not in node_maps:
+                a = model.state_matrix(k)
+                node_maps[key] = [zoh_map(a, b, node) for node in 0.5 * h * (1.0 + xi)]
+            for (phi, gamma), weight in zip(node_maps[key], 0.5 * h * w, strict=True):
                 dissipated[rows] += weight * model.dissipation_rate(xs @ phi.T + gamma @ u, k)
             xs = xs @ maps.piece_state[i].T + maps.piece_input[i] @ u
             # Jump at the end of the piece, into the next piece (next interval's first).

@@ -277,8 +277,6 @@ class Simulation:
             The directory written.
         """
         target = Path(directory)
-        if target.exists() and not overwrite:
-            raise FileExistsError(f"{target} exists; pass overwrite=True to replace it")
         with atomic_directory(target, replace=overwrite) as tmp:
             np.savez_compressed(
                 tmp / "signals.npz",
