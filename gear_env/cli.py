@@ -10,6 +10,41 @@ from pathlib import Path
 __all__ = ["main"]
 
 
+def _number(low: float | None = None, low_open: bool = False) -> Callable[[str], float]:
+    """An argparse type: a finite float (>= low, or > low if ``low_open``)."""
+
+    def parse(text: str) -> float:
+        from gear_env.validation import real_number
+
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        try:
+            return real_number("the value", value, low=low, low_open=low_open)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc).replace("the value must be", "must be")) from None
+
+    return parse
+
+
+def _count(low: int) -> Callable[[str], int]:
+    """An argparse type: an integer >= ``low`` (``1e5`` is accepted when it is whole)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = float(text) if any(c in text for c in ".eE") else int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if isinstance(value, float) and not (value.is_integer() and abs(value) < 2**63):
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}")
+        if int(value) < low:
+            raise argparse.ArgumentTypeError(f"must be at least {low}, got {text}")
+        return int(value)
+
+    return parse
+
+
 def _params(args: argparse.Namespace):
     from gear_env.params import GearboxParams
 
@@ -17,6 +52,14 @@ def _params(args: argparse.Namespace):
         return GearboxParams.load(args.params)
     p = GearboxParams.paper()
     return p.balanced() if args.preset == "balanced" else p
+
+
+def _check_out(args: argparse.Namespace, command: str) -> None:
+    """Refuse an unusable ``--out`` before any work (checked again when writing)."""
+    if args.out is not None:
+        from gear_env.atomic import prepare_output
+
+        prepare_output(args.out, command, replace=args.overwrite)
 
 
 def _add_params_options(parser: argparse.ArgumentParser) -> None:
@@ -33,18 +76,19 @@ def _add_params_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _add_fault_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--crack-depth", type=float, help="root crack of pinion tooth 0, mm")
+    parser.add_argument("--crack-depth", type=_number(0.0), help="root crack of pinion tooth 0, mm")
     parser.add_argument(
-        "--crack-angle", type=float, default=45.0, help="crack to centre line, deg (45)"
+        "--crack-angle", type=_number(), default=45.0, help="crack to centre line, deg (45)"
     )
-    parser.add_argument("--spall-length", type=float, help="spall on pinion tooth 0: profile, mm")
-    parser.add_argument("--spall-width", type=float, help="spall across the face, mm")
-    parser.add_argument("--spall-centre", type=float, help="spall centre radius, mm (pitch)")
+    parser.add_argument("--spall-length", type=_number(0.0), help="spall on pinion tooth 0: profile, mm")
+    parser.add_argument("--spall-width", type=_number(0.0), help="spall across the face, mm")
+    parser.add_argument("--spall-centre", type=_number(0.0, True), help="spall centre radius, mm (pitch)")
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from gear_env.simulation import simulate
 
+    _check_out(args, "simulate")
     p = _params(args)
     sim = simulate(
         p,
@@ -92,6 +136,7 @@ def _cmd_stiffness(args: argparse.Namespace) -> int:
     from gear_env.potential_energy import potential_energy_mesh
     from gear_env.report_io import pyplot, write_csv
 
+    _check_out(args, "stiffness")
     p = _params(args)
     if args.contact_ratio is not None:
         p = geometry_for_contact_ratio(p, args.contact_ratio)
@@ -117,7 +162,7 @@ def _cmd_stiffness(args: argparse.Namespace) -> int:
         from gear_env.atomic import atomic_directory
 
         plt = pyplot()
-        with atomic_directory(args.out, replace=args.overwrite) as out:
+        with atomic_directory(args.out, replace=args.overwrite, command="stiffness") as out:
             write_csv(out / "mesh_stiffness.csv", mesh_rows)
             write_csv(out / "single_pair.csv", pair_rows)
             p.save(out / "params.toml")
@@ -157,6 +202,7 @@ def _cmd_modal(args: argparse.Namespace) -> int:
     from baselines.figures import campbell_figure, frequency_response_figure, stability_figure
     from baselines.linear import modal_analysis
 
+    _check_out(args, "modal")
     p = _params(args)
     m = modal_analysis(p, args.contact_ratio)
     rows = m.table()
@@ -174,7 +220,7 @@ def _cmd_modal(args: argparse.Namespace) -> int:
 
         from gear_env.atomic import atomic_directory
 
-        with atomic_directory(args.out, replace=args.overwrite) as out:
+        with atomic_directory(args.out, replace=args.overwrite, command="modal") as out:
             with (out / "modal.csv").open("w", newline="") as fh:
                 w = csv.DictWriter(fh, fieldnames=list(rows[0]), lineterminator="\n")
                 w.writeheader()
@@ -273,17 +319,17 @@ def _build_parser() -> argparse.ArgumentParser:
 
     sim = sub.add_parser("simulate", help="one run: metrics, and with --out signals and plots")
     _add_params_options(sim)
-    sim.add_argument("--contact-ratio", type=float, help="default: from the geometry")
-    sim.add_argument("--mesh-frequency", type=float, help="Hz; default the params' (570)")
-    sim.add_argument("--duration", type=float, default=1.0, help="s (default 1)")
-    sim.add_argument("--samples-per-mesh", type=int, default=64)
+    sim.add_argument("--contact-ratio", type=_number(), help="default: from the geometry")
+    sim.add_argument("--mesh-frequency", type=_number(0.0, True), help="Hz; default the params' (570)")
+    sim.add_argument("--duration", type=_number(0.0, True), default=1.0, help="s (default 1)")
+    sim.add_argument("--samples-per-mesh", type=_count(2), default=64)
     sim.add_argument(
         "--mesh",
         choices=("rectangular", "fourier", "potential_energy"),
         default="rectangular",
         help="eq. 17, eq. 18, or the stiffness from the tooth geometry (its own eps)",
     )
-    sim.add_argument("--n-harmonics", type=int, default=20, help="Fourier model only")
+    sim.add_argument("--n-harmonics", type=_count(1), default=20, help="Fourier model only")
     _add_fault_options(sim)
     sim.add_argument("--method", choices=("exact", "bdf", "radau", "lsoda"), default="exact")
     sim.add_argument("--out", type=Path, help="directory to write (refused if it exists)")
@@ -296,7 +342,7 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_params_options(stf)
     stf.add_argument(
         "--contact-ratio",
-        type=float,
+        type=_number(),
         help="set equal addenda for this eps (dedendum h_a + 0.25); default the params'",
     )
     _add_fault_options(stf)
@@ -308,8 +354,8 @@ def _build_parser() -> argparse.ArgumentParser:
         "reproduce", help="the seed's contact-ratio study: figures, tables and report.md"
     )
     rep.add_argument("--out", type=Path, default=Path("runs/paper"), help="default runs/paper")
-    rep.add_argument("--duration", type=float, default=1.0, help="s per seed run (default 1)")
-    rep.add_argument("--jobs", type=int, default=None, help="processes (default: all cores)")
+    rep.add_argument("--duration", type=_number(0.0, True), default=1.0, help="s per seed run (default 1)")
+    rep.add_argument("--jobs", type=_count(1), default=None, help="processes (default: all cores)")
     rep.add_argument("--quiet", action="store_true", help="no progress bars")
     rep.add_argument(
         "--force", action="store_true", help="replace --out if it exists (else refused)"
@@ -318,7 +364,7 @@ def _build_parser() -> argparse.ArgumentParser:
 
     mod = sub.add_parser("modal", help="linearised modal analysis (baselines)")
     _add_params_options(mod)
-    mod.add_argument("--contact-ratio", type=float, default=1.6456)
+    mod.add_argument("--contact-ratio", type=_number(), default=1.6456)
     mod.add_argument("--out", type=Path, help="write modal.csv and figures here")
     mod.add_argument("--overwrite", action="store_true")
     mod.set_defaults(func=_cmd_modal)
@@ -326,9 +372,9 @@ def _build_parser() -> argparse.ArgumentParser:
     tr = sub.add_parser("train", help="train a Stable-Baselines3 agent (agents)")
     tr.add_argument("--algo", choices=("ppo", "sac"), default="ppo")
     tr.add_argument("--action-mode", choices=("torque", "contact_ratio"), default="torque")
-    tr.add_argument("--timesteps", type=int, help="default: the hyperparameter file's")
-    tr.add_argument("--n-envs", type=int, help="default: the hyperparameter file's")
-    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--timesteps", type=_count(1), help="default: the hyperparameter file's")
+    tr.add_argument("--n-envs", type=_count(1), help="default: the hyperparameter file's")
+    tr.add_argument("--seed", type=_count(0), default=0)
     tr.add_argument("--out", type=Path, default=Path("runs/agent"))
     tr.add_argument("--config", type=Path, help="rl-zoo3-format YAML (default: shipped)")
     tr.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
@@ -341,9 +387,11 @@ def _build_parser() -> argparse.ArgumentParser:
         help="a baseline (zero, lqr, feedforward, periodic-lqr), all of them, or a "
         "spurgear train run directory (evaluated beside every baseline)",
     )
-    ev.add_argument("--episodes", type=int, default=10)
-    ev.add_argument("--seed", type=int, default=0)
-    ev.add_argument("--steps", type=int, default=None, help="episode length (default 2048)")
+    ev.add_argument(
+        "--episodes", type=_count(2), default=10, help="episodes (at least 2: the CI needs two)"
+    )
+    ev.add_argument("--seed", type=_count(0), default=0, help="first seed, >= 0")
+    ev.add_argument("--steps", type=_count(1), default=None, help="episode length (default 2048)")
     ev.add_argument(
         "--random-operating-points",
         action="store_true",
@@ -362,16 +410,66 @@ def _build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that every cleanup runs (exit status 143)."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise Terminated
+
+
+def _user_error(exc: BaseException) -> str | None:
+    """The one-line message of an error a user caused, or None for a programming error."""
+    import tomllib
+
+    if isinstance(exc, OSError) and not isinstance(exc, ValueError):
+        if exc.filename is None:
+            return None
+        name = exc.filename if exc.filename2 is None else f"{exc.filename} -> {exc.filename2}"
+        return f"{name}: {exc.strerror or exc}"
+    if isinstance(exc, tomllib.TOMLDecodeError | UnicodeDecodeError):
+        return f"not a valid TOML file: {exc}"
+    if isinstance(exc, ValueError):
+        return str(exc)
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``spurgear``; returns the exit status."""
+    """Run ``spurgear``; returns the exit status.
+
+    A mistake of the user's (bad value, file, key or path) ends in one line
+    ``spurgear CMD: error: ...`` and status 2; Ctrl-C in ``spurgear CMD: interrupted`` and
+    status 130, SIGTERM in status 143, after the cleanups (temporaries removed, worker
+    processes stopped). Programming errors keep their traceback.
+    """
+    import signal
+    import threading
+
     parser = _build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, or a usage error argparse has printed
+        return exc.code if isinstance(exc.code, int) else 2
     func: Callable[[argparse.Namespace], int] = args.func
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main else None
     try:
         return func(args)
-    except (ValueError, FileExistsError, FileNotFoundError) as exc:
-        print(f"spurgear {args.command}: error: {exc}", file=sys.stderr)
+    except KeyboardInterrupt:
+        print(f"spurgear {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except Terminated:
+        print(f"spurgear {args.command}: terminated", file=sys.stderr)
+        return 128 + signal.SIGTERM
+    except (ValueError, OSError) as exc:
+        message = _user_error(exc)
+        if message is None:
+            raise
+        print(f"spurgear {args.command}: error: {message}", file=sys.stderr)
         return 2
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from scipy.optimize import brentq
 
 from gear_env.params import GearboxParams
+from gear_env.validation import InputError, real_number
 
 __all__ = [
     "GearGeometry",
@@ -134,10 +135,16 @@ def geometry_problems(params: GearboxParams) -> list[str]:
     Checks tip interference (a tip reaching past the other gear's interference point,
     i.e. contact below its base circle), contact below the root circle, a pointed or
     undercut tip (tip thickness <= 0) and missing tip-root clearance.
+    :class:`GearboxParams` refuses a geometry with any of them, so for a constructed
+    ``params`` this list is empty; :func:`addendum_for_contact_ratio` uses the same
+    checks on a candidate design.
     """
-    g = geometry(params)
+    return _problems(geometry(params), params.pressure_angle, params.dedendum_coefficient)
+
+
+def _problems(g: GearGeometry, alpha: float, hf: float) -> list[str]:
     names = ("pinion", "gear")
-    line = g.centre_distance * math.sin(params.pressure_angle)
+    line = g.centre_distance * math.sin(alpha)
     problems = []
     for i in range(2):
         other = 1 - i
@@ -160,8 +167,7 @@ def geometry_problems(params: GearboxParams) -> list[str]:
         if g.clearance[i] <= 0.0:
             problems.append(
                 f"no clearance at the {names[other]} root: {names[i]} addendum reaches "
-                f"{-g.clearance[i] * 1e3:.3f} mm past it (dedendum_coefficient="
-                f"{params.dedendum_coefficient})"
+                f"{-g.clearance[i] * 1e3:.3f} mm past it (dedendum_coefficient={hf})"
             )
     return problems
 
@@ -227,9 +233,9 @@ def addendum_for_contact_ratio(params: GearboxParams, contact_ratio: float) -> f
     >>> round(addendum_for_contact_ratio(p, 1.6456), 3)
     1.0
     """
-    eps = float(contact_ratio)
-    if not math.isfinite(eps) or eps < 1.0:
-        raise ValueError(f"contact_ratio must be a finite number >= 1, got {contact_ratio!r}")
+    if not isinstance(params, GearboxParams):
+        raise InputError(f"params must be a GearboxParams, got {type(params).__name__}")
+    eps = real_number("contact_ratio", contact_ratio, low=1.0)
     m, n1, n2, alpha = params.module, params.pinion_teeth, params.gear_teeth, params.pressure_angle
     hf = params.dedendum_coefficient
 
@@ -238,16 +244,15 @@ def addendum_for_contact_ratio(params: GearboxParams, contact_ratio: float) -> f
 
     eps_max, h_max = max_contact_ratio(params)
     if eps_max < eps:
-        raise ValueError(
+        raise InputError(
             f"contact_ratio {eps} is out of reach for {n1}/{n2} teeth at "
             f"{params.pressure_angle_deg} deg: tip interference first at "
             f"eps = {eps_max:.4f} (h_a = {h_max:.4f})"
         )
     h = brentq(eps_of, 1e-6, h_max, xtol=1e-14, rtol=1e-14)
-    candidate = params.replace(pinion_addendum_coefficient=h, gear_addendum_coefficient=h)
-    problems = geometry_problems(candidate)
+    problems = _problems(_geometry(m, n1, n2, alpha, h, h, hf), alpha, hf)
     if problems:
-        raise ValueError(
+        raise InputError(
             f"contact_ratio {eps} needs h_a = {h:.4f}, an infeasible geometry: "
             + "; ".join(problems)
         )

@@ -12,11 +12,14 @@ import math
 import numbers
 import os
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
 import tomli_w
+
+from gear_env.validation import InputError
 
 __all__ = ["KMAX_REFERENCE_MODULUS", "KMAX_REFERENCE_STIFFNESS", "GearboxParams"]
 
@@ -203,39 +206,44 @@ class GearboxParams:
             value = getattr(self, f.name)
             if f.name in _INTEGER_FIELDS:
                 if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-                    raise ValueError(f"{f.name} must be an integer, got {value!r}")
+                    raise InputError(f"{f.name} must be an integer, got {value!r}")
                 if value < 5:
-                    raise ValueError(f"{f.name} must be at least 5 teeth, got {value!r}")
+                    raise InputError(f"{f.name} must be at least 5 teeth, got {value!r}")
                 continue
             if isinstance(value, bool) or not isinstance(value, numbers.Real):
-                raise ValueError(f"{f.name} must be a real number, got {value!r}")
+                raise InputError(f"{f.name} must be a real number, got {value!r}")
             if not math.isfinite(value):
-                raise ValueError(f"{f.name} must be finite, got {value!r}")
+                raise InputError(f"{f.name} must be finite, got {value!r}")
             if f.name in _NON_NEGATIVE_FIELDS:
                 if value < 0.0:
-                    raise ValueError(f"{f.name} must be non-negative, got {value!r}")
+                    raise InputError(f"{f.name} must be non-negative, got {value!r}")
             elif value <= 0.0:
-                raise ValueError(f"{f.name} must be positive, got {value!r}")
+                raise InputError(f"{f.name} must be positive, got {value!r}")
         if not self.stiffness_ratio < 1.0:
-            raise ValueError(
+            raise InputError(
                 f"stiffness_ratio must be below 1 (k_min < k_max), got {self.stiffness_ratio!r}"
             )
         if not self.poisson_ratio < 0.5:
-            raise ValueError(f"poisson_ratio must be below 0.5, got {self.poisson_ratio!r}")
+            raise InputError(f"poisson_ratio must be below 0.5, got {self.poisson_ratio!r}")
         if not self.pressure_angle_deg < 45.0:
-            raise ValueError(
+            raise InputError(
                 f"pressure_angle_deg must be below 45 degrees, got {self.pressure_angle_deg!r}"
             )
         # Imported here: geometry imports this module.
-        from gear_env.geometry import contact_ratio
+        from gear_env.geometry import contact_ratio, geometry_problems
 
         eps = contact_ratio(self)
         if not eps >= 1.0:
-            raise ValueError(
+            raise InputError(
                 "contact ratio from the geometry must be at least 1, got "
                 f"{eps:.4f} (pinion_addendum_coefficient={self.pinion_addendum_coefficient!r}, "
                 f"gear_addendum_coefficient={self.gear_addendum_coefficient!r})"
             )
+        # Teeth that cannot exist (tip interference, pointed tips, contact below the
+        # root, no tip-root clearance) are refused here, once, for every user.
+        problems = geometry_problems(self)
+        if problems:
+            raise InputError("infeasible gear geometry: " + "; ".join(problems))
 
     # ------------------------------------------------------------------ derived
     @property
@@ -302,15 +310,19 @@ class GearboxParams:
         ValueError
             On unknown or missing keys, or invalid values.
         """
+        if not isinstance(data, Mapping):
+            raise InputError(
+                f"GearboxParams data must be a mapping of field names, got {type(data).__name__}"
+            )
         names = [f.name for f in fields(cls)]
-        unknown = sorted(set(data) - set(names))
+        unknown = sorted(map(str, set(data) - set(names)))
         if unknown:
-            raise ValueError(f"unknown GearboxParams key(s): {', '.join(unknown)}")
+            raise InputError(f"unknown GearboxParams key(s): {', '.join(unknown)}")
         missing = [
             f.name for f in fields(cls) if f.name not in data and f.default is dataclasses.MISSING
         ]
         if missing:
-            raise ValueError(f"missing GearboxParams key(s): {', '.join(missing)}")
+            raise InputError(f"missing GearboxParams key(s): {', '.join(missing)}")
         return cls(**data)
 
     def save(self, path: str | os.PathLike[str]) -> None:
@@ -330,14 +342,19 @@ class GearboxParams:
             If the file has no ``[gearbox]`` table, other tables, unknown or missing
             keys, or invalid values.
         """
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
+        try:
+            with open(path, "rb") as fh:
+                data = tomllib.load(fh)
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise InputError(f"{path}: not a valid TOML file ({exc})") from None
+        except IsADirectoryError:
+            raise InputError(f"{path}: is a directory, not a TOML file of GearboxParams") from None
         extra = sorted(set(data) - {"gearbox"})
         if extra:
-            raise ValueError(f"{path}: unknown top-level key(s): {', '.join(extra)}")
+            raise InputError(f"{path}: unknown top-level key(s): {', '.join(extra)}")
         if "gearbox" not in data or not isinstance(data["gearbox"], dict):
-            raise ValueError(f"{path}: no [gearbox] table")
+            raise InputError(f"{path}: no [gearbox] table")
         try:
             return cls.from_dict(data["gearbox"])
         except ValueError as exc:
-            raise ValueError(f"{path}: {exc}") from None
+            raise InputError(f"{path}: {exc}") from None

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from gear_env.atomic import atomic_directory
+from gear_env.atomic import atomic_directory, prepare_output
 from gear_env.blas import single_thread
 from gear_env.energy import energy_balance
 from gear_env.geometric_report import GEOMETRIC_SWEEP_POINTS, geometric_section
@@ -560,9 +560,7 @@ def reproduce(
     Path
         ``out``.
     """
-    target = Path(out)
-    if target.exists() and not force:
-        raise FileExistsError(f"{target} exists; pass --force to replace it")
+    target = prepare_output(out, "reproduce", replace=force)
     if not duration > 0:
         raise ValueError(f"duration must be positive, got {duration!r}")
     missing = [f for f in MESH_FREQUENCIES if f not in speed_sweep]
@@ -581,7 +579,7 @@ def reproduce(
         raise ValueError(f"jobs must be at least 1, got {jobs!r}")
     # One BLAS thread everywhere, in this process and in the workers: the numbers
     # then do not depend on the machine's core count or on --jobs.
-    with atomic_directory(target, replace=force) as tmp, single_thread():
+    with atomic_directory(target, replace=force, command="reproduce") as tmp, single_thread():
         _run(
             tmp,
             duration,

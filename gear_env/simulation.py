@@ -298,7 +298,7 @@ class Simulation:
             The directory written.
         """
         target = Path(directory)
-        with atomic_directory(target, replace=overwrite) as tmp:
+        with atomic_directory(target, replace=overwrite, command="simulate") as tmp:
             np.savez_compressed(
                 tmp / "signals.npz",
                 t=self.t,

@@ -9,7 +9,9 @@ arguments and results are gathered in task order.
 from __future__ import annotations
 
 import multiprocessing
+import os
 import sys
+import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -39,6 +41,9 @@ __all__ = [
 
 #: The two gearboxes of the study: the literal Table 1 and its balanced-load twin.
 PRESETS = ("paper", "balanced")
+
+#: Seconds between a worker's checks that its parent is alive.
+ORPHAN_POLL_S = 0.2
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -84,21 +89,46 @@ def run_parallel(
         # 'spawn': a fresh interpreter per worker; forking a process that holds BLAS and
         # other threads can deadlock.
         context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(
-            max_workers=jobs, mp_context=context, initializer=_single_threaded_blas
-        ) as pool:
-            out = []
+        pool = ProcessPoolExecutor(
+            max_workers=jobs,
+            mp_context=context,
+            initializer=_init_worker,
+            initargs=(os.getpid(),),
+        )
+        out = []
+        try:
             for r in pool.map(func, tasks, chunksize=chunk):
                 out.append(r)
                 bar.update()
-            return out
+        except BaseException:
+            # Interrupted (Ctrl-C, SIGTERM) or failed: drop the queued chunks, let the
+            # running ones (milliseconds) end, and take the workers down with us.
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
+        pool.shutdown()
+        return out
 
 
-def _single_threaded_blas() -> None:
-    """Worker initialiser: one BLAS thread per process for its whole life."""
+def _init_worker(parent: int) -> None:
+    """Worker initialiser: one BLAS thread, Ctrl-C left to the parent, die with it.
+
+    A worker whose parent is killed (SIGKILL included) notices within
+    :data:`ORPHAN_POLL_S` that it was re-parented and exits.
+    """
+    import signal
+    import threading
+
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(ORPHAN_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="orphan-watch", daemon=True).start()
 
 
 @dataclass(frozen=True)

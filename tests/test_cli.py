@@ -36,8 +36,7 @@ def test_params_file(tmp_path, capsys, paper):
 
 
 def test_help_lists_subcommands(capsys):
-    with pytest.raises(SystemExit):
-        main(["--help"])
+    assert main(["--help"]) == 0
     assert "simulate" in capsys.readouterr().out
 
 

@@ -5,6 +5,7 @@ import math
 import pytest
 
 from gear_env import addendum_for_contact_ratio, contact_ratio, geometry, geometry_problems
+from gear_env.geometry import _geometry, _problems
 
 
 def test_standard_addendum_gives_the_papers_contact_ratio(paper):
@@ -51,7 +52,7 @@ def test_paper_ratios_above_two_hit_tip_interference(paper, eps):
 
 def test_pointed_tooth_is_reported(paper):
     # Few teeth and a long addendum: the pinion tip closes to a point.
-    p = paper.replace(
+    changes = dict(
         pinion_teeth=12,
         gear_teeth=12,
         pressure_angle_deg=25.0,
@@ -59,9 +60,13 @@ def test_pointed_tooth_is_reported(paper):
         gear_addendum_coefficient=1.0,
         dedendum_coefficient=2.0,
     )
-    g = geometry(p)
+    g = _geometry(paper.module, 12, 12, math.radians(25.0), 1.7, 1.0, 2.0)
     assert g.tip_thickness[0] <= 0.0
-    assert any("pointed pinion tooth" in s for s in geometry_problems(p))
+    assert any("pointed pinion tooth" in s for s in _problems(g, math.radians(25.0), 2.0))
+    # GearboxParams refuses such teeth with the same words.
+    with pytest.raises(ValueError, match="pointed pinion tooth"):
+        paper.replace(**changes)
+    assert geometry_problems(paper) == []
 
 
 @pytest.mark.parametrize("bad", [0.9, float("nan"), float("inf"), -1.0])

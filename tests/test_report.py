@@ -164,8 +164,16 @@ def test_existing_output_is_refused_or_replaced_whole(run, tmp_path, capsys):
     args = ["reproduce", "--out", str(out), "--duration", "0.05", "--quiet"]
     assert main(args) == 2
     assert "exists" in capsys.readouterr().err
+    # --force replaces only a completed run of this command, never a user's folder.
+    with pytest.raises(FileExistsError, match="not a completed `spurgear reproduce` run"):
+        reproduce(out, quiet=True, force=True, **SMALL)
+    assert (out / "old.txt").read_text() == "old"
+    (out / "old.txt").unlink()
+    out.rmdir()
+    reproduce(out, quiet=True, **SMALL)
+    (out / "extra.txt").write_text("written into a completed run")
     reproduce(out, quiet=True, force=True, **SMALL)
-    assert not (out / "old.txt").exists() and (out / "report.md").exists()
+    assert not (out / "extra.txt").exists() and (out / "report.md").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["paper"]
 
 
