@@ -247,7 +247,9 @@ def atomic_directory(
         if reason is not None:
             raise OutputExistsError(reason)
         try:
-            tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-{os.getpid()}-", dir=target.parent))
+            tmp = Path(
+                tempfile.mkdtemp(prefix=f".{target.name}.tmp-{os.getpid()}-", dir=target.parent)
+            )
         except OSError as exc:
             raise OutputError(f"cannot write {target}: {exc.strerror}") from None
         stamp = {"program": _PROGRAM, "pid": os.getpid(), "command": command}

@@ -23,7 +23,9 @@ def _number(low: float | None = None, low_open: bool = False) -> Callable[[str],
         try:
             return real_number("the value", value, low=low, low_open=low_open)
         except ValueError as exc:
-            raise argparse.ArgumentTypeError(str(exc).replace("the value must be", "must be")) from None
+            raise argparse.ArgumentTypeError(
+                str(exc).replace("the value must be", "must be")
+            ) from None
 
     return parse
 
@@ -76,13 +78,19 @@ def _add_params_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _add_fault_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--crack-depth", type=_number(0.0), help="root crack of pinion tooth 0, mm")
+    parser.add_argument(
+        "--crack-depth", type=_number(0.0), help="root crack of pinion tooth 0, mm"
+    )
     parser.add_argument(
         "--crack-angle", type=_number(), default=45.0, help="crack to centre line, deg (45)"
     )
-    parser.add_argument("--spall-length", type=_number(0.0), help="spall on pinion tooth 0: profile, mm")
+    parser.add_argument(
+        "--spall-length", type=_number(0.0), help="spall on pinion tooth 0: profile, mm"
+    )
     parser.add_argument("--spall-width", type=_number(0.0), help="spall across the face, mm")
-    parser.add_argument("--spall-centre", type=_number(0.0, True), help="spall centre radius, mm (pitch)")
+    parser.add_argument(
+        "--spall-centre", type=_number(0.0, True), help="spall centre radius, mm (pitch)"
+    )
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
@@ -320,7 +328,9 @@ def _build_parser() -> argparse.ArgumentParser:
     sim = sub.add_parser("simulate", help="one run: metrics, and with --out signals and plots")
     _add_params_options(sim)
     sim.add_argument("--contact-ratio", type=_number(), help="default: from the geometry")
-    sim.add_argument("--mesh-frequency", type=_number(0.0, True), help="Hz; default the params' (570)")
+    sim.add_argument(
+        "--mesh-frequency", type=_number(0.0, True), help="Hz; default the params' (570)"
+    )
     sim.add_argument("--duration", type=_number(0.0, True), default=1.0, help="s (default 1)")
     sim.add_argument("--samples-per-mesh", type=_count(2), default=64)
     sim.add_argument(
@@ -354,7 +364,9 @@ def _build_parser() -> argparse.ArgumentParser:
         "reproduce", help="the seed's contact-ratio study: figures, tables and report.md"
     )
     rep.add_argument("--out", type=Path, default=Path("runs/paper"), help="default runs/paper")
-    rep.add_argument("--duration", type=_number(0.0, True), default=1.0, help="s per seed run (default 1)")
+    rep.add_argument(
+        "--duration", type=_number(0.0, True), default=1.0, help="s per seed run (default 1)"
+    )
     rep.add_argument("--jobs", type=_count(1), default=None, help="processes (default: all cores)")
     rep.add_argument("--quiet", action="store_true", help="no progress bars")
     rep.add_argument(
