@@ -15,14 +15,19 @@ A run directory holds everything needed to evaluate or resume::
 
 from __future__ import annotations
 
+import inspect
 import json
+import pickle
 import re
+import shutil
+import sys
 import time
+import warnings
+import zipfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 import yaml
 from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.callbacks import (
@@ -31,9 +36,17 @@ from stable_baselines3.common.callbacks import (
     CheckpointCallback,
     EvalCallback,
 )
-from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
+from stable_baselines3.common.vec_env import (
+    VecEnv,
+    VecMonitor,
+    VecNormalize,
+    unwrap_vec_normalize,
+)
 
+from agents.config import parse_expression, read_config, resolve_entry
 from agents.vec_env import SpurGearVecEnv
+from gear_env.atomic import MARKER, OutputExistsError, TargetLock, read_marker
+from gear_env.validation import InputError, integer
 
 __all__ = [
     "ALGOS",
@@ -62,32 +75,49 @@ _NOT_ALGO_KEYS = (
 )
 
 
+def _algo_parameters(algo: str) -> set[str]:
+    params = set(inspect.signature(ALGOS[algo].__init__).parameters)
+    return params - {"self", "policy", "env", "seed", "device", "tensorboard_log", "verbose"}
+
+
+def _check_modes(algo: str, action_mode: str) -> None:
+    if algo not in ALGOS:
+        raise InputError(f"algo must be one of {', '.join(ALGOS)}, got {algo!r}")
+    if action_mode not in ENV_IDS:
+        raise InputError(f"action_mode must be one of {', '.join(ENV_IDS)}, got {action_mode!r}")
+    if algo == "sac" and action_mode != "torque":
+        raise InputError("SAC needs a continuous action: use it in torque mode")
+
+
+def _raw_entry(algo: str, action_mode: str, path: str | Path | None) -> tuple[dict, str]:
+    """The entry for the mode's environment id as written in the file, and where it is."""
+    _check_modes(algo, action_mode)
+    path = HYPERPARAMS / f"{algo}.yml" if path is None else Path(path)
+    data = read_config(path)
+    env_id = ENV_IDS[action_mode]
+    if env_id not in data:
+        raise InputError(f"{path}: no entry for {env_id}")
+    if not isinstance(data[env_id], dict):
+        raise InputError(f"{path}: {env_id} must be a mapping of settings")
+    return dict(data[env_id]), f"{path}: {env_id}"
+
+
 def load_hyperparams(
     algo: str, action_mode: str, path: str | Path | None = None
 ) -> dict[str, Any]:
     """The rl-zoo3 entry for the mode's environment id from ``path`` (default shipped file).
 
-    ``policy_kwargs`` and ``normalize`` are rl-zoo3 strings such as ``"dict(net_arch=[64])"``;
-    they are evaluated with only ``dict`` and ``torch.nn`` in scope.
+    The file is data: ``policy_kwargs``, ``normalize`` and ``env_kwargs`` strings such as
+    ``"dict(net_arch=[64])"`` are read by :mod:`agents.config`'s grammar (no ``eval``),
+    ``lin_<value>`` schedules become SB3 schedules, and an unknown key is refused.
+
+    Raises
+    ------
+    InputError
+        Naming the file and key, on anything the file gets wrong.
     """
-    if algo not in ALGOS:
-        raise ValueError(f"algo must be one of {', '.join(ALGOS)}, got {algo!r}")
-    if action_mode not in ENV_IDS:
-        raise ValueError(f"action_mode must be one of {', '.join(ENV_IDS)}, got {action_mode!r}")
-    if algo == "sac" and action_mode != "torque":
-        raise ValueError("SAC needs a continuous action: use it in torque mode")
-    path = HYPERPARAMS / f"{algo}.yml" if path is None else Path(path)
-    with open(path) as fh:
-        data = yaml.safe_load(fh)
-    env_id = ENV_IDS[action_mode]
-    if not isinstance(data, dict) or env_id not in data:
-        raise ValueError(f"{path}: no entry for {env_id}")
-    hp = dict(data[env_id])
-    scope = {"dict": dict, "nn": torch.nn, "__builtins__": {}}
-    for key in ("policy_kwargs", "normalize", "env_kwargs"):
-        if isinstance(hp.get(key), str):
-            hp[key] = eval(hp[key], scope)
-    return hp
+    raw, where = _raw_entry(algo, action_mode, path)
+    return resolve_entry(raw, where, _algo_parameters(algo))
 
 
 def make_env(
@@ -143,7 +173,7 @@ class ProtocolMetrics(BaseCallback):
         from agents.evaluate import contact_ratio_regret
 
         policy = AgentPolicy(
-            self.model, _find_vecnormalize(self.training_env), env_kwargs=self.env_kwargs
+            self.model, unwrap_vec_normalize(self.training_env), env_kwargs=self.env_kwargs
         )
         if self.action_mode == "torque":
             from baselines.evaluate import evaluate
@@ -167,14 +197,6 @@ class ProtocolMetrics(BaseCallback):
         with self.path.open("a") as fh:
             fh.write(json.dumps({"timesteps": self.num_timesteps, **metrics}) + "\n")
         return True
-
-
-def _find_vecnormalize(env: VecEnv | None) -> VecNormalize | None:
-    while env is not None:
-        if isinstance(env, VecNormalize):
-            return env
-        env = getattr(env, "venv", None)
-    return None
 
 
 class AgentPolicy:
@@ -229,9 +251,10 @@ def load_agent(run: str | Path, which: str = "model") -> AgentPolicy:
 
 
 def _env_kwargs(config: dict[str, Any]) -> dict[str, Any]:
+    """The env arguments a run was trained with, read from its ``config.yml`` (as data)."""
     raw = config.get("hyperparams", {}).get("env_kwargs")
     if isinstance(raw, str):
-        return eval(raw, {"dict": dict, "__builtins__": {}})
+        raw = parse_expression(raw, "config.yml: hyperparams: env_kwargs")
     return dict(raw or {})
 
 
@@ -243,23 +266,93 @@ class _SaveNormalizeWithBest(BaseCallback):
         self.path = path
 
     def _on_step(self) -> bool:
-        vecnorm = _find_vecnormalize(self.training_env)
+        vecnorm = unwrap_vec_normalize(self.training_env)
         if vecnorm is not None:
             vecnorm.save(str(self.path))
         return True
 
 
-def _latest_checkpoint(run: Path) -> tuple[Path, Path | None, int]:
+def _checkpoints(run: Path) -> list[tuple[int, Path, Path | None]]:
+    """Checkpoints of a run, newest first: (steps, model, statistics or None)."""
     found = []
     for path in (run / "checkpoints").glob("model_*_steps.zip"):
         m = re.fullmatch(r"model_(\d+)_steps\.zip", path.name)
         if m:
-            found.append((int(m.group(1)), path))
-    if not found:
-        raise FileNotFoundError(f"no checkpoint in {run / 'checkpoints'} to resume from")
-    steps, path = max(found)
-    stats = run / "checkpoints" / f"model_vecnormalize_{steps}_steps.pkl"
-    return path, stats if stats.exists() else None, steps
+            steps = int(m.group(1))
+            stats = run / "checkpoints" / f"model_vecnormalize_{steps}_steps.pkl"
+            found.append((steps, path, stats if stats.exists() else None))
+    return sorted(found, key=lambda c: c[0], reverse=True)
+
+
+#: What a damaged (truncated, killed while saving) checkpoint raises when loaded.
+_DAMAGED = (zipfile.BadZipFile, EOFError, pickle.UnpicklingError, ValueError, KeyError, OSError)
+
+
+def _resume_from(run: Path, cls: Any, env: VecEnv, tb: str) -> tuple[Any, VecEnv, int]:
+    """Load the newest checkpoint that loads whole; older ones stand in for damaged ones."""
+    candidates = _checkpoints(run)
+    if not candidates:
+        raise InputError(f"{run}: no checkpoint in {run / 'checkpoints'} to resume from")
+    for steps, path, stats in candidates:
+        try:
+            venv = env
+            if stats is not None and isinstance(env, VecNormalize):
+                venv = VecNormalize.load(str(stats), env.venv)
+            model = cls.load(path, env=venv, device="cpu", tensorboard_log=tb)
+        except _DAMAGED as exc:
+            warnings.warn(
+                f"checkpoint {path.name} is damaged ({type(exc).__name__}: {exc}); "
+                "trying the one before it",
+                stacklevel=2,
+            )
+            continue
+        if path is not candidates[0][1]:
+            print(f"resuming from {path.name} (newer checkpoints are damaged)", file=sys.stderr)
+        return model, venv, steps
+    raise InputError(f"{run}: every checkpoint is damaged; nothing to resume from")
+
+
+def _eval_interval(
+    algo: str, hp: dict[str, Any], total: int, n_envs: int, given: int | None
+) -> int:
+    """Vector steps between evaluations and checkpoints.
+
+    At most 10 a run (``total // 10`` environment steps) and never more often than once
+    a PPO rollout (``n_steps`` x ``n_envs``) or 1000 SAC steps: a short run evaluates
+    rarely or only at the end, instead of on every vector step.
+    """
+    if given is not None:
+        return max(integer("eval_freq", given, low=1) // n_envs, 1)
+    floor = int(hp.get("n_steps", 2048)) * n_envs if algo == "ppo" else max(1000, n_envs)
+    return max(max(total // 10, floor) // n_envs, 1)
+
+
+def _load_evaluations(callback: EvalCallback, path: Path) -> None:
+    """Start EvalCallback from the history of earlier sessions (kept on resume)."""
+    if not path.exists():
+        return
+    with np.load(path) as data:
+        callback.evaluations_timesteps = [int(t) for t in data["timesteps"]]
+        callback.evaluations_results = [list(r) for r in data["results"]]
+        callback.evaluations_length = [list(r) for r in data["ep_lengths"]]
+        if "successes" in data:
+            callback.evaluations_successes = [list(r) for r in data["successes"]]
+    if callback.evaluations_results:
+        callback.best_mean_reward = float(max(np.mean(r) for r in callback.evaluations_results))
+
+
+def _write_marker(run: Path, status: str) -> None:
+    from gear_env import __version__
+
+    data = {"program": "gear_env", "command": "train", "version": __version__, "status": status}
+    tmp = run / f"{MARKER}.tmp"
+    tmp.write_text(json.dumps(data, indent=2) + "\n")
+    tmp.replace(run / MARKER)
+
+
+def _is_train_run(run: Path) -> bool:
+    marker = read_marker(run)
+    return (run / "config.yml").exists() and (marker is None or marker.get("command") == "train")
 
 
 def train(
@@ -282,65 +375,147 @@ def train(
     algo : {"ppo", "sac"}
     action_mode : {"torque", "contact_ratio"}
     timesteps, n_envs : int, optional
-        Override the hyperparameter file's ``n_timesteps`` and ``n_envs``.
+        Override the hyperparameter file's ``n_timesteps`` and ``n_envs`` (each >= 1).
     seed : int
-        Seeds the algorithm and the environments (environment i: seed + i).
+        Seeds the algorithm and the environments (environment i: seed + i), >= 0.
     out : path
-        Run directory. Refused if it holds a run, unless ``resume``.
+        Run directory. Refused if it holds anything, unless ``resume``.
     config : path, optional
-        An rl-zoo3-format YAML file instead of the shipped one.
+        An rl-zoo3-format YAML (or TOML) file instead of the shipped one; read as data.
     resume : bool
-        Continue from the latest checkpoint of ``out`` (model and statistics) up to
-        ``timesteps`` in total.
+        Continue the run in ``out`` from its newest intact checkpoint up to ``timesteps``
+        in total, with the settings stored in its ``config.yml`` (left as it is).
     eval_freq : int, optional
-        Environment steps between evaluations (default: 10 per run).
+        Environment steps between evaluations and checkpoints (default:
+        :func:`_eval_interval`).
+
+    Notes
+    -----
+    The settings, environments and model are all built before the directory is
+    created, so a mistake leaves nothing behind; a run that fails before its first
+    checkpoint removes the directory it created. One process at a time may write a run
+    (a lock beside it). The marker file says ``running`` or ``complete``.
     """
     run = Path(out)
-    if (run / "config.yml").exists() and not resume:
-        raise FileExistsError(f"{run} holds a run; pass --resume to continue it")
-    hp = load_hyperparams(algo, action_mode, config)
-    n_envs = int(n_envs or hp.pop("n_envs", 1))
-    hp.pop("n_envs", None)
-    total = int(timesteps or hp.get("n_timesteps", 1e5))
+    _check_modes(algo, action_mode)
+    if timesteps is not None:
+        timesteps = integer("timesteps", timesteps, low=1)
+    if n_envs is not None:
+        n_envs = integer("n_envs", n_envs, low=1)
+    seed = integer("seed", seed, low=0)
+    if resume:
+        if not _is_train_run(run):
+            raise InputError(f"{run} is not a spurgear train run: nothing to resume")
+        settings = yaml.safe_load((run / "config.yml").read_text())
+        if (settings.get("algo"), settings.get("action_mode")) != (algo, action_mode):
+            raise InputError(
+                f"{run} was trained with --algo {settings.get('algo')} --action-mode "
+                f"{settings.get('action_mode')}; resume it with the same"
+            )
+        if config is not None:
+            raise InputError("--resume uses the run's own config.yml; do not pass --config")
+        raw = dict(settings["hyperparams"])
+        where = f"{run / 'config.yml'}: hyperparams"
+        n_envs = int(settings["n_envs"]) if n_envs is None else n_envs
+        seed = int(settings["seed"])
+        total = int(settings["timesteps"]) if timesteps is None else timesteps
+    else:
+        if run.exists() and (not run.is_dir() or any(run.iterdir())):
+            what = (
+                "holds a run; pass --resume to continue it"
+                if _is_train_run(run)
+                else ("exists and is not empty; choose another --out")
+            )
+            raise OutputExistsError(f"{run} {what}")
+        raw, where = _raw_entry(algo, action_mode, config)
+    hp = resolve_entry(raw, where, _algo_parameters(algo))
+    if n_envs is None:
+        n_envs = int(hp.get("n_envs", 1))
+    if not resume:
+        total = int(timesteps if timesteps is not None else hp.get("n_timesteps", 100_000))
     normalize = hp.get("normalize", False)
     algo_kwargs = {k: v for k, v in hp.items() if k not in _NOT_ALGO_KEYS}
-    run.mkdir(parents=True, exist_ok=True)
-    settings = {
-        "algo": algo,
-        "action_mode": action_mode,
-        "env_id": ENV_IDS[action_mode],
-        "timesteps": total,
-        "n_envs": n_envs,
-        "seed": seed,
-        "hyperparams": {
-            k: (repr(v) if k in ("policy_kwargs", "env_kwargs") else v) for k, v in hp.items()
-        },
-    }
-    (run / "config.yml").write_text(yaml.safe_dump(settings, sort_keys=False))
+    env_kwargs = dict(hp.get("env_kwargs") or {})
+    freq = _eval_interval(algo, hp, total, n_envs, eval_freq)
 
-    env_kwargs = hp.get("env_kwargs") or {}
-    env = make_env(action_mode, n_envs, seed, normalize, env_kwargs=env_kwargs)
-    eval_env = make_env(
-        action_mode, 1, seed + 1000, normalize, training=False, env_kwargs=env_kwargs
-    )
-    cls = ALGOS[algo]
-    done = 0
-    if resume:
-        path, stats, done = _latest_checkpoint(run)
-        if stats is not None and isinstance(env, VecNormalize):
-            env = VecNormalize.load(str(stats), env.venv)
-        model = cls.load(path, env=env, device="cpu", tensorboard_log=str(run / "tb"))
-    else:
-        model = cls(
-            hp.get("policy", "MlpPolicy"),
-            env,
-            seed=seed,
-            device="cpu",
-            tensorboard_log=str(run / "tb"),
-            verbose=verbose,
-            **algo_kwargs,
-        )
-    freq = max((eval_freq or max(total // 10, 1)) // n_envs, 1)
+    created = not run.exists()
+    run.parent.mkdir(parents=True, exist_ok=True)
+    with TargetLock(run):
+        env = eval_env = None
+        try:
+            env = make_env(action_mode, n_envs, seed, normalize, env_kwargs=env_kwargs)
+            eval_env = make_env(
+                action_mode, 1, seed + 1000, normalize, training=False, env_kwargs=env_kwargs
+            )
+            cls = ALGOS[algo]
+            tb = str(run / "tb")
+            done = 0
+            if resume:
+                model, env, done = _resume_from(run, cls, env, tb)
+            else:
+                try:
+                    model = cls(
+                        hp.get("policy", "MlpPolicy"),
+                        env,
+                        seed=seed,
+                        device="cpu",
+                        tensorboard_log=tb,
+                        verbose=verbose,
+                        **algo_kwargs,
+                    )
+                except (AssertionError, TypeError, ValueError, KeyError) as exc:
+                    raise InputError(f"{where}: refused by {cls.__name__}: {exc}") from None
+                run.mkdir(exist_ok=True)
+                settings = {
+                    "algo": algo,
+                    "action_mode": action_mode,
+                    "env_id": ENV_IDS[action_mode],
+                    "timesteps": total,
+                    "n_envs": n_envs,
+                    "seed": seed,
+                    "hyperparams": raw,
+                }
+                (run / "config.yml").write_text(yaml.safe_dump(settings, sort_keys=False))
+            _write_marker(run, "running")
+            _learn(
+                run,
+                algo,
+                action_mode,
+                model,
+                env,
+                eval_env,
+                env_kwargs,
+                freq,
+                total,
+                done,
+                resume,
+                progress_bar,
+            )
+        except BaseException:
+            if created and not _checkpoints(run):
+                shutil.rmtree(run, ignore_errors=True)
+            raise
+        finally:
+            for e in (env, eval_env):
+                if e is not None:
+                    e.close()
+    return run
+
+
+def _learn(
+    run: Path,
+    algo: str,
+    action_mode: str,
+    model: Any,
+    env: VecEnv,
+    eval_env: VecEnv,
+    env_kwargs: dict[str, Any],
+    freq: int,
+    total: int,
+    done: int,
+    resume: bool,
+    progress_bar: bool,
+) -> None:
     (run / "eval").mkdir(exist_ok=True)
     (run / "best").mkdir(exist_ok=True)
     evaluation = EvalCallback(
@@ -356,6 +531,7 @@ def train(
         callback_on_new_best=_SaveNormalizeWithBest(run / "best" / "vecnormalize.pkl"),
         verbose=0,
     )
+    _load_evaluations(evaluation, run / "eval" / "evaluations.npz")
     checkpoints = CheckpointCallback(
         save_freq=freq,
         save_path=str(run / "checkpoints"),
@@ -372,14 +548,16 @@ def train(
     )
     wall = time.perf_counter() - t0
     model.save(run / "model.zip")
-    vecnorm = _find_vecnormalize(env)
+    # The final model is also the newest checkpoint: a later --resume starts from it.
+    steps = int(model.num_timesteps)
+    model.save(run / "checkpoints" / f"model_{steps}_steps.zip")
+    vecnorm = unwrap_vec_normalize(env)
     if vecnorm is not None:
         vecnorm.save(str(run / "vecnormalize.pkl"))
-    record = {"timesteps": int(model.num_timesteps), "wall_time_s": wall, "resumed_from": done}
+        vecnorm.save(str(run / "checkpoints" / f"model_vecnormalize_{steps}_steps.pkl"))
+    record = {"timesteps": steps, "wall_time_s": wall, "resumed_from": done}
     history = []
     if (run / "train.json").exists():
         history = json.loads((run / "train.json").read_text())
     (run / "train.json").write_text(json.dumps([*history, record], indent=2) + "\n")
-    env.close()
-    eval_env.close()
-    return run
+    _write_marker(run, "complete")

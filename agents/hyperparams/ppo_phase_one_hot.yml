@@ -1,13 +1,14 @@
 # An experiment beside the shipped ppo.yml: the same PPO with the control phase given as a
 # one-hot vector (SpurGearEnv(phase_encoding="one_hot")), so that the policy can build
-# phase-scheduled gains. `env_kwargs` is a gear_env extension of rl-zoo3's format: use
+# phase-scheduled gains. `env_kwargs` is a mapping, as rl-zoo3 reads it:
 #   spurgear train --algo ppo --config agents/hyperparams/ppo_phase_one_hot.yml
 SpurGear-v0:
   n_envs: 8
   n_timesteps: !!float 8e6
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': True}"
-  env_kwargs: "dict(phase_encoding='one_hot')"
+  env_kwargs:
+    phase_encoding: one_hot
   n_steps: 512
   batch_size: 1024
   n_epochs: 5

@@ -1,0 +1,261 @@
+"""Hyperparameter files in rl-zoo3's format, read as data: nothing in them is executed.
+
+rl-zoo3 writes some settings as Python expressions in strings (``policy_kwargs:
+"dict(net_arch=[64, 64], activation_fn=nn.ReLU)"``, ``normalize: "{'norm_obs': True}"``)
+and schedules as ``lin_<value>``. This module reads those forms with a small grammar over
+:mod:`ast` and never calls ``eval``:
+
+- literals: numbers (with a sign), strings, ``True``/``False``/``None``, lists, tuples and
+  dicts with string keys;
+- ``dict(key=value, ...)`` with keyword arguments only;
+- the names of :data:`NAMES` (activation functions and optimisers of ``torch.nn`` and
+  ``torch.optim``, spelled ``nn.X``, ``th.nn.X`` or ``torch.nn.X``).
+
+Everything else (calls of other names, attribute chains, subscripts, comprehensions,
+lambdas, operators) is refused with an :class:`~gear_env.validation.InputError` naming the
+file and the key. ``learning_rate`` and ``clip_range`` take a number or ``lin_<value>``
+(SB3's :class:`~stable_baselines3.common.utils.LinearSchedule` from the value to 0).
+``env_kwargs`` is a YAML mapping, as rl-zoo3 reads it (the older string form
+``"dict(...)"`` is read by the same grammar). A file ending in ``.toml`` is read as TOML
+with the same layout (a table per environment id).
+"""
+
+from __future__ import annotations
+
+import ast
+import importlib
+import math
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from gear_env.validation import InputError
+
+__all__ = ["NAMES", "SCHEDULE_KEYS", "parse_expression", "read_config", "resolve_entry"]
+
+#: Names an expression may use, and what they stand for (module, attribute).
+NAMES: dict[str, tuple[str, str]] = {
+    **{
+        f"{prefix}nn.{name}": ("torch.nn", name)
+        for prefix in ("", "th.", "torch.")
+        for name in (
+            "ReLU",
+            "Tanh",
+            "ELU",
+            "LeakyReLU",
+            "SiLU",
+            "GELU",
+            "Sigmoid",
+            "Softplus",
+            "Identity",
+        )
+    },
+    **{
+        f"{prefix}optim.{name}": ("torch.optim", name)
+        for prefix in ("th.", "torch.")
+        for name in ("Adam", "AdamW", "RMSprop", "SGD")
+    },
+}
+#: Keys whose value may be a schedule ``lin_<value>``.
+SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
+#: Keys whose value may be an expression string.
+EXPRESSION_KEYS = ("policy_kwargs", "normalize", "env_kwargs", "replay_buffer_kwargs")
+#: rl-zoo3 keys spurgear train does not apply (refused rather than ignored).
+UNSUPPORTED_KEYS = (
+    "env_wrapper",
+    "frame_stack",
+    "callback",
+    "vec_env_wrapper",
+    "monitor_kwargs",
+    "eval_env_kwargs",
+)
+
+
+def _dotted(node: ast.AST) -> str | None:
+    parts = []
+    while isinstance(node, ast.Attribute):
+        parts.append(node.attr)
+        node = node.value
+    if isinstance(node, ast.Name):
+        parts.append(node.id)
+        return ".".join(reversed(parts))
+    return None
+
+
+def _value(node: ast.AST, where: str) -> Any:
+    if isinstance(node, ast.Constant) and isinstance(
+        node.value, int | float | str | bool | type(None)
+    ):
+        return node.value
+    if (
+        isinstance(node, ast.UnaryOp)
+        and isinstance(node.op, ast.USub | ast.UAdd)
+        and isinstance(node.operand, ast.Constant)
+        and isinstance(node.operand.value, int | float)
+        and not isinstance(node.operand.value, bool)
+    ):
+        v = node.operand.value
+        return -v if isinstance(node.op, ast.USub) else v
+    if isinstance(node, ast.List):
+        return [_value(e, where) for e in node.elts]
+    if isinstance(node, ast.Tuple):
+        return tuple(_value(e, where) for e in node.elts)
+    if isinstance(node, ast.Dict):
+        out = {}
+        for k, v in zip(node.keys, node.values, strict=True):
+            if k is None:
+                raise InputError(f"{where}: '**' unpacking is not allowed")
+            key = _value(k, where)
+            if not isinstance(key, str):
+                raise InputError(f"{where}: dict keys must be strings, got {key!r}")
+            out[key] = _value(v, where)
+        return out
+    if isinstance(node, ast.Call):
+        if not (isinstance(node.func, ast.Name) and node.func.id == "dict"):
+            raise InputError(f"{where}: only dict(...) may be called, not {ast.unparse(node)}")
+        if node.args or any(k.arg is None for k in node.keywords):
+            raise InputError(f"{where}: dict(...) takes keyword arguments only")
+        return {k.arg: _value(k.value, where) for k in node.keywords}
+    name = _dotted(node)
+    if name is not None:
+        if name not in NAMES:
+            raise InputError(
+                f"{where}: unknown name {name!r}; allowed: "
+                + ", ".join(n for n in NAMES if n.startswith(("nn.", "th.optim")))
+            )
+        module, attr = NAMES[name]
+        return getattr(importlib.import_module(module), attr)
+    raise InputError(
+        f"{where}: {ast.unparse(node)!r} is not allowed (only literals, dict(...) and "
+        "activation or optimiser names)"
+    )
+
+
+def parse_expression(text: str, where: str) -> Any:
+    """The value of an rl-zoo3 expression string, read by the grammar of the module.
+
+    Parameters
+    ----------
+    text : str
+        The expression, for example ``"dict(net_arch=[64, 64], activation_fn=nn.Tanh)"``.
+    where : str
+        File and key, for the error message.
+
+    Raises
+    ------
+    InputError
+        On a syntax error or any construct outside the grammar.
+    """
+    try:
+        tree = ast.parse(text.strip(), mode="eval")
+    except SyntaxError as exc:
+        raise InputError(f"{where}: not a valid expression: {exc.msg} in {text!r}") from None
+    return _value(tree.body, where)
+
+
+def _schedule(value: Any, where: str) -> Any:
+    from stable_baselines3.common.utils import LinearSchedule
+
+    if isinstance(value, str):
+        if value.startswith("lin_"):
+            try:
+                start = float(value[4:])
+            except ValueError:
+                start = math.nan
+            if math.isfinite(start) and start > 0:
+                return LinearSchedule(start, 0.0, 1.0)
+        raise InputError(f"{where}: must be a positive number or 'lin_<value>', got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+        raise InputError(f"{where}: must be a positive number or 'lin_<value>', got {value!r}")
+    if not math.isfinite(value):
+        raise InputError(f"{where}: must be finite, got {value!r}")
+    return float(value)
+
+
+def read_config(path: str | Path) -> dict[str, Any]:
+    """The raw mapping of a hyperparameter file (YAML, or TOML by its suffix).
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read or parsed, or is not a mapping; the message names it.
+    """
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a directory, not a hyperparameter file") from None
+    except OSError as exc:
+        raise InputError(f"{path}: {exc.strerror}") from None
+    try:
+        text = raw.decode("utf-8")
+        data = tomllib.loads(text) if path.suffix == ".toml" else yaml.safe_load(text)
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a text file (invalid UTF-8)") from None
+    except (yaml.YAMLError, tomllib.TOMLDecodeError) as exc:
+        first = str(exc).strip().splitlines()
+        raise InputError(
+            f"{path}: not valid {path.suffix[1:] or 'YAML'}: {' '.join(first)}"
+        ) from None
+    if not isinstance(data, Mapping):
+        raise InputError(
+            f"{path}: must hold a mapping of environment ids, got {type(data).__name__}"
+        )
+    return dict(data)
+
+
+def resolve_entry(entry: Any, where: str, algo_parameters: set[str]) -> dict[str, Any]:
+    """An rl-zoo3 entry with its expression strings and schedules read.
+
+    Parameters
+    ----------
+    entry : mapping
+        The settings of one environment id.
+    where : str
+        File and id, for messages.
+    algo_parameters : set of str
+        Keyword arguments the algorithm's constructor takes; any other key that is not an
+        rl-zoo3 setting is refused as unknown.
+    """
+    if not isinstance(entry, Mapping):
+        raise InputError(f"{where}: must be a mapping of settings, got {type(entry).__name__}")
+    known = {"n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", *algo_parameters}
+    hp: dict[str, Any] = {}
+    for key, value in entry.items():
+        at = f"{where}: {key}"
+        if not isinstance(key, str):
+            raise InputError(f"{where}: keys must be strings, got {key!r}")
+        if key in UNSUPPORTED_KEYS:
+            raise InputError(f"{at}: not supported by spurgear train (rl-zoo3 applies it)")
+        if key not in known:
+            raise InputError(
+                f"{at}: unknown setting (not an rl-zoo3 key nor an argument of the algorithm)"
+            )
+        if key in EXPRESSION_KEYS and isinstance(value, str):
+            value = parse_expression(value, at)
+        if key in SCHEDULE_KEYS:
+            value = _schedule(value, at)
+        hp[key] = value
+    for key in ("n_envs", "n_timesteps"):
+        if key in hp:
+            v = hp[key]
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, int | float)
+                or not (math.isfinite(v) and v >= 1 and float(v).is_integer())
+            ):
+                raise InputError(f"{where}: {key} must be a positive integer, got {v!r}")
+            hp[key] = int(v)
+    for key in ("policy_kwargs", "env_kwargs"):
+        if key in hp and not isinstance(hp[key], Mapping):
+            raise InputError(f"{where}: {key} must be a mapping, got {hp[key]!r}")
+    if "normalize" in hp and not isinstance(hp["normalize"], bool | Mapping):
+        raise InputError(
+            f"{where}: normalize must be true, false or a mapping, got {hp['normalize']!r}"
+        )
+    if "policy" in hp and not isinstance(hp["policy"], str):
+        raise InputError(f"{where}: policy must be a policy name, got {hp['policy']!r}")
+    return hp
