@@ -21,6 +21,7 @@ __all__ = [
     "addendum_for_contact_ratio",
     "check_geometry",
     "contact_ratio",
+    "contact_ratio_limit",
     "geometry",
     "geometry_problems",
     "max_contact_ratio",
@@ -198,6 +199,27 @@ def max_contact_ratio(params: GearboxParams) -> tuple[float, float]:
         (math.hypot(r * math.cos(alpha), line) - r) / m for r in (m * n1 / 2.0, m * n2 / 2.0)
     )
     return _geometry(m, n1, n2, alpha, h_max, h_max, hf).contact_ratio, h_max
+
+
+def contact_ratio_limit(params: GearboxParams) -> float:
+    """Upper bound of any contact ratio of this pair of teeth: (N1 + N2) tan(alpha) / (2 pi).
+
+    The path of contact cannot extend past the two points where the line of action
+    touches the base circles (beyond them the involutes would interfere), so it is at
+    most a sin(alpha) long, and eps = path / (pi m cos(alpha)) is at most this, whatever
+    the addenda. The models that take a contact ratio apart from the geometry (the seed's
+    rectangular and Fourier stiffness) refuse larger values with it.
+
+    Examples
+    --------
+    >>> round(contact_ratio_limit(GearboxParams.paper()), 4)
+    3.8812
+    """
+    return (
+        (params.pinion_teeth + params.gear_teeth)
+        * math.tan(params.pressure_angle)
+        / (2.0 * math.pi)
+    )
 
 
 def addendum_for_contact_ratio(params: GearboxParams, contact_ratio: float) -> float:

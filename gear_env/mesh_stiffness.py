@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from gear_env.params import GearboxParams
+from gear_env.validation import InputError, real_number
 
 __all__ = [
     "DEFAULT_N_HARMONICS",
@@ -36,6 +37,8 @@ __all__ = [
 
 #: Harmonics kept by the Fourier model when none are given (the seed does not say).
 DEFAULT_N_HARMONICS = 20
+#: Most harmonics the Fourier model takes (see FourierMeshStiffness).
+MAX_HARMONICS = 10_000
 #: Breakpoints closer than this (in mesh periods) are merged: 1e-12 T is ~1e-15 s at 1 kHz.
 PHASE_TOLERANCE = 1e-12
 
@@ -280,18 +283,38 @@ class FourierMeshStiffness(MeshStiffness):
     def __post_init__(self) -> None:
         super().__post_init__()
         n = self.n_harmonics
-        if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 1:
-            raise ValueError(f"n_harmonics must be a positive integer, got {n!r}")
+        if (
+            isinstance(n, bool)
+            or not isinstance(n, numbers.Integral)
+            or not 1 <= n <= MAX_HARMONICS
+        ):
+            raise InputError(
+                f"n_harmonics must be an integer in [1, {MAX_HARMONICS}], got {n!r} (harmonic "
+                f"{MAX_HARMONICS} of a 200 Hz mesh is 2 MHz, three decades above the model's "
+                "highest natural frequency)"
+            )
 
     def _series(self, phase: ArrayLike, integrate: bool) -> NDArray[np.float64]:
         p = np.asarray(phase, dtype=float)
         a, b = self.fourier_coefficients(self.n_harmonics)
         i = np.arange(1, self.n_harmonics + 1, dtype=float)
-        arg = 2.0 * np.pi * np.multiply.outer(p, i)
-        if integrate:
-            w = 2.0 * np.pi * i
-            return self.mean * p + (np.sin(arg) * (a / w) + (1.0 - np.cos(arg)) * (b / w)).sum(-1)
-        return self.mean + (np.cos(arg) * a + np.sin(arg) * b).sum(-1)
+        flat = p.reshape(-1)
+        out = np.empty(flat.size)
+        # Chunks of phases keep the (phases x harmonics) temporaries near 16 MB.
+        chunk = max(1, 2**21 // self.n_harmonics)
+        for start in range(0, flat.size, chunk):
+            arg = 2.0 * np.pi * np.multiply.outer(flat[start : start + chunk], i)
+            if integrate:
+                w = 2.0 * np.pi * i
+                terms = np.sin(arg) * (a / w) + (1.0 - np.cos(arg)) * (b / w)
+                out[start : start + chunk] = self.mean * flat[start : start + chunk] + terms.sum(
+                    -1
+                )
+            else:
+                out[start : start + chunk] = self.mean + (np.cos(arg) * a + np.sin(arg) * b).sum(
+                    -1
+                )
+        return out.reshape(p.shape)
 
     def at_phase(self, phase: ArrayLike) -> NDArray[np.float64]:
         return self._series(phase, integrate=False)
@@ -324,7 +347,9 @@ def mesh_stiffness_model(
         Source of k_min and k_max (the seed's formula), or of the geometry and material
         for ``"potential_energy"``.
     contact_ratio : float
-        eps >= 1. The potential-energy model takes eps from the geometry: a different
+        1 <= eps <= :func:`gear_env.geometry.contact_ratio_limit` (3.88 for the seed's
+        pair: no path of contact is longer than the line of action between the base
+        circles). The potential-energy model takes eps from the geometry: a different
         value is an error (change the addenda instead, :func:`addendum_for_contact_ratio`).
     kind : {"rectangular", "fourier", "potential_energy"}
         Eq. 17 (generalised), its truncated series (eq. 18), or the stiffness computed
@@ -334,6 +359,15 @@ def mesh_stiffness_model(
     fault : RootCrack or Spall, optional
         Pinion tooth fault; potential-energy model only.
     """
+    from gear_env.geometry import contact_ratio_limit
+
+    if not isinstance(params, GearboxParams):
+        raise InputError(f"params must be a GearboxParams, got {type(params).__name__}")
+    if kind not in MESH_KINDS:
+        raise InputError(f"mesh must be one of {', '.join(MESH_KINDS)}, got {kind!r}")
+    contact_ratio = real_number(
+        "contact_ratio", contact_ratio, low=1.0, high=round(contact_ratio_limit(params), 4)
+    )
     if fault is not None and kind != "potential_energy":
         raise ValueError(f"a tooth fault needs mesh='potential_energy', got mesh={kind!r}")
     if kind == "potential_energy":
@@ -349,9 +383,5 @@ def mesh_stiffness_model(
             )
         return potential_energy_mesh(params, fault)
     if kind == "rectangular":
-        return RectangularMeshStiffness(params.k_min, params.k_max, float(contact_ratio))
-    if kind == "fourier":
-        return FourierMeshStiffness(
-            params.k_min, params.k_max, float(contact_ratio), n_harmonics=n_harmonics
-        )
-    raise ValueError(f"mesh must be one of {', '.join(MESH_KINDS)}, got {kind!r}")
+        return RectangularMeshStiffness(params.k_min, params.k_max, contact_ratio)
+    return FourierMeshStiffness(params.k_min, params.k_max, contact_ratio, n_harmonics=n_harmonics)

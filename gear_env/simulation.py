@@ -22,10 +22,16 @@ from gear_env.blas import single_thread
 from gear_env.faults import ToothFault
 from gear_env.gearbox import N_DOF, N_STATE, STATE_NAMES, GearboxModel
 from gear_env.geometry import contact_ratio as geometric_contact_ratio
-from gear_env.mesh_stiffness import DEFAULT_N_HARMONICS, MeshStiffness, mesh_stiffness_model
+from gear_env.memory import check_memory
+from gear_env.mesh_stiffness import (
+    DEFAULT_N_HARMONICS,
+    FourierMeshStiffness,
+    MeshStiffness,
+    mesh_stiffness_model,
+)
 from gear_env.params import GearboxParams
 from gear_env.propagation import period_maps, periodic_state, propagate
-from gear_env.validation import positive_number
+from gear_env.validation import InputError, positive_number
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -439,15 +445,33 @@ def simulate(
             )
         x0 = model.static_state(model_k.mean)
     else:
-        x0 = np.asarray(initial_state, dtype=float)
-        if x0.shape != (N_STATE,) or not np.all(np.isfinite(x0)):
-            raise ValueError(
-                f"initial_state must be 'static' or a finite array of shape ({N_STATE},), "
-                f"got shape {x0.shape}"
+        try:
+            x0 = np.asarray(initial_state, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(
+                f"initial_state must be 'static', 'periodic' or an array of {N_STATE} numbers, "
+                f"got {initial_state!r}"
+            ) from None
+        if x0.shape != (N_STATE,):
+            raise InputError(
+                f"initial_state must be an array of shape ({N_STATE},) (the states "
+                f"{', '.join(STATE_NAMES)}), got shape {x0.shape}"
             )
+        if not np.all(np.isfinite(x0)):
+            bad = [STATE_NAMES[i] for i in np.flatnonzero(~np.isfinite(x0))]
+            raise InputError(f"initial_state must be finite; not finite: {', '.join(bad)}")
     n_steps = math.floor(duration * f * spm + 1e-9)
     if n_steps < 1:
         raise ValueError(f"duration {duration} s is shorter than one sample at {f} Hz x {spm}")
+    check_memory(
+        simulation_memory(
+            n_steps + 1, spm * model_k.period, isinstance(model_k, FourierMeshStiffness)
+        ),
+        f"simulate: duration {duration:g} s at {f:g} Hz x {spm} samples per mesh "
+        f"({n_steps + 1} samples)",
+        "shorten the duration or lower samples_per_mesh; a long run can be cut in pieces, "
+        "each starting from the last state of the one before (initial_state=)",
+    )
     t = np.arange(n_steps + 1) / (f * spm)
     periodic = isinstance(initial_state, str) and initial_state == "periodic"
     if settle_time is None:
@@ -491,6 +515,31 @@ def simulate(
         settle_time=settle,
         solver_options=options,
     )
+
+
+#: Bytes a sample of a simulation may take at its peak: the states, the time axis and the
+#: derived signals and metrics (measured: 230 B exact, 390 B with scipy's Radau).
+BYTES_PER_SAMPLE = 400
+#: Bytes of the exact maps per sample of a period of the mesh model (five 12 x 12 stacks).
+BYTES_PER_PERIOD_SAMPLE = 8192
+#: Fixed temporaries of the Fourier series (its chunks of phases x harmonics).
+FOURIER_TEMPORARIES = 2**26
+
+
+def simulation_memory(n_samples: int, period_samples: int, fourier: bool = False) -> int:
+    """Upper bound of the peak bytes of :func:`simulate` and the metrics of its result.
+
+    Parameters
+    ----------
+    n_samples : int
+        Samples of the run (duration x f_mesh x samples_per_mesh + 1).
+    period_samples : int
+        Samples in one period of the mesh model (samples_per_mesh, times N1 with a fault).
+    fourier : bool
+        The Fourier model adds its fixed temporaries.
+    """
+    extra = FOURIER_TEMPORARIES if fourier else 0
+    return n_samples * BYTES_PER_SAMPLE + period_samples * BYTES_PER_PERIOD_SAMPLE + extra
 
 
 def default_atol(model: GearboxModel, k: float, rtol: float) -> NDArray[np.float64]:

@@ -25,7 +25,7 @@ def test_simulate_prints_metrics_and_writes_a_run(tmp_path, capsys):
 
 def test_simulate_reports_bad_input(capsys):
     assert main(["simulate", "--duration", "0.01", "--contact-ratio", "0.5"]) == 2
-    assert "contact_ratio must be at least 1" in capsys.readouterr().err
+    assert "contact_ratio must be a finite number >= 1" in capsys.readouterr().err
 
 
 def test_params_file(tmp_path, capsys, paper):

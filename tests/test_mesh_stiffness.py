@@ -136,7 +136,7 @@ def test_bad_mesh_arguments(args, message):
 
 
 def test_bad_fourier_and_kind(paper):
-    with pytest.raises(ValueError, match="n_harmonics must be a positive integer"):
+    with pytest.raises(ValueError, match=r"n_harmonics must be an integer in \[1, 10000\]"):
         FourierMeshStiffness(K_MIN, K_MAX, 1.5, n_harmonics=0)
     with pytest.raises(ValueError, match="mesh must be one of rectangular, fourier"):
         mesh_stiffness_model(paper, 1.5, "sine")

@@ -175,7 +175,9 @@ def test_reruns_are_deterministic(balanced):
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"contact_ratio": 0.8}, "contact_ratio must be at least 1"),
+        ({"contact_ratio": 0.8}, "contact_ratio must be a finite number >= 1"),
+        ({"contact_ratio": 50.0}, "contact_ratio must be a finite number >= 1 and <= 3.8812"),
+        ({"contact_ratio": "1.9"}, "contact_ratio must be a finite number"),
         ({"mesh_frequency": -570.0}, "mesh_frequency must be positive"),
         ({"mesh_frequency": float("nan")}, "mesh_frequency must be a finite number"),
         ({"duration": 0.0}, "duration must be positive"),
