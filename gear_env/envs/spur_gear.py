@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections import OrderedDict, deque
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -22,9 +23,10 @@ from gear_env.envs.plant import (
 )
 from gear_env.faults import ToothFault, fault_from_dict
 from gear_env.gearbox import Y1
+from gear_env.geometry import contact_ratio_limit
 from gear_env.paper import CONTACT_RATIOS
 from gear_env.params import GearboxParams
-from gear_env.validation import positive_number
+from gear_env.validation import InputError, integer, mapping, positive_number, real_number
 
 __all__ = ["DEFAULT_MAX_EPISODE_STEPS", "SpurGearEnv"]
 
@@ -257,7 +259,12 @@ class SpurGearEnv(gym.Env):
         self.nominal = OperatingPoint(
             positive_number("mesh_frequency", mesh_frequency),
             positive_number("load_torque", load_torque),
-            float(contact_ratio),
+            real_number(
+                "contact_ratio",
+                contact_ratio,
+                low=1.0,
+                high=round(contact_ratio_limit(params), 4),
+            ),
         )
         if action_mode == "contact_ratio":
             mesh_frequency_range = mesh_frequency_range or DEFAULT_CR_MODE_FREQUENCIES
@@ -392,12 +399,42 @@ class SpurGearEnv(gym.Env):
         for key in ("mesh_frequency", "load_torque", "contact_ratio"):
             rng = self.ranges[key]
             if key in options:
-                values[key] = float(options[key])
+                if key == "contact_ratio":
+                    values[key] = real_number(
+                        "reset option contact_ratio",
+                        options[key],
+                        low=1.0,
+                        high=round(contact_ratio_limit(self.base_params), 4),
+                    )
+                else:
+                    values[key] = positive_number(f"reset option {key}", options[key])
+                if self.action_mode == "contact_ratio" and rng is not None:
+                    # The observation is the point's place in the ranges: stay inside.
+                    real_number(f"reset option {key}", values[key], low=rng[0], high=rng[1])
             elif rng is not None:
                 values[key] = float(self.np_random.uniform(*rng))
             else:
                 values[key] = float(getattr(self.nominal, key))
         return OperatingPoint(**values)
+
+    def _check_envelope(self) -> None:
+        """Refuse a plant whose open-loop orbit leaves a tenth of the observation bound.
+
+        The vibration grows in proportion to the load (and near a resonance): this keeps
+        every observation of the open loop, and a decade of control transients above it,
+        inside the declared ``observation_space``.
+        """
+        peak = float(np.abs(self.plant.orbit @ self._rows.T - self._offset).max())
+        if not peak <= OBSERVATION_BOUND / 10:
+            point = self._point
+            raise InputError(
+                f"operating point mesh_frequency={point.mesh_frequency:g} Hz, "
+                f"load_torque={point.load_torque:g} N m, contact_ratio="
+                f"{point.contact_ratio:g}: its open-loop vibration reaches {peak:.3g} in "
+                f"observation units, beyond a tenth of the observation bound "
+                f"{OBSERVATION_BOUND:g} (observations scale with the load; the nominal point "
+                "gives 1): choose a point nearer the nominal one or another nominal point"
+            )
 
     def _observe_point(self) -> NDArray[np.float32]:
         out = np.zeros(2, dtype=np.float32)
@@ -431,28 +468,94 @@ class SpurGearEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        super().reset(seed=seed)
-        options = dict(options or {})
+        # A reset that fails (bad options) leaves the environment as it was.
+        saved = (
+            self._np_random,
+            self._np_random_seed,
+            self._point,
+            self.plant,
+            self._rows,
+            self._offset,
+            self._w,
+            self._y1_static,
+            self._phase,
+            self._z.copy(),
+            self._n_clipped,
+            self._history,
+        )
+        try:
+            return self._reset(seed, options)
+        except BaseException:
+            (
+                self._np_random,
+                self._np_random_seed,
+                self._point,
+                self.plant,
+                self._rows,
+                self._offset,
+                self._w,
+                self._y1_static,
+                self._phase,
+                z,
+                self._n_clipped,
+                self._history,
+            ) = saved
+            self._z[:] = z
+            raise
+
+    def check_reset(self, seed: Any, options: Any) -> dict[str, Any]:
+        """Check the arguments of :meth:`reset` without changing anything.
+
+        Returns the options as a dict; raises :class:`~gear_env.validation.InputError`
+        naming what is wrong (a seed < 0, options that are not a mapping, an unknown
+        key, a non-numeric or out-of-range value).
+        """
+        if seed is not None:
+            integer("seed", seed, low=0)
+        options = dict(mapping("reset options", {} if options is None else options))
         unknown = set(options) - {"mesh_frequency", "load_torque", "contact_ratio", "phase"}
         if unknown:
-            raise ValueError(f"unknown reset option(s): {', '.join(sorted(unknown))}")
-        self._n_clipped = 0
+            raise InputError(f"unknown reset option(s): {', '.join(sorted(unknown))}")
         if self.action_mode == "contact_ratio":
             if "contact_ratio" in options or "phase" in options:
-                raise ValueError(
+                raise InputError(
                     "contact_ratio mode takes only mesh_frequency and load_torque options"
                 )
-            self._point = self._draw_point(options | {"contact_ratio": REFERENCE_CONTACT_RATIO})
-            return self._observe_point(), self._info()
-        self._point = self._draw_point(options)
-        self._load_plant(self._plant(self._point))
         phase = options.get("phase", 0)
         if (
             isinstance(phase, bool)
             or not isinstance(phase, numbers.Integral)
             or not 0 <= phase < self.n_phases
         ):
-            raise ValueError(f"phase must be an integer in [0, {self.n_phases}), got {phase!r}")
+            raise InputError(f"phase must be an integer in [0, {self.n_phases}), got {phase!r}")
+        for key in ("mesh_frequency", "load_torque", "contact_ratio"):
+            if key in options:
+                if key == "contact_ratio":
+                    real_number(
+                        "reset option contact_ratio",
+                        options[key],
+                        low=1.0,
+                        high=round(contact_ratio_limit(self.base_params), 4),
+                    )
+                else:
+                    positive_number(f"reset option {key}", options[key])
+        return options
+
+    def _reset(
+        self, seed: int | None, options: Mapping[str, Any] | None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        options = self.check_reset(seed, options)
+        if self.action_mode == "contact_ratio":
+            super().reset(seed=seed)
+            self._n_clipped = 0
+            self._point = self._draw_point(options | {"contact_ratio": REFERENCE_CONTACT_RATIO})
+            return self._observe_point(), self._info()
+        phase = options.get("phase", 0)
+        super().reset(seed=seed)
+        self._n_clipped = 0
+        self._point = self._draw_point(options)
+        self._load_plant(self._plant(self._point))
+        self._check_envelope()
         self._phase = int(phase)
         self._z[:12] = self.plant.orbit[self._phase]
         if self.render_mode is not None:

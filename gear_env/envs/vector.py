@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -12,8 +13,14 @@ from numpy.typing import NDArray
 
 from gear_env.envs.plant import N_LINEAR
 from gear_env.envs.spur_gear import DEFAULT_MAX_EPISODE_STEPS, SpurGearEnv
+from gear_env.memory import check_memory
+from gear_env.validation import integer
 
 __all__ = ["SpurGearVectorEnv"]
+
+#: Bytes an environment of the batch holds besides its fused maps (measured: about 10 kB
+#: with the maps' 90 kB counted apart; the rest of the plant is shared or small).
+ENV_BYTES = 2**17
 
 
 class SpurGearVectorEnv(VectorEnv):
@@ -70,8 +77,14 @@ class SpurGearVectorEnv(VectorEnv):
             raise ValueError("the vector environment does not render; use SpurGearEnv")
         self.num_envs = num_envs
         self.max_episode_steps = max_episode_steps
-        self.envs = [SpurGearEnv(**kwargs) for _ in range(num_envs)]
-        first = self.envs[0]
+        first = SpurGearEnv(**kwargs)
+        # Refuse a batch that cannot fit before building it (each env holds its maps).
+        check_memory(
+            num_envs * (ENV_BYTES + first._w.nbytes),
+            f"SpurGearVectorEnv(num_envs={num_envs})",
+            "use fewer environments",
+        )
+        self.envs = [first] + [SpurGearEnv(**kwargs) for _ in range(num_envs - 1)]
         self.action_mode = first.action_mode
         self.single_action_space = first.action_space
         self.single_observation_space = first.observation_space
@@ -86,6 +99,7 @@ class SpurGearVectorEnv(VectorEnv):
         self._any_done = False
         self._n_clipped = np.zeros(num_envs, dtype=np.int64)
         self._shared = True
+        self._needs_reset = True
 
     # ------------------------------------------------------------------ batching
     # The state of env n lives in self._x[n, :12]; column 12 holds 1 and column 13 the
@@ -128,7 +142,8 @@ class SpurGearVectorEnv(VectorEnv):
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         if seed is None:
             seeds: list[int | None] = [None] * self.num_envs
-        elif isinstance(seed, int):
+        elif isinstance(seed, int) and not isinstance(seed, bool):
+            integer("seed", seed, low=0)
             seeds = [seed + i for i in range(self.num_envs)]
             self._np_random, self._np_random_seed = seeding.np_random(seed)
         else:
@@ -141,8 +156,12 @@ class SpurGearVectorEnv(VectorEnv):
             per_env = list(options)
             if len(per_env) != self.num_envs:
                 raise ValueError(f"options list must have {self.num_envs} entries")
+        for i, (s, o) in enumerate(zip(seeds, per_env, strict=True)):
+            self.envs[i].check_reset(s, o)  # all checked before any env changes
         pairs = enumerate(zip(seeds, per_env, strict=True))
+        self._needs_reset = True  # until every env is reset (a plant may still refuse)
         obs = np.stack([self._reset_env(i, s, o) for i, (s, o) in pairs])
+        self._needs_reset = False
         self._done[:] = False
         self._any_done = False
         if self.action_mode == "torque":
@@ -161,6 +180,8 @@ class SpurGearVectorEnv(VectorEnv):
         return np.matmul(x[:, None, :], self._w[j, np.arange(self.num_envs)])[:, 0, :]
 
     def step(self, actions: Any) -> tuple[Any, NDArray[np.float64], Any, Any, dict[str, Any]]:
+        if self._needs_reset:
+            raise ResetNeeded("call reset() before step() (and after a reset that failed)")
         if self.action_mode == "contact_ratio":
             return self._step_contact_ratio(actions)
         a = np.asarray(actions, dtype=np.float64)
