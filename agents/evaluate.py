@@ -15,6 +15,7 @@ from agents.train import load_agent
 from baselines.controllers import POLICIES, make_policy
 from baselines.evaluate import evaluate, write_table
 from gear_env.gearbox import Y1
+from gear_env.validation import InputError
 
 __all__ = ["contact_ratio_regret", "evaluate_run", "plot_y1"]
 
@@ -92,18 +93,25 @@ def evaluate_run(
     on the same seeds, a table (Markdown and JSON) and ``y1_control.png``. Contact-ratio
     mode: regret against brute force for the agent and for fixed designs.
     """
+    from gear_env.atomic import results_directory
+
     run = Path(run)
+    if not (run / "config.yml").is_file():
+        raise InputError(f"{run} is not a spurgear train run (no config.yml)")
     config = yaml.safe_load((run / "config.yml").read_text())
     out = run if out is None else Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     agent = load_agent(run)
     if config["action_mode"] == "torque":
         results = [evaluate(make_policy(name), episodes=episodes, seed=seed) for name in POLICIES]
         results.append(evaluate(agent, episodes=episodes, seed=seed, env_kwargs=agent.env_kwargs))
         path = write_table(results, out, "evaluation")
-        plot_y1(
-            [make_policy("zero"), agent, make_policy("periodic-lqr")], out / "y1_control.png", seed
-        )
+        with results_directory(out, "evaluate") as write:
+            write(
+                "y1_control.png",
+                lambda p: plot_y1(
+                    [make_policy("zero"), agent, make_policy("periodic-lqr")], p, seed
+                ),
+            )
         return path
     env = gym.make("SpurGearContactRatio-v0")
     grid = env.unwrapped.contact_ratios
@@ -124,7 +132,7 @@ def evaluate_run(
         f"{100 * r['optimal_fraction']:.0f}% | {r['mean_reward']:.4f} |"
         for name, r in rows.items()
     ]
-    path = out / "evaluation.md"
-    path.write_text("\n".join(lines) + "\n")
-    (out / "evaluation.json").write_text(json.dumps(rows, indent=2) + "\n")
+    with results_directory(out, "evaluate") as write:
+        path = write("evaluation.md", "\n".join(lines) + "\n")
+        write("evaluation.json", json.dumps(rows, indent=2) + "\n")
     return path

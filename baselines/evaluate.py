@@ -144,10 +144,12 @@ def write_table(
     """Write ``{name}.md`` and ``{name}.json`` into ``directory``; returns the .md path.
 
     ``note``, if given, is a line under the title (for example the environment's
-    arguments).
+    arguments). The files are written atomically with
+    :func:`gear_env.atomic.results_directory`: a table of the same name is replaced only
+    in a directory spurgear made.
     """
-    directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
+    from gear_env.atomic import results_directory
+
     header = (
         "| policy | mean return (95% CI) | y1 RMS [nm] | reduction [dB] | DTE p-p [nm] | "
         "mean abs action | saturated |\n|---|---|---|---|---|---|---|\n"
@@ -164,12 +166,7 @@ def write_table(
     if note:
         text += note + "\n\n"
     text += header + rows
-    md = directory / f"{name}.md"
-    tmp = md.with_suffix(".md.tmp")
-    tmp.write_text(text)
-    tmp.replace(md)
-    js = directory / f"{name}.json"
-    tmp = js.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps([asdict(r) for r in results], indent=2) + "\n")
-    tmp.replace(js)
+    with results_directory(directory, "evaluate") as write:
+        md = write(f"{name}.md", text)
+        write(f"{name}.json", json.dumps([asdict(r) for r in results], indent=2) + "\n")
     return md

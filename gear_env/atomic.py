@@ -24,7 +24,7 @@ import json
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -41,6 +41,7 @@ __all__ = [
     "is_completed_run",
     "prepare_output",
     "read_marker",
+    "results_directory",
 ]
 
 #: File in every completed output directory (JSON).
@@ -256,11 +257,8 @@ def atomic_directory(
         (tmp / TMP_MARKER).write_text(json.dumps(stamp) + "\n")
         try:
             yield tmp
-            from gear_env import __version__
-
             # No time stamp: reruns stay byte-identical, marker included.
-            marker = {"program": _PROGRAM, "command": command, "version": __version__}
-            (tmp / MARKER).write_text(json.dumps(marker, indent=2) + "\n")
+            _write_marker(tmp, command)
             (tmp / TMP_MARKER).unlink()
             _commit(tmp, target, command, replace)
         except BaseException:
@@ -294,3 +292,68 @@ def _commit(tmp: Path, target: Path, command: str, replace: bool) -> None:
         ) from None
     if old is not None:
         shutil.rmtree(old)
+
+
+@contextmanager
+def results_directory(
+    directory: str | os.PathLike[str],
+    command: str,
+    accept: tuple[str, ...] = ("evaluate", "train"),
+) -> Iterator[Callable[[str, str | bytes | Callable[[Path], object]], Path]]:
+    """A directory that collects result files; yields ``write(name, data)``.
+
+    A directory that does not exist is created with the marker of ``command``. Each
+    file is written atomically (a temporary file, then a rename). A new file may be
+    added to any directory, but an existing file is replaced only in a directory whose
+    marker names one of ``accept`` (a folder of someone else's keeps its files). The
+    directory is locked while the block runs.
+
+    ``data`` is text, bytes, or a function that writes the file at the path it is given
+    (for example ``fig.savefig``).
+    """
+    directory = Path(directory)
+    if os.path.lexists(directory) and not directory.is_dir():
+        raise OutputExistsError(f"{directory} exists and is not a directory")
+    try:
+        directory.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create the parent of {directory}: {exc.strerror}") from None
+    with TargetLock(directory):
+        if not directory.exists():
+            try:
+                directory.mkdir()
+            except OSError as exc:
+                raise OutputError(f"cannot create {directory}: {exc.strerror}") from None
+            _write_marker(directory, command)
+        marker = read_marker(directory)
+        ours = marker is not None and marker.get("command") in accept
+
+        def write(name: str, data: str | bytes | Callable[[Path], object]) -> Path:
+            path = directory / name
+            if os.path.lexists(path) and not ours:
+                raise OutputExistsError(
+                    f"{path} exists in a folder spurgear did not make (no {MARKER}); "
+                    "refusing to replace it: choose another --out"
+                )
+            tmp = directory / f".{name}.tmp-{os.getpid()}{Path(name).suffix}"
+            try:
+                if isinstance(data, str):
+                    tmp.write_text(data)
+                elif isinstance(data, bytes):
+                    tmp.write_bytes(data)
+                else:
+                    data(tmp)
+                os.replace(tmp, path)
+            except BaseException:
+                tmp.unlink(missing_ok=True)
+                raise
+            return path
+
+        yield write
+
+
+def _write_marker(directory: Path, command: str) -> None:
+    from gear_env import __version__
+
+    marker = {"program": _PROGRAM, "command": command, "version": __version__}
+    (directory / MARKER).write_text(json.dumps(marker, indent=2) + "\n")
