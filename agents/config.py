@@ -195,11 +195,13 @@ def read_config(path: str | Path) -> dict[str, Any]:
         data = tomllib.loads(text) if path.suffix == ".toml" else yaml.safe_load(text)
     except UnicodeDecodeError:
         raise InputError(f"{path}: not a text file (invalid UTF-8)") from None
-    except (yaml.YAMLError, tomllib.TOMLDecodeError) as exc:
-        first = str(exc).strip().splitlines()
-        raise InputError(
-            f"{path}: not valid {path.suffix[1:] or 'YAML'}: {' '.join(first)}"
-        ) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML: {exc}") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
+        what = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise InputError(f"{path}: not valid YAML ({at}{what})") from None
     if not isinstance(data, Mapping):
         raise InputError(
             f"{path}: must hold a mapping of environment ids, got {type(data).__name__}"

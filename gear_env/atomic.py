@@ -213,8 +213,11 @@ def prepare_output(target: str | os.PathLike[str], command: str, replace: bool =
         target.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OutputError(f"cannot create the parent of {target}: {exc.strerror}") from None
-    if not os.access(target.parent, os.W_OK | os.X_OK):
-        raise OutputError(f"cannot write {target}: {target.parent} is not writable")
+    # A real probe (os.access says yes to root even on a read-only file system).
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=f".{target.name}.probe-", dir=target.parent))
+    except OSError as exc:
+        raise OutputError(f"cannot write {target}: {exc.strerror}") from None
     return target
 
 

@@ -467,8 +467,7 @@ def simulate(
         simulation_memory(
             n_steps + 1, spm * model_k.period, isinstance(model_k, FourierMeshStiffness)
         ),
-        f"simulate: duration {duration:g} s at {f:g} Hz x {spm} samples per mesh "
-        f"({n_steps + 1} samples)",
+        f"a run of {duration:g} s at {f:g} Hz x {spm} samples per mesh ({n_steps + 1} samples)",
         "shorten the duration or lower samples_per_mesh; a long run can be cut in pieces, "
         "each starting from the last state of the one before (initial_state=)",
     )

@@ -12,7 +12,8 @@ import multiprocessing
 import os
 import sys
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any, TypeVar
@@ -97,7 +98,11 @@ def run_parallel(
         )
         out = []
         try:
-            for r in pool.map(func, tasks, chunksize=chunk):
+            # Workers start with Ctrl-C ignored (inherited across exec), so one still
+            # importing when it comes prints no traceback; the parent handles it.
+            with _sigint_ignored():
+                results = pool.map(func, tasks, chunksize=chunk)
+            for r in results:
                 out.append(r)
                 bar.update()
         except BaseException:
@@ -107,6 +112,21 @@ def run_parallel(
             raise
         pool.shutdown()
         return out
+
+
+@contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _init_worker(parent: int) -> None:
