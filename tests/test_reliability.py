@@ -29,7 +29,9 @@ SPURGEAR = [sys.executable, "-m", "gear_env.cli"]
 def _configs(tmp: Path) -> dict[str, Path]:
     texts = {
         # Each of these reached __import__ or os.system through eval before.
-        "subclasses.yml": 'SpurGear-v0:\n  policy_kwargs: "().__class__.__base__.__subclasses__()"\n',
+        "subclasses.yml": (
+            'SpurGear-v0:\n  policy_kwargs: "().__class__.__base__.__subclasses__()"\n'
+        ),
         "import.yml": (
             "SpurGear-v0:\n  policy_kwargs: \"__import__('os').system('touch "
             f"{tmp / 'PWNED'}')\"\n"
