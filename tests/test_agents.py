@@ -95,3 +95,99 @@ def test_contact_ratio_mode_end_to_end(tmp_path):
     assert r["mean_regret"] >= 0 and 0 <= r["optimal_fraction"] <= 1
     path = evaluate_run(run, episodes=4, seed=0, out=tmp_path / "ev")
     assert "always eps = 1.6456" in path.read_text()
+
+
+def test_a_short_run_evaluates_and_checkpoints_sparingly(tmp_path):
+    run = tmp_path / "short"
+    train("ppo", "torque", timesteps=64, n_envs=2, seed=0, out=run)
+    # One PPO rollout (512 x 2 steps) at least between evaluations: none inside this
+    # run, and only the final model as a checkpoint.
+    assert [p.name for p in (run / "checkpoints").glob("*.zip")] == ["model_1024_steps.zip"]
+    assert json.loads((run / ".spurgear-run.json").read_text())["status"] == "complete"
+
+
+def test_a_run_that_fails_after_parsing_leaves_nothing(tmp_path):
+    config = tmp_path / "bad_env.yml"
+    config.write_text("SpurGear-v0:\n  n_timesteps: 64\n  env_kwargs:\n    mesh: nope\n")
+    run = tmp_path / "run"
+    with pytest.raises(ValueError, match="mesh must be"):
+        train("ppo", "torque", n_envs=2, out=run, config=config)
+    assert not run.exists()
+    with pytest.raises(ValueError, match="timesteps must be at least 1"):
+        train("ppo", "torque", timesteps=-5, out=run)
+    with pytest.raises(ValueError, match="n_envs must be at least 1"):
+        train("ppo", "torque", n_envs=0, out=run)
+    assert not run.exists()
+
+
+def test_a_failing_resume_leaves_the_run_as_it_was(torque_run, tmp_path):
+    import shutil
+
+    run = tmp_path / "copy"
+    shutil.copytree(torque_run, run)
+    before = (run / "config.yml").read_bytes()
+    with pytest.raises(ValueError, match="resume it with the same"):
+        train("sac", "torque", out=run, resume=True)
+    with pytest.raises(ValueError, match="do not pass --config"):
+        train("ppo", "torque", out=run, resume=True, config=HYPERPARAMS / "ppo.yml")
+    assert (run / "config.yml").read_bytes() == before
+    with pytest.raises(ValueError, match="not a spurgear train run"):
+        train("ppo", "torque", out=tmp_path / "nothing", resume=True)
+
+
+def test_resume_skips_a_damaged_checkpoint_and_keeps_the_history(torque_run, tmp_path):
+    import shutil
+
+    run = tmp_path / "damaged"
+    shutil.copytree(torque_run, run)
+    with np.load(run / "eval" / "evaluations.npz") as data:
+        before = list(data["timesteps"])
+    newest = run / "checkpoints" / "model_2048_steps.zip"
+    newest.write_bytes(newest.read_bytes()[:1000])  # killed while saving
+    with pytest.warns(UserWarning, match="model_2048_steps.zip is damaged"):
+        train("ppo", "torque", timesteps=3072, out=run, resume=True, eval_freq=1024)
+    history = json.loads((run / "train.json").read_text())
+    assert history[-1]["resumed_from"] == 1024
+    with np.load(run / "eval" / "evaluations.npz") as data:
+        after = list(data["timesteps"])
+    assert after[: len(before)] == before and len(after) > len(before)
+
+
+def test_hyperparameter_strings_are_read_as_data():
+    import torch
+
+    from agents.config import parse_expression
+
+    value = parse_expression(
+        "dict(log_std_init=-2.0, net_arch=dict(pi=[64], vf=[64]), activation_fn=nn.Tanh)", "x"
+    )
+    assert value == {
+        "log_std_init": -2.0,
+        "net_arch": {"pi": [64], "vf": [64]},
+        "activation_fn": torch.nn.Tanh,
+    }
+    assert parse_expression("{'norm_obs': True, 'clip_obs': 10.0}", "x")["clip_obs"] == 10.0
+    for hostile in (
+        "__import__('os').system('true')",
+        "().__class__.__mro__[1].__subclasses__()",
+        "dict(**{'a': 1})",
+        "[x for x in ()]",
+        "nn.__dict__",
+        "1 + 1",
+    ):
+        with pytest.raises(ValueError, match="x: "):
+            parse_expression(hostile, "x")
+
+
+def test_schedules_and_rl_zoo_env_kwargs(tmp_path):
+    config = tmp_path / "lin.yml"
+    config.write_text(
+        "SpurGear-v0:\n  learning_rate: lin_3e-4\n  clip_range: lin_0.2\n"
+        "  env_kwargs:\n    phase_encoding: one_hot\n"
+    )
+    hp = load_hyperparams("ppo", "torque", config)
+    assert hp["learning_rate"](1.0) == pytest.approx(3e-4)
+    assert hp["learning_rate"](0.5) == pytest.approx(1.5e-4)
+    assert hp["env_kwargs"] == {"phase_encoding": "one_hot"}
+    shipped = load_hyperparams("ppo", "torque", HYPERPARAMS / "ppo_phase_one_hot.yml")
+    assert shipped["env_kwargs"] == {"phase_encoding": "one_hot"}
