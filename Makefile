@@ -20,8 +20,9 @@ test: $(STAMP)
 test-all: $(STAMP)
 	$(BIN)/python -m pytest -n 2 -q
 
+# `make reproduce FORCE=1` replaces an earlier completed run in runs/paper.
 reproduce: $(STAMP)
-	$(BIN)/spurgear reproduce
+	$(BIN)/spurgear reproduce $(if $(FORCE),--force)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -257,7 +257,14 @@ def _fig_faults(base, out: Path) -> dict[str, dict[str, float]]:
     fig, (ax, bx) = plt.subplots(2, 1, figsize=(9, 7), constrained_layout=True)
     phase = np.linspace(0.0, base.pinion_teeth, 19 * 400, endpoint=False)
     rows = {}
-    for (name, fault), color in zip(cases.items(), ("k", "C3", "C0"), strict=True):
+    # Healthy wide and light underneath, the faults thin on top: where a fault changes
+    # nothing the healthy curve still shows around it.
+    styles = (
+        {"color": "0.6", "lw": 3.0, "zorder": 1},
+        {"color": "C3", "lw": 0.9, "zorder": 3},
+        {"color": "C0", "lw": 0.9, "ls": "--", "zorder": 2},
+    )
+    for (name, fault), style in zip(cases.items(), styles, strict=True):
         sim = simulate(
             base,
             mesh="potential_energy",
@@ -265,9 +272,9 @@ def _fig_faults(base, out: Path) -> dict[str, dict[str, float]]:
             duration=10.0 / f_s,
             initial_state="periodic",
         )
-        ax.plot(phase, sim.mesh.at_phase(phase) / 1e8, color=color, lw=0.8, label=name)
+        ax.plot(phase, sim.mesh.at_phase(phase) / 1e8, label=name, **style)
         f, psd = sim.psd(nperseg=int(sim.steady.sum()))  # one segment: 3 Hz lines
-        bx.semilogy(f, psd, color=color, lw=0.8, label=name)
+        bx.semilogy(f, psd, label=name, **style)
         h1, lower, upper, shaft = sim.amplitude_at([f_m, f_m - f_s, f_m + f_s, f_s])
         rows[name] = {
             "k_mean": sim.mesh.mean,
@@ -276,7 +283,8 @@ def _fig_faults(base, out: Path) -> dict[str, dict[str, float]]:
             "upper": float(upper / h1),
             "shaft": float(shaft / h1),
         }
-    ax.set_xlabel("mesh periods (one pinion revolution)")
+    ax.set_xlim(0.0, 4.0)  # tooth 0 meshes in the first two periods; the rest repeats
+    ax.set_xlabel("mesh periods (first 4 of the 19 in a pinion revolution)")
     ax.set_ylabel("k [1e8 N/m]")
     ax.set_title("mesh stiffness from the geometry, fault on pinion tooth 0")
     ax.legend(fontsize=8)

@@ -256,17 +256,39 @@ def _fig_heatmap(
     mesh = ax.pcolormesh(eps, freqs, grid, shading="nearest", cmap="viridis")
     fig.colorbar(mesh, ax=ax, label="dynamic factor (max / static mesh force)")
     fn = np.array([lines[e][0] for e in grid_eps])
+    label_box = {"boxstyle": "round,pad=0.15", "facecolor": "black", "alpha": 0.55, "lw": 0}
     for i in range(1, 9):
         y = fn / i
         if np.any((y > freqs[0]) & (y < freqs[-1])):
-            ax.plot(eps, y, "w--", lw=0.8)
+            ax.plot(eps, y, "w--", lw=0.9)
+            # The label sits beside the line (at the first contact ratio whose line is
+            # inside the axes), not on it.
             j = int(np.argmax(y < freqs[-1]))
-            ax.text(eps[j], min(y[j], freqs[-1]), f" {i} f_m = f_n", color="w", fontsize=7)
+            ax.annotate(
+                f"{i} f_m = f_n",
+                (eps[j], y[j]),
+                xytext=(4, 5),
+                textcoords="offset points",
+                color="w",
+                fontsize=9,
+                bbox=label_box,
+            )
     for f in MESH_FREQUENCIES:
-        ax.axhline(f, color="r", lw=0.6, ls=":")
+        ax.axhline(f, color="#ff3030", lw=1.8)
+        ax.annotate(
+            f"{f:g} Hz",
+            (eps[-1], f),
+            xytext=(-4, 4),
+            textcoords="offset points",
+            ha="right",
+            color="#ff3030",
+            fontsize=10,
+            fontweight="bold",
+            bbox={**label_box, "alpha": 0.7},
+        )
     ax.set_ylim(freqs[0], freqs[-1])
     ax.set_xlabel("contact ratio")
-    ax.set_ylabel("mesh frequency [Hz] (red: 570 and 833)")
+    ax.set_ylabel("mesh frequency [Hz] (red lines: the seed's 570 and 833)")
     ax.set_title("Dynamic factor on the periodic steady state (balanced load); dashed: f_n / i")
     save_figure(fig, out / "fig_heatmap_dynamic_factor.png")
 

@@ -468,8 +468,8 @@ def simulate(
             n_steps + 1, spm * model_k.period, isinstance(model_k, FourierMeshStiffness)
         ),
         f"a run of {duration:g} s at {f:g} Hz x {spm} samples per mesh ({n_steps + 1} samples)",
-        "shorten the duration or lower samples_per_mesh; a long run can be cut in pieces, "
-        "each starting from the last state of the one before (initial_state=)",
+        "shorten the duration or lower samples_per_mesh (the steady-state metrics need only "
+        "a few mesh periods: initial_state='periodic')",
     )
     t = np.arange(n_steps + 1) / (f * spm)
     periodic = isinstance(initial_state, str) and initial_state == "periodic"
