@@ -43,6 +43,22 @@ DEFAULT_CR_MODE_FREQUENCIES = (200.0, 2000.0)
 DEFAULT_CR_MODE_LOADS = (15.0, 45.0)
 
 
+#: What a reset changes besides the state vector: restored when a reset fails.
+_RESET_STATE = (
+    "_np_random",
+    "_np_random_seed",
+    "_point",
+    "plant",
+    "_rows",
+    "_offset",
+    "_w",
+    "_y1_static",
+    "_phase",
+    "_n_clipped",
+    "_history",
+)
+
+
 def _range(name: str, value: Any, lower: float) -> tuple[float, float] | None:
     if value is None:
         return None
@@ -469,37 +485,13 @@ class SpurGearEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         # A reset that fails (bad options) leaves the environment as it was.
-        saved = (
-            self._np_random,
-            self._np_random_seed,
-            self._point,
-            self.plant,
-            self._rows,
-            self._offset,
-            self._w,
-            self._y1_static,
-            self._phase,
-            self._z.copy(),
-            self._n_clipped,
-            self._history,
-        )
+        saved = {name: getattr(self, name) for name in _RESET_STATE}
+        z = self._z.copy()
         try:
             return self._reset(seed, options)
         except BaseException:
-            (
-                self._np_random,
-                self._np_random_seed,
-                self._point,
-                self.plant,
-                self._rows,
-                self._offset,
-                self._w,
-                self._y1_static,
-                self._phase,
-                z,
-                self._n_clipped,
-                self._history,
-            ) = saved
+            for name, value in saved.items():
+                setattr(self, name, value)
             self._z[:] = z
             raise
 
