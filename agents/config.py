@@ -12,7 +12,7 @@ and schedules as ``lin_<value>``. This module reads those forms with a small gra
   ``torch.optim``, spelled ``nn.X``, ``th.nn.X`` or ``torch.nn.X``).
 
 Everything else (calls of other names, attribute chains, subscripts, comprehensions,
-lambdas, operators) is refused with an :class:`~gear_env.validation.InputError` naming the
+lambdas, operators) is refused with an :class:`~gear_env.support.validation.InputError` naming the
 file and the key. ``learning_rate`` and ``clip_range`` take a number or ``lin_<value>``
 (SB3's :class:`~stable_baselines3.common.utils.LinearSchedule` from the value to 0).
 ``env_kwargs`` is a YAML mapping, as rl-zoo3 reads it (the older string form
@@ -32,7 +32,7 @@ from typing import Any
 
 import yaml
 
-from gear_env.validation import InputError
+from gear_env.support.validation import InputError
 
 __all__ = ["NAMES", "SCHEDULE_KEYS", "parse_expression", "read_config", "resolve_entry"]
 

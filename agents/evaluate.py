@@ -14,8 +14,8 @@ import gear_env  # noqa: F401  (registers the environments)
 from agents.train import load_agent
 from baselines.controllers import POLICIES, make_policy
 from baselines.evaluate import evaluate, write_table
-from gear_env.gearbox import Y1
-from gear_env.validation import InputError
+from gear_env.model.gearbox import Y1
+from gear_env.support.validation import InputError
 
 __all__ = ["contact_ratio_regret", "evaluate_run", "plot_y1"]
 
@@ -93,7 +93,7 @@ def evaluate_run(
     on the same seeds, a table (Markdown and JSON) and ``y1_control.png``. Contact-ratio
     mode: regret against brute force for the agent and for fixed designs.
     """
-    from gear_env.atomic import results_directory
+    from gear_env.support.atomic import results_directory
 
     run = Path(run)
     if not (run / "config.yml").is_file():

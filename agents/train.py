@@ -45,8 +45,9 @@ from stable_baselines3.common.vec_env import (
 
 from agents.config import parse_expression, read_config, resolve_entry
 from agents.vec_env import SpurGearVecEnv
-from gear_env.atomic import MARKER, OutputExistsError, TargetLock, read_marker
-from gear_env.validation import InputError, integer
+from gear_env.envs.registration import CONTACT_RATIO_EPISODE_STEPS, DEFAULT_MAX_EPISODE_STEPS
+from gear_env.support.atomic import MARKER, OutputExistsError, TargetLock, read_marker
+from gear_env.support.validation import InputError, integer
 
 __all__ = [
     "ALGOS",
@@ -61,7 +62,7 @@ __all__ = [
 ALGOS = {"ppo": PPO, "sac": SAC}
 #: Environment id per action mode (the keys of the hyperparameter files).
 ENV_IDS = {"torque": "SpurGear-v0", "contact_ratio": "SpurGearContactRatio-v0"}
-EPISODE_STEPS = {"torque": 2048, "contact_ratio": 64}
+EPISODE_STEPS = {"torque": DEFAULT_MAX_EPISODE_STEPS, "contact_ratio": CONTACT_RATIO_EPISODE_STEPS}
 HYPERPARAMS = Path(__file__).parent / "hyperparams"
 #: Keys of an rl-zoo3 entry that are not arguments of the algorithm.
 _NOT_ALGO_KEYS = (

@@ -30,9 +30,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.linear import averaged_system
+from gear_env.dynamics.propagation import periodic_fixed_point
 from gear_env.envs.plant import Plant
-from gear_env.gearbox import N_STATE, Y1
-from gear_env.propagation import periodic_fixed_point
+from gear_env.model.gearbox import N_STATE, Y1
 
 __all__ = [
     "POLICIES",
@@ -125,7 +125,7 @@ def periodic_response(p: Plant, actions: NDArray[np.float64]) -> NDArray[np.floa
 
     ``actions[j]`` is held over control period j; returns x_j (start of period j),
     shape (n_phases, 12), with the rigid rotation's gauge r^T M q = 0
-    (:func:`gear_env.propagation.periodic_fixed_point`).
+    (:func:`gear_env.dynamics.propagation.periodic_fixed_point`).
     """
     n = p.n_phases
     phi, drift = np.eye(N_STATE), np.zeros(N_STATE)

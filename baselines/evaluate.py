@@ -22,7 +22,7 @@ from scipy import stats
 
 import gear_env  # noqa: F401  (registers SpurGear-v0)
 from baselines.controllers import Policy, ZeroPolicy
-from gear_env.gearbox import Y1
+from gear_env.model.gearbox import Y1
 
 __all__ = ["RANDOM_OPERATING_POINTS", "EvaluationResult", "evaluate", "write_table"]
 
@@ -145,10 +145,10 @@ def write_table(
 
     ``note``, if given, is a line under the title (for example the environment's
     arguments). The files are written atomically with
-    :func:`gear_env.atomic.results_directory`: a table of the same name is replaced only
+    :func:`gear_env.support.atomic.results_directory`: a table of the same name is replaced only
     in a directory spurgear made.
     """
-    from gear_env.atomic import results_directory
+    from gear_env.support.atomic import results_directory
 
     header = (
         "| policy | mean return (95% CI) | y1 RMS [nm] | reduction [dB] | DTE p-p [nm] | "

@@ -14,10 +14,10 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from gear_env.gearbox import GearboxModel
-from gear_env.mesh_stiffness import mesh_stiffness_model
-from gear_env.params import GearboxParams
-from gear_env.propagation import period_maps
+from gear_env.dynamics.propagation import period_maps
+from gear_env.model.gearbox import GearboxModel
+from gear_env.model.params import GearboxParams
+from gear_env.stiffness.registry import mesh_stiffness_model
 
 __all__ = ["elastic_spectral_radius", "floquet_multipliers", "stability_chart"]
 

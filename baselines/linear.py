@@ -12,9 +12,9 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
-from gear_env.gearbox import DOF_NAMES, N_DOF, STATE_NAMES, TH_B, TH_M, GearboxModel
-from gear_env.mesh_stiffness import mesh_stiffness_model
-from gear_env.params import GearboxParams
+from gear_env.model.gearbox import DOF_NAMES, N_DOF, STATE_NAMES, TH_B, TH_M, GearboxModel
+from gear_env.model.params import GearboxParams
+from gear_env.stiffness.registry import mesh_stiffness_model
 
 __all__ = ["INPUTS", "OUTPUTS", "ModalAnalysis", "averaged_system", "modal_analysis"]
 
@@ -29,7 +29,7 @@ def averaged_system(
 ) -> control.StateSpace:
     """The mean-stiffness model about the static state, as a ``control.ss`` system.
 
-    States: :data:`gear_env.gearbox.STATE_NAMES` (deviations from the static state).
+    States: :data:`gear_env.model.gearbox.STATE_NAMES` (deviations from the static state).
     Inputs: motor torque correction and load torque deviation (N m; the load torque
     resists), and ``stiffness_variation`` dk(t) (N/m): the mesh excitation linearised
     about the static deflection delta_s, a generalised force -e dk delta_s.

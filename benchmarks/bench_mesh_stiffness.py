@@ -1,7 +1,7 @@
 """Benchmark: the potential-energy mesh stiffness, one curve and a 100-point sweep.
 
 Targets (issue 7): building the stiffness curve of one geometry under 50 ms (then cached)
-and a 100-point addendum sweep (:func:`gear_env.geometric_study.stiffness_sweep`) under
+and a 100-point addendum sweep (:func:`gear_env.study.geometric.stiffness_sweep`) under
 5 s. Prints the times beside a reference measured in the same run, the cold build of the
 exact maps of one mesh period for the rectangular model (64 samples), and their ratios.
 Not a test: these machines are noisy, so nothing here asserts a time.
@@ -15,11 +15,11 @@ import statistics
 import time
 
 import gear_env
-from gear_env.gearbox import GearboxModel
-from gear_env.geometric_study import _build_cache_clear, geometric_contact_ratios, stiffness_sweep
-from gear_env.mesh_stiffness import RectangularMeshStiffness
-from gear_env.potential_energy import potential_energy_mesh
-from gear_env.propagation import period_maps
+from gear_env.dynamics.propagation import period_maps
+from gear_env.model.gearbox import GearboxModel
+from gear_env.stiffness.potential_energy import clear_cache, potential_energy_mesh
+from gear_env.stiffness.registry import RectangularMeshStiffness
+from gear_env.study.geometric import geometric_contact_ratios, stiffness_sweep
 
 
 def median_time(fn, repeat: int) -> float:
@@ -41,13 +41,13 @@ def main() -> None:
         period_maps(model, rect, 570.0, 64, 1)
 
     def one_curve() -> None:
-        _build_cache_clear()
+        clear_cache()
         potential_energy_mesh(p)
 
     grid = geometric_contact_ratios(p, 100)
 
     def sweep() -> None:
-        _build_cache_clear()
+        clear_cache()
         stiffness_sweep(p, grid)
 
     potential_energy_mesh(p)  # imports and first-call set-up

@@ -22,9 +22,9 @@ import numpy as np
 from scipy.linalg import expm
 
 from gear_env import GearboxModel, GearboxParams, simulate
-from gear_env.paper import CONTACT_RATIOS, MESH_FREQUENCIES
-from gear_env.propagation import period_maps
-from gear_env.report import reproduce
+from gear_env.dynamics.propagation import period_maps
+from gear_env.study.paper import CONTACT_RATIOS, MESH_FREQUENCIES
+from gear_env.study.report import reproduce
 
 
 def yardstick() -> float:

@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 import gear_env
-from gear_env.propagation import period_maps
+from gear_env.dynamics.propagation import period_maps
 
 SIGNALS = ("y1", "dte", "mesh_force")
 

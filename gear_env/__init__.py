@@ -1,55 +1,43 @@
 """gear_env: spur gearbox dynamics with time-varying mesh stiffness.
 
-The physics (parameters, geometry, mesh stiffness, gearbox model, exact propagation and
-simulation) imports neither gymnasium nor torch; importing the package registers the
-Gymnasium environment ``SpurGear-v0`` (gear_env.envs).
+The package is layered (docs/architecture.md): ``support`` < ``model`` < ``stiffness``
+< ``dynamics`` < ``study`` and ``envs``. The physics imports neither gymnasium, torch nor
+control. The Gymnasium environments (``SpurGear-v0`` and its kin) are registered when
+Gymnasium is imported, before or after this package, so ``gym.make("SpurGear-v0")``
+works after ``import gear_env`` without this package importing Gymnasium itself.
 """
 
-from gear_env.gearbox import DOF_NAMES, INPUT_NAMES, STATE_NAMES, GearboxModel
-from gear_env.geometry import (
+__version__ = "0.1.0"
+
+from gear_env import _compat  # noqa: E402  (before the submodules: old paths resolve)
+
+_compat.install()
+
+from gear_env.dynamics.simulation import Simulation, simulate  # noqa: E402
+from gear_env.model.gearbox import DOF_NAMES, INPUT_NAMES, STATE_NAMES, GearboxModel  # noqa: E402
+from gear_env.model.geometry import (  # noqa: E402
     addendum_for_contact_ratio,
     check_geometry,
     contact_ratio,
     geometry,
     geometry_problems,
 )
-from gear_env.mesh_stiffness import (
+from gear_env.model.params import GearboxParams  # noqa: E402
+from gear_env.stiffness.base import MeshStiffness  # noqa: E402
+from gear_env.stiffness.registry import (  # noqa: E402
     FourierMeshStiffness,
-    MeshStiffness,
     RectangularMeshStiffness,
     mesh_stiffness_model,
 )
-from gear_env.params import GearboxParams
-from gear_env.simulation import Simulation, simulate
-
-__version__ = "0.1.0"
 
 
-def _register() -> None:
-    from gymnasium.envs.registration import register, registry
+def _register_envs() -> None:
+    from gear_env.envs.registration import register_envs
 
-    from gear_env.envs.spur_gear import DEFAULT_MAX_EPISODE_STEPS
-
-    if "SpurGear-v0" not in registry:
-        register(
-            id="SpurGear-v0",
-            entry_point="gear_env.envs.spur_gear:SpurGearEnv",
-            vector_entry_point="gear_env.envs.vector:SpurGearVectorEnv",
-            max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
-        )
-    if "SpurGearContactRatio-v0" not in registry:
-        # The same environment in contact-ratio mode, under its own id so that tools
-        # keyed by id (rl-zoo3's hyperparameter files) can name it; 64 designs a episode.
-        register(
-            id="SpurGearContactRatio-v0",
-            entry_point="gear_env.envs.spur_gear:SpurGearEnv",
-            vector_entry_point="gear_env.envs.vector:SpurGearVectorEnv",
-            max_episode_steps=64,
-            kwargs={"action_mode": "contact_ratio"},
-        )
+    register_envs()
 
 
-_register()
+_compat.when_imported("gymnasium", _register_envs)
 
 __all__ = [
     "DOF_NAMES",

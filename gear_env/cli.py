@@ -14,7 +14,7 @@ def _number(low: float | None = None, low_open: bool = False) -> Callable[[str],
     """An argparse type: a finite float (>= low, or > low if ``low_open``)."""
 
     def parse(text: str) -> float:
-        from gear_env.validation import real_number
+        from gear_env.support.validation import real_number
 
         try:
             value = float(text)
@@ -48,7 +48,7 @@ def _count(low: int) -> Callable[[str], int]:
 
 
 def _params(args: argparse.Namespace):
-    from gear_env.params import GearboxParams
+    from gear_env.model.params import GearboxParams
 
     if args.params is not None:
         return GearboxParams.load(args.params)
@@ -59,7 +59,7 @@ def _params(args: argparse.Namespace):
 def _check_out(args: argparse.Namespace, command: str) -> None:
     """Refuse an unusable ``--out`` before any work (checked again when writing)."""
     if args.out is not None:
-        from gear_env.atomic import prepare_output
+        from gear_env.support.atomic import prepare_output
 
         prepare_output(args.out, command, replace=args.overwrite)
 
@@ -94,7 +94,7 @@ def _add_fault_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from gear_env.simulation import simulate
+    from gear_env.dynamics.simulation import simulate
 
     _check_out(args, "simulate")
     p = _params(args)
@@ -121,7 +121,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 def _fault(args: argparse.Namespace, mesh: str):
     """The pinion tooth fault of the options, or None (mm and degrees in)."""
-    from gear_env.faults import RootCrack, Spall
+    from gear_env.stiffness.faults import RootCrack, Spall
 
     crack = args.crack_depth is not None
     spall = args.spall_length is not None or args.spall_width is not None
@@ -140,9 +140,9 @@ def _fault(args: argparse.Namespace, mesh: str):
 
 
 def _cmd_stiffness(args: argparse.Namespace) -> int:
-    from gear_env.geometric_study import curve_tables, geometry_for_contact_ratio
-    from gear_env.potential_energy import potential_energy_mesh
-    from gear_env.report_io import pyplot, write_csv
+    from gear_env.stiffness.potential_energy import potential_energy_mesh
+    from gear_env.study.geometric import curve_tables, geometry_for_contact_ratio
+    from gear_env.study.report_io import pyplot, write_csv
 
     _check_out(args, "stiffness")
     p = _params(args)
@@ -167,7 +167,7 @@ def _cmd_stiffness(args: argparse.Namespace) -> int:
         text = " ".join(f"{v:.6g}" for v in value) if isinstance(value, tuple) else f"{value:.6g}"
         print(f"{key:<30}{text}")
     if args.out is not None:
-        from gear_env.atomic import atomic_directory
+        from gear_env.support.atomic import atomic_directory
 
         plt = pyplot()
         with atomic_directory(args.out, replace=args.overwrite, command="stiffness") as out:
@@ -191,7 +191,7 @@ def _cmd_stiffness(args: argparse.Namespace) -> int:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     import time
 
-    from gear_env.report import reproduce
+    from gear_env.study.report import reproduce
 
     t0 = time.perf_counter()
     out = reproduce(
@@ -226,7 +226,7 @@ def _cmd_modal(args: argparse.Namespace) -> int:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        from gear_env.atomic import atomic_directory
+        from gear_env.support.atomic import atomic_directory
 
         with atomic_directory(args.out, replace=args.overwrite, command="modal") as out:
             with (out / "modal.csv").open("w", newline="") as fh:

@@ -17,7 +17,7 @@ from baselines.floquet import elastic_spectral_radius, floquet_multipliers
 from baselines.linear import INPUTS, OUTPUTS, averaged_system, modal_analysis
 from gear_env import GearboxModel, mesh_stiffness_model
 from gear_env.cli import main
-from gear_env.gearbox import STATE_NAMES
+from gear_env.model.gearbox import STATE_NAMES
 
 
 def test_averaged_system_is_the_simulators_mean_stiffness_model(balanced):
@@ -32,7 +32,7 @@ def test_averaged_system_is_the_simulators_mean_stiffness_model(balanced):
 
 
 def test_averaged_system_takes_another_mean_stiffness(balanced):
-    from gear_env.potential_energy import potential_energy_mesh
+    from gear_env.stiffness.potential_energy import potential_energy_mesh
 
     k_geo = potential_energy_mesh(balanced).mean
     sys = averaged_system(balanced, 1.6456, mean_stiffness=k_geo)

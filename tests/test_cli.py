@@ -61,7 +61,7 @@ def test_simulate_with_geometric_stiffness_and_a_cracked_tooth(tmp_path, capsys)
             ["--mesh", "potential_energy", "--crack-depth", "1", "--spall-width", "1"],
             "not both",
         ),
-        (["--mesh", "potential_energy", "--contact-ratio", "1.8"], "from the geometry"),
+        (["--mesh", "potential_energy", "--contact-ratio", "2.07"], "out of reach"),
         (["--mesh", "potential_energy", "--crack-depth", "9"], "tooth centre line"),
     ],
 )

@@ -6,11 +6,11 @@ import importlib
 import pytest
 
 MODULES = [
-    "gear_env.params",
-    "gear_env.geometry",
-    "gear_env.mesh_stiffness",
-    "gear_env.potential_energy",
-    "gear_env.gearbox",
+    "gear_env.model.params",
+    "gear_env.model.geometry",
+    "gear_env.stiffness.rectangular",
+    "gear_env.stiffness.potential_energy",
+    "gear_env.model.gearbox",
     "gear_env.envs.spur_gear",
 ]
 

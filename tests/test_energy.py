@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from gear_env import simulate
-from gear_env.energy import energy_balance
+from gear_env.dynamics.energy import energy_balance
 
 # Residual bound, relative to the largest term. The four terms are computed separately
 # from the states; 12-node Gauss quadrature makes the dissipation exact to ~1e-12, so
@@ -39,7 +39,7 @@ def test_energy_balance_with_a_smooth_stiffness(balanced):
 def test_energy_balance_with_the_geometric_stiffness_and_a_cracked_tooth(balanced):
     # Conservation over a pinion revolution and more (19 mesh periods of the faulted
     # model, 0.04 s), from an undeformed start: every stiffness step is accounted for.
-    from gear_env.faults import RootCrack
+    from gear_env.stiffness.faults import RootCrack
 
     sim = simulate(
         balanced,
@@ -65,14 +65,14 @@ def test_constant_stiffness_injects_nothing(balanced):
 def test_a_wrong_model_breaks_the_balance(balanced, monkeypatch):
     # The seed's eq. 2 as printed (m2 y2'' = +(Fk + Fc) - ...) makes the mesh coupling
     # non-symmetric; the energy balance must catch it.
-    from gear_env.gearbox import GearboxModel
+    from gear_env.model.gearbox import GearboxModel
 
     sim = simulate(balanced, contact_ratio=1.6456, duration=0.01, initial_state=np.zeros(12))
     good = energy_balance(sim)
     parts = GearboxModel(balanced).state_matrix_parts
     a0, a1 = parts[0].copy(), parts[1].copy()
     a1[7] *= -1.0  # y2 acceleration row of the mesh part: the printed sign
-    from gear_env import propagation
+    from gear_env.dynamics import propagation
 
     propagation.period_maps.cache_clear()
     monkeypatch.setattr(GearboxModel, "state_matrix", lambda self, k: a0 + k * a1)

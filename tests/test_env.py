@@ -313,8 +313,8 @@ def test_geometric_and_cracked_envs_pass_the_checkers():
 
 
 def test_cracked_env_cycles_over_a_pinion_revolution_and_matches_simulate():
-    from gear_env.faults import RootCrack
-    from gear_env.geometric_study import geometry_for_contact_ratio
+    from gear_env.stiffness.faults import RootCrack
+    from gear_env.study.geometric import geometry_for_contact_ratio
 
     env = gym.make("SpurGear-v0", **CRACKED).unwrapped
     assert env.fault == RootCrack(2e-3)

@@ -5,7 +5,7 @@ import math
 import pytest
 
 from gear_env import addendum_for_contact_ratio, contact_ratio, geometry, geometry_problems
-from gear_env.geometry import _geometry, _problems
+from gear_env.model.geometry import _geometry, _problems
 
 
 def test_standard_addendum_gives_the_papers_contact_ratio(paper):

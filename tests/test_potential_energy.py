@@ -10,15 +10,15 @@ import pytest
 from scipy.integrate import quad
 
 from gear_env import GearboxParams, simulate
-from gear_env.faults import RootCrack, Spall, fault_from_dict
-from gear_env.mesh_stiffness import mesh_stiffness_model
-from gear_env.potential_energy import (
+from gear_env.model.geometry import equal_addenda
+from gear_env.stiffness.potential_energy import (
     ToothProfile,
     hertz_stiffness,
     pair_compliance,
     potential_energy_mesh,
     tooth_compliance,
 )
+from gear_env.stiffness.registry import RootCrack, Spall, fault_from_dict, mesh_stiffness_model
 
 E, NU, WIDTH = 2.068e11, 0.3, 0.016
 
@@ -207,7 +207,7 @@ def test_spall_lowers_the_hertzian_term_on_its_extent(params, healthy):
     assert 0 < (ratio < 1 - 1e-4).mean() < 0.05
     lowered = ratio < 1 - 1e-4
     # The pinion pitch point is on the path where the spall is centred by default.
-    from gear_env.potential_energy import spall_positions
+    from gear_env.stiffness.potential_energy import spall_positions
 
     lo, hi = spall_positions(params, spall)
     assert lo < float(np.mean(phases[lowered])) < hi
@@ -239,8 +239,14 @@ def test_bad_fault_fields_and_mesh_combinations(params):
     assert fault_from_dict({"kind": "crack", "depth": 1e-3}) == RootCrack(1e-3)
     with pytest.raises(ValueError, match="needs mesh='potential_energy'"):
         mesh_stiffness_model(params, 1.6456, "rectangular", fault=RootCrack(1e-3))
-    with pytest.raises(ValueError, match="contact ratio from the geometry"):
-        mesh_stiffness_model(params, 1.8, "potential_energy")
+    # One meaning of a contact ratio: the teeth that have it (equal addenda) ...
+    other = mesh_stiffness_model(params, 1.8, "potential_energy")
+    assert other.contact_ratio == pytest.approx(1.8, abs=1e-9)
+    assert other == potential_energy_mesh(equal_addenda(params, 1.8))
+    # ... and the params' own teeth within 1e-4 of their contact ratio.
+    own = potential_energy_mesh(params)
+    assert mesh_stiffness_model(params, round(own.contact_ratio, 4), "potential_energy") is own
+    assert mesh_stiffness_model(params, None, "potential_energy") is own
     with pytest.raises(ValueError, match="gear_bore_radius"):
         potential_energy_mesh(params.replace(gear_bore_radius=0.08))
     with pytest.raises(ValueError, match="infeasible gear geometry"):
@@ -304,8 +310,8 @@ def test_cracked_tooth_run_has_shaft_sidebands(params):
 
 
 def test_equal_pieces_share_one_level_and_one_map(params):
-    from gear_env.gearbox import GearboxModel
-    from gear_env.propagation import _share_levels, period_maps
+    from gear_env.dynamics.propagation import _share_levels, period_maps
+    from gear_env.model.gearbox import GearboxModel
 
     levels = np.array([2.0e8, 2.0e8 * (1 + 1e-13), 2.0e8 * (1 + 1e-9), 1.0e8])
     shared = _share_levels(levels)

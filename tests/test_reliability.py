@@ -17,10 +17,16 @@ import numpy as np
 import pytest
 
 import gear_env
-from gear_env.atomic import MARKER, TMP_MARKER, OutputError, atomic_directory, results_directory
 from gear_env.cli import main
-from gear_env.memory import MemoryLimitError
-from gear_env.simulation import simulation_memory
+from gear_env.dynamics.simulation import simulation_memory
+from gear_env.support.atomic import (
+    MARKER,
+    TMP_MARKER,
+    OutputError,
+    atomic_directory,
+    results_directory,
+)
+from gear_env.support.memory import MemoryLimitError
 
 SPURGEAR = [sys.executable, "-m", "gear_env.cli"]
 

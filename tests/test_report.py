@@ -8,9 +8,9 @@ import pytest
 
 from gear_env import GearboxParams, mesh_stiffness_model
 from gear_env.cli import main
-from gear_env.paper import CONTACT_RATIOS, TABLE_2, TABLE_3
-from gear_env.report import FINE_CONTACT_RATIOS, SPEED_SWEEP, reproduce
-from gear_env.study import natural_frequencies, stiffness_table
+from gear_env.study.paper import CONTACT_RATIOS, TABLE_2, TABLE_3
+from gear_env.study.report import FINE_CONTACT_RATIOS, SPEED_SWEEP, reproduce
+from gear_env.study.sweeps import natural_frequencies, stiffness_table
 
 SMALL = dict(
     duration=0.05,

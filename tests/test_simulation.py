@@ -167,7 +167,7 @@ def test_save_is_atomic_and_refuses_to_mix(tmp_path, balanced):
 
 def test_reruns_are_deterministic(balanced):
     a = simulate(balanced, contact_ratio=1.9456, duration=0.05)
-    gear_env.propagation.period_maps.cache_clear()
+    gear_env.dynamics.propagation.period_maps.cache_clear()
     b = simulate(balanced, contact_ratio=1.9456, duration=0.05)
     np.testing.assert_array_equal(a.states, b.states)
 
@@ -240,7 +240,7 @@ def test_unbalanced_states_carry_the_rigid_rotation_and_signals_do_not(paper):
 
 @pytest.mark.parametrize("preset", ["balanced", "paper"])
 def test_load_damping_runs_agree_with_radau_and_balance_energy(request, preset):
-    from gear_env.energy import energy_balance
+    from gear_env.dynamics.energy import energy_balance
 
     p = request.getfixturevalue(preset).replace(load_damping=2.0)
     kw = dict(contact_ratio=1.7656, duration=SHORT)

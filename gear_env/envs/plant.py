@@ -14,11 +14,12 @@ from functools import cached_property, lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
-from gear_env.faults import ToothFault
-from gear_env.gearbox import N_DOF, N_STATE, TH_1, TH_2, TH_B, TH_M, Y1, Y2, GearboxModel
-from gear_env.mesh_stiffness import MeshStiffness, RectangularMeshStiffness
-from gear_env.params import GearboxParams
-from gear_env.propagation import period_maps, periodic_state, propagate
+from gear_env.dynamics.propagation import period_maps, periodic_state, propagate
+from gear_env.model.gearbox import N_DOF, N_STATE, TH_1, TH_2, TH_B, TH_M, Y1, Y2, GearboxModel
+from gear_env.model.params import GearboxParams
+from gear_env.stiffness.base import MeshStiffness
+from gear_env.stiffness.faults import ToothFault
+from gear_env.stiffness.registry import RectangularMeshStiffness
 
 __all__ = [
     "OBSERVATION_NAMES",
@@ -171,7 +172,7 @@ def plant(
     mesh : {"rectangular", "potential_energy"}
         The seed's two-level stiffness (k_min, k_max of ``base``) at the point's contact
         ratio, or the stiffness from the geometry whose equal addenda give that contact
-        ratio (dedendum h_a + 0.25, :func:`gear_env.geometric_study.geometry_for_contact_ratio`).
+        ratio (dedendum h_a + 0.25, :func:`gear_env.study.geometric.geometry_for_contact_ratio`).
     fault : RootCrack or Spall, optional
         Pinion tooth fault (``mesh="potential_energy"`` only).
     """
@@ -182,8 +183,8 @@ def plant(
             raise ValueError("a tooth fault needs mesh='potential_energy'")
         k = RectangularMeshStiffness(params.k_min, params.k_max, float(point.contact_ratio))
     elif mesh == "potential_energy":
-        from gear_env.geometric_study import geometry_for_contact_ratio
-        from gear_env.potential_energy import potential_energy_mesh
+        from gear_env.stiffness.potential_energy import potential_energy_mesh
+        from gear_env.study.geometric import geometry_for_contact_ratio
 
         k = potential_energy_mesh(geometry_for_contact_ratio(params, point.contact_ratio), fault)
     else:

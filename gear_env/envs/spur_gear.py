@@ -21,17 +21,16 @@ from gear_env.envs.plant import (
     plant,
     reference_scales,
 )
-from gear_env.faults import ToothFault, fault_from_dict
-from gear_env.gearbox import Y1
-from gear_env.geometry import contact_ratio_limit
-from gear_env.paper import CONTACT_RATIOS
-from gear_env.params import GearboxParams
-from gear_env.validation import InputError, integer, mapping, positive_number, real_number
+from gear_env.envs.registration import CONTACT_RATIO_EPISODE_STEPS, DEFAULT_MAX_EPISODE_STEPS
+from gear_env.model.gearbox import Y1
+from gear_env.model.geometry import contact_ratio_limit
+from gear_env.model.params import GearboxParams
+from gear_env.stiffness.registry import ToothFault, fault_from_dict
+from gear_env.study.paper import CONTACT_RATIOS
+from gear_env.support.validation import InputError, integer, mapping, positive_number, real_number
 
-__all__ = ["DEFAULT_MAX_EPISODE_STEPS", "SpurGearEnv"]
+__all__ = ["CONTACT_RATIO_EPISODE_STEPS", "DEFAULT_MAX_EPISODE_STEPS", "SpurGearEnv"]
 
-#: Registered episode length: 64 mesh periods at the default 32 control periods each.
-DEFAULT_MAX_EPISODE_STEPS = 2048
 #: Bound of the torque-mode observation box: an envelope (see the class docstring).
 OBSERVATION_BOUND = 1.0e4
 #: Operating points whose fused maps an environment keeps.
@@ -298,7 +297,7 @@ class SpurGearEnv(gym.Env):
             grid = CONTACT_RATIOS
             if mesh == "potential_energy":
                 # The geometry reaches only the seed's contact ratios below 2.0567.
-                from gear_env.geometry import max_contact_ratio
+                from gear_env.model.geometry import max_contact_ratio
 
                 limit = max_contact_ratio(params)[0]
                 grid = tuple(c for c in CONTACT_RATIOS if c < limit)
@@ -378,7 +377,7 @@ class SpurGearEnv(gym.Env):
 
     def _check_reachable(self) -> None:
         """Refuse contact ratios the geometry cannot reach (potential-energy mesh)."""
-        from gear_env.geometry import max_contact_ratio
+        from gear_env.model.geometry import max_contact_ratio
 
         limit = max_contact_ratio(self.base_params)[0]
         asked = {"contact_ratio": [self.nominal.contact_ratio]}
@@ -498,7 +497,7 @@ class SpurGearEnv(gym.Env):
     def check_reset(self, seed: Any, options: Any) -> dict[str, Any]:
         """Check the arguments of :meth:`reset` without changing anything.
 
-        Returns the options as a dict; raises :class:`~gear_env.validation.InputError`
+        Returns the options as a dict; raises :class:`~gear_env.support.validation.InputError`
         naming what is wrong (a seed < 0, options that are not a mapping, an unknown
         key, a non-numeric or out-of-range value).
         """

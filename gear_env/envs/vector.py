@@ -13,8 +13,8 @@ from numpy.typing import NDArray
 
 from gear_env.envs.plant import N_LINEAR
 from gear_env.envs.spur_gear import DEFAULT_MAX_EPISODE_STEPS, SpurGearEnv
-from gear_env.memory import check_memory
-from gear_env.validation import integer
+from gear_env.support.memory import check_memory
+from gear_env.support.validation import integer
 
 __all__ = ["SpurGearVectorEnv"]
 

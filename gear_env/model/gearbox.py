@@ -27,7 +27,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from gear_env.params import GearboxParams
+from gear_env.model.params import GearboxParams
 
 __all__ = ["DOF_NAMES", "INPUT_NAMES", "STATE_NAMES", "GearboxModel"]
 

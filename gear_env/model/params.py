@@ -19,7 +19,7 @@ from typing import Any
 
 import tomli_w
 
-from gear_env.validation import InputError
+from gear_env.support.validation import InputError
 
 __all__ = ["KMAX_REFERENCE_MODULUS", "KMAX_REFERENCE_STIFFNESS", "GearboxParams"]
 
@@ -230,7 +230,7 @@ class GearboxParams:
                 f"pressure_angle_deg must be below 45 degrees, got {self.pressure_angle_deg!r}"
             )
         # Imported here: geometry imports this module.
-        from gear_env.geometry import contact_ratio, geometry_problems
+        from gear_env.model.geometry import contact_ratio, geometry_problems
 
         eps = contact_ratio(self)
         if not eps >= 1.0:

@@ -22,8 +22,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import expm, matrix_balance
 
-from gear_env.gearbox import N_STATE, GearboxModel
-from gear_env.mesh_stiffness import MeshStiffness
+from gear_env.model.gearbox import N_STATE, GearboxModel
+from gear_env.stiffness.base import MeshStiffness
 
 __all__ = [
     "PeriodMaps",

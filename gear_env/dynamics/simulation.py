@@ -17,21 +17,21 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 from scipy.signal import welch
 
-from gear_env.atomic import atomic_directory
-from gear_env.blas import single_thread
-from gear_env.faults import ToothFault
-from gear_env.gearbox import N_DOF, N_STATE, STATE_NAMES, GearboxModel
-from gear_env.geometry import contact_ratio as geometric_contact_ratio
-from gear_env.memory import check_memory
-from gear_env.mesh_stiffness import (
+from gear_env.dynamics.propagation import period_maps, periodic_state, propagate
+from gear_env.model.gearbox import N_DOF, N_STATE, STATE_NAMES, GearboxModel
+from gear_env.model.geometry import contact_ratio as geometric_contact_ratio
+from gear_env.model.params import GearboxParams
+from gear_env.stiffness.base import MeshStiffness
+from gear_env.stiffness.faults import ToothFault
+from gear_env.stiffness.registry import (
     DEFAULT_N_HARMONICS,
     FourierMeshStiffness,
-    MeshStiffness,
     mesh_stiffness_model,
 )
-from gear_env.params import GearboxParams
-from gear_env.propagation import period_maps, periodic_state, propagate
-from gear_env.validation import InputError, positive_number
+from gear_env.support.atomic import atomic_directory
+from gear_env.support.blas import single_thread
+from gear_env.support.memory import check_memory
+from gear_env.support.validation import InputError, positive_number
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -93,7 +93,7 @@ class Simulation:
 
     @cached_property
     def states(self) -> NDArray[np.float64]:
-        """States, shape (n, 12), in the order of :data:`gear_env.gearbox.STATE_NAMES`.
+        """States, shape (n, 12), in the order of :data:`gear_env.model.gearbox.STATE_NAMES`.
 
         Deviations from the nominal rotation at constant speed (m, rad, m/s, rad/s),
         including the rigid rotation of an unbalanced train.
@@ -375,7 +375,7 @@ def simulate(
     mesh : {"rectangular", "fourier", "potential_energy"} or MeshStiffness
         Mesh-stiffness model, or a model object (its own eps is then used).
         ``"potential_energy"`` computes k from the tooth geometry (its eps is the
-        geometry's; :mod:`gear_env.potential_energy`).
+        geometry's; :mod:`gear_env.stiffness.potential_energy`).
     n_harmonics : int
         Harmonics of the Fourier model.
     fault : RootCrack or Spall, optional
@@ -390,7 +390,7 @@ def simulate(
         ``"static"``: quasi-static preload under the nominal torques with the mean mesh
         stiffness and nominal speeds (:meth:`GearboxModel.static_state`), the seed's
         start. ``"periodic"``: on the periodic steady-state orbit
-        (:func:`gear_env.propagation.periodic_state`), so the run has no transient.
+        (:func:`gear_env.dynamics.propagation.periodic_state`), so the run has no transient.
     settle_time : float, optional
         Start of the steady-state window of the metrics, s; default half the duration
         for a static or given start, 0 for a periodic one.

@@ -21,10 +21,10 @@ import numpy as np
 from numpy.polynomial.legendre import leggauss
 from numpy.typing import NDArray
 
-from gear_env.blas import single_thread
-from gear_env.gearbox import N_DOF
-from gear_env.propagation import period_maps, zoh_map
-from gear_env.simulation import Simulation
+from gear_env.dynamics.propagation import period_maps, zoh_map
+from gear_env.dynamics.simulation import Simulation
+from gear_env.model.gearbox import N_DOF
+from gear_env.support.blas import single_thread
 
 __all__ = ["EnergyBalance", "energy_balance"]
 

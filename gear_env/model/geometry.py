@@ -10,25 +10,56 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 from scipy.optimize import brentq
 
-from gear_env.params import GearboxParams
-from gear_env.validation import InputError, real_number
+from gear_env.support.validation import InputError, real_number
 
 __all__ = [
+    "CONTACT_RATIO_TOLERANCE",
+    "TIP_CLEARANCE",
     "GearGeometry",
+    "ToothedPair",
     "addendum_for_contact_ratio",
     "check_geometry",
     "contact_ratio",
     "contact_ratio_limit",
+    "equal_addenda",
     "geometry",
     "geometry_problems",
+    "involute",
     "max_contact_ratio",
 ]
 
 
-def _involute(angle: float) -> float:
+#: Two contact ratios closer than this stand for the same teeth (a contact ratio given
+#: with the geometry's own, to the digits one writes, means that geometry).
+CONTACT_RATIO_TOLERANCE = 1e-4
+#: Tip clearance of :func:`equal_addenda`, modules: dedendum = addendum + this.
+TIP_CLEARANCE = 0.25
+
+
+@runtime_checkable
+class ToothedPair(Protocol):
+    """What the geometry needs of a gear pair (:class:`GearboxParams` has it all)."""
+
+    module: float
+    pinion_teeth: int
+    gear_teeth: int
+    pressure_angle_deg: float
+    pinion_addendum_coefficient: float
+    gear_addendum_coefficient: float
+    dedendum_coefficient: float
+
+    @property
+    def pressure_angle(self) -> float: ...
+
+    def replace(self, **changes: object) -> ToothedPair: ...
+
+
+def involute(angle: float) -> float:
+    """The involute function inv(alpha) = tan(alpha) - alpha, rad."""
     return math.tan(angle) - angle
 
 
@@ -71,7 +102,7 @@ class GearGeometry:
 
 def _tip_thickness(r: float, rb: float, ra: float, m: float, alpha: float) -> float:
     alpha_a = math.acos(min(rb / ra, 1.0))
-    return 2.0 * ra * (math.pi * m / (4.0 * r) + _involute(alpha) - _involute(alpha_a))
+    return 2.0 * ra * (math.pi * m / (4.0 * r) + involute(alpha) - involute(alpha_a))
 
 
 def _geometry(
@@ -106,7 +137,7 @@ def _geometry(
     )
 
 
-def geometry(params: GearboxParams) -> GearGeometry:
+def geometry(params: ToothedPair) -> GearGeometry:
     """Derived geometry of the pair described by ``params``."""
     return _geometry(
         params.module,
@@ -119,18 +150,19 @@ def geometry(params: GearboxParams) -> GearGeometry:
     )
 
 
-def contact_ratio(params: GearboxParams) -> float:
+def contact_ratio(params: ToothedPair) -> float:
     """Transverse contact ratio of the pair from its addenda, dimensionless.
 
     Examples
     --------
+    >>> from gear_env import GearboxParams
     >>> round(contact_ratio(GearboxParams.paper()), 4)
     1.6456
     """
     return geometry(params).contact_ratio
 
 
-def geometry_problems(params: GearboxParams) -> list[str]:
+def geometry_problems(params: ToothedPair) -> list[str]:
     """List what makes the geometry infeasible (empty when it is feasible).
 
     Checks tip interference (a tip reaching past the other gear's interference point,
@@ -173,14 +205,14 @@ def _problems(g: GearGeometry, alpha: float, hf: float) -> list[str]:
     return problems
 
 
-def check_geometry(params: GearboxParams) -> None:
+def check_geometry(params: ToothedPair) -> None:
     """Raise :class:`ValueError` listing every problem of :func:`geometry_problems`."""
     problems = geometry_problems(params)
     if problems:
         raise ValueError("infeasible gear geometry: " + "; ".join(problems))
 
 
-def max_contact_ratio(params: GearboxParams) -> tuple[float, float]:
+def max_contact_ratio(params: ToothedPair) -> tuple[float, float]:
     """Largest contact ratio of equal addenda before tip interference, and its h_a.
 
     The common addendum coefficient at which the first tip reaches the other gear's
@@ -188,6 +220,7 @@ def max_contact_ratio(params: GearboxParams) -> tuple[float, float]:
 
     Examples
     --------
+    >>> from gear_env import GearboxParams
     >>> eps, h = max_contact_ratio(GearboxParams.paper())
     >>> round(eps, 4), round(h, 4)
     (2.0567, 1.2962)
@@ -201,7 +234,7 @@ def max_contact_ratio(params: GearboxParams) -> tuple[float, float]:
     return _geometry(m, n1, n2, alpha, h_max, h_max, hf).contact_ratio, h_max
 
 
-def contact_ratio_limit(params: GearboxParams) -> float:
+def contact_ratio_limit(params: ToothedPair) -> float:
     """Upper bound of any contact ratio of this pair of teeth: (N1 + N2) tan(alpha) / (2 pi).
 
     The path of contact cannot extend past the two points where the line of action
@@ -212,6 +245,7 @@ def contact_ratio_limit(params: GearboxParams) -> float:
 
     Examples
     --------
+    >>> from gear_env import GearboxParams
     >>> round(contact_ratio_limit(GearboxParams.paper()), 4)
     3.8812
     """
@@ -222,7 +256,7 @@ def contact_ratio_limit(params: GearboxParams) -> float:
     )
 
 
-def addendum_for_contact_ratio(params: GearboxParams, contact_ratio: float) -> float:
+def addendum_for_contact_ratio(params: ToothedPair, contact_ratio: float) -> float:
     """Common addendum coefficient h_a (both gears) that gives ``contact_ratio``.
 
     Solves eps(h_a) = contact_ratio by Brent's method (eps grows monotonically with
@@ -251,11 +285,12 @@ def addendum_for_contact_ratio(params: GearboxParams, contact_ratio: float) -> f
 
     Examples
     --------
+    >>> from gear_env import GearboxParams
     >>> p = GearboxParams.paper()
     >>> round(addendum_for_contact_ratio(p, 1.6456), 3)
     1.0
     """
-    if not isinstance(params, GearboxParams):
+    if not isinstance(params, ToothedPair):
         raise InputError(f"params must be a GearboxParams, got {type(params).__name__}")
     eps = real_number("contact_ratio", contact_ratio, low=1.0)
     m, n1, n2, alpha = params.module, params.pinion_teeth, params.gear_teeth, params.pressure_angle
@@ -279,3 +314,27 @@ def addendum_for_contact_ratio(params: GearboxParams, contact_ratio: float) -> f
             + "; ".join(problems)
         )
     return h
+
+
+def equal_addenda(
+    params: ToothedPair, contact_ratio: float, clearance: float = TIP_CLEARANCE
+) -> ToothedPair:
+    """``params`` with the equal addenda that give ``contact_ratio``, dedendum h_a + clearance.
+
+    The meaning of a contact ratio for the models that take it from the teeth (the
+    potential-energy stiffness, in the simulator, the environments and the study).
+
+    Raises
+    ------
+    InputError
+        If the contact ratio is out of reach (tip interference) or the teeth are
+        infeasible (pointed tips).
+    """
+    # The contact ratio does not depend on the dedendum: solve with a deep one, then set it.
+    deep = params.replace(dedendum_coefficient=max(params.dedendum_coefficient, 2.0))
+    h = addendum_for_contact_ratio(deep, contact_ratio)
+    return params.replace(
+        pinion_addendum_coefficient=h,
+        gear_addendum_coefficient=h,
+        dedendum_coefficient=h + clearance,
+    )

@@ -29,7 +29,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from gear_env.validation import InputError
+from gear_env.support.validation import InputError
 
 __all__ = [
     "MARKER",

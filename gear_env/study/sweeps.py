@@ -21,12 +21,12 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-from gear_env.blas import single_thread
-from gear_env.gearbox import GearboxModel
-from gear_env.mesh_stiffness import DEFAULT_N_HARMONICS, mesh_stiffness_model
-from gear_env.paper import published_table
-from gear_env.params import GearboxParams
-from gear_env.simulation import simulate
+from gear_env.dynamics.simulation import simulate
+from gear_env.model.gearbox import GearboxModel
+from gear_env.model.params import GearboxParams
+from gear_env.stiffness.registry import DEFAULT_N_HARMONICS, mesh_stiffness_model
+from gear_env.study.paper import published_table
+from gear_env.support.blas import single_thread
 
 __all__ = [
     "PRESETS",

@@ -15,17 +15,15 @@ from typing import Any
 
 import numpy as np
 
-from gear_env.atomic import atomic_directory, prepare_output
-from gear_env.blas import single_thread
-from gear_env.energy import energy_balance
-from gear_env.geometric_report import GEOMETRIC_SWEEP_POINTS, geometric_section
-from gear_env.geometry import addendum_for_contact_ratio
-from gear_env.mesh_stiffness import DEFAULT_N_HARMONICS, mesh_stiffness_model
-from gear_env.paper import CONTACT_RATIOS, MESH_FREQUENCIES, TABLE_2_ERRATA
-from gear_env.params import GearboxParams
-from gear_env.report_io import METRICS, md_table, pyplot, save_figure, write_csv
-from gear_env.simulation import simulate
-from gear_env.study import (
+from gear_env.dynamics.energy import energy_balance
+from gear_env.dynamics.simulation import simulate
+from gear_env.model.geometry import addendum_for_contact_ratio
+from gear_env.model.params import GearboxParams
+from gear_env.stiffness.registry import DEFAULT_N_HARMONICS, mesh_stiffness_model
+from gear_env.study.geometric_report import GEOMETRIC_SWEEP_POINTS, geometric_section
+from gear_env.study.paper import CONTACT_RATIOS, MESH_FREQUENCIES, TABLE_2_ERRATA
+from gear_env.study.report_io import METRICS, md_table, pyplot, save_figure, write_csv
+from gear_env.study.sweeps import (
     PRESETS,
     SteadyTask,
     TransientTask,
@@ -36,6 +34,8 @@ from gear_env.study import (
     stiffness_table,
     transient_metrics,
 )
+from gear_env.support.atomic import atomic_directory, prepare_output
+from gear_env.support.blas import single_thread
 
 __all__ = ["FINE_CONTACT_RATIOS", "METRICS", "SPEED_SWEEP", "reproduce"]
 

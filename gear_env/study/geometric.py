@@ -4,7 +4,7 @@ The seed changes the contact ratio by changing the addendum but keeps k_min and 
 fixed. Here each contact ratio gets its own tooth geometry, equal addenda h_a with the
 dedendum h_a + 0.25 (the standard 0.25-module tip clearance, so that longer addenda stay
 feasible), and its own potential-energy mesh stiffness
-(:func:`gear_env.potential_energy.potential_energy_mesh`). Used by ``spurgear
+(:func:`gear_env.stiffness.potential_energy.potential_energy_mesh`). Used by ``spurgear
 reproduce`` (section "With stiffness from the geometry").
 """
 
@@ -17,12 +17,16 @@ from typing import Any
 
 import numpy as np
 
-from gear_env.faults import ToothFault
-from gear_env.geometry import addendum_for_contact_ratio, max_contact_ratio
-from gear_env.params import GearboxParams
-from gear_env.potential_energy import _path, pair_compliance, potential_energy_mesh
-from gear_env.simulation import simulate
-from gear_env.study import preset
+from gear_env.dynamics.simulation import simulate
+from gear_env.model.geometry import TIP_CLEARANCE, equal_addenda, max_contact_ratio
+from gear_env.model.params import GearboxParams
+from gear_env.stiffness.faults import ToothFault
+from gear_env.stiffness.potential_energy import (
+    pair_compliance,
+    path_of_contact,
+    potential_energy_mesh,
+)
+from gear_env.study.sweeps import preset
 
 __all__ = [
     "TIP_CLEARANCE",
@@ -34,17 +38,8 @@ __all__ = [
     "stiffness_sweep",
 ]
 
-#: Tip clearance kept by the sweep, modules: dedendum = addendum + TIP_CLEARANCE.
-TIP_CLEARANCE = 0.25
 #: The sweep stops this far below the tip-interference limit of the contact ratio.
 _LIMIT_MARGIN = 1e-3
-
-
-def _build_cache_clear() -> None:
-    """Empty the cache of built stiffness curves (benchmarks)."""
-    from gear_env.potential_energy import _build
-
-    _build.cache_clear()
 
 
 def geometry_for_contact_ratio(
@@ -58,14 +53,7 @@ def geometry_for_contact_ratio(
         If the contact ratio is out of reach (tip interference) or the geometry is
         infeasible (pointed tooth).
     """
-    # The contact ratio does not depend on the dedendum: solve with a deep one, then set it.
-    deep = params.replace(dedendum_coefficient=max(params.dedendum_coefficient, 2.0))
-    h = addendum_for_contact_ratio(deep, contact_ratio)
-    out = params.replace(
-        pinion_addendum_coefficient=h,
-        gear_addendum_coefficient=h,
-        dedendum_coefficient=h + clearance,
-    )
+    out = equal_addenda(params, contact_ratio, clearance)
     potential_energy_mesh(out)  # checks the geometry and the bores
     return out
 
@@ -163,7 +151,7 @@ def curve_tables(
     ]
     u = np.linspace(0.0, mesh.contact_ratio, 201)
     comp = pair_compliance(params, u, fault)
-    start, pitch, line = _path(params)
+    start, pitch, line = path_of_contact(params)
     r1 = np.hypot(params.base_radius_pinion, start + u * pitch)
     r2 = np.hypot(params.base_radius_gear, line - start - u * pitch)
     pair_rows = []

@@ -1,8 +1,8 @@
 """Section "With stiffness from the geometry" of ``spurgear reproduce``.
 
 Runs the contact-ratio study again with the potential-energy stiffness of each geometry
-(:mod:`gear_env.geometric_study`), writes its CSV files and figures and returns its
-markdown. Called by :func:`gear_env.report.reproduce`.
+(:mod:`gear_env.study.geometric`), writes its CSV files and figures and returns its
+markdown. Called by :func:`gear_env.study.report.reproduce`.
 """
 
 from __future__ import annotations
@@ -11,7 +11,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from gear_env.geometric_study import (
+from gear_env.model.geometry import max_contact_ratio
+from gear_env.study.geometric import (
     TIP_CLEARANCE,
     GeometricTask,
     geometric_contact_ratios,
@@ -19,10 +20,9 @@ from gear_env.geometric_study import (
     geometry_for_contact_ratio,
     stiffness_sweep,
 )
-from gear_env.geometry import max_contact_ratio
-from gear_env.paper import CONTACT_RATIOS, MESH_FREQUENCIES
-from gear_env.report_io import METRICS, md_table, pyplot, save_figure, write_csv
-from gear_env.study import preset, run_parallel
+from gear_env.study.paper import CONTACT_RATIOS, MESH_FREQUENCIES
+from gear_env.study.report_io import METRICS, md_table, pyplot, save_figure, write_csv
+from gear_env.study.sweeps import preset, run_parallel
 
 __all__ = ["GEOMETRIC_SWEEP_POINTS", "geometric_section"]
 
@@ -244,8 +244,8 @@ def _fig_faults(base, out: Path) -> dict[str, dict[str, float]]:
     """Healthy, cracked and spalled pinion: k over a revolution and the y1 spectrum."""
     import numpy as np
 
-    from gear_env.faults import RootCrack, Spall
-    from gear_env.simulation import simulate
+    from gear_env.dynamics.simulation import simulate
+    from gear_env.stiffness.faults import RootCrack, Spall
 
     plt = pyplot()
     f_m, f_s = base.mesh_frequency, base.input_shaft_frequency

@@ -27,19 +27,32 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import brentq
 
-from gear_env.faults import RootCrack, Spall, ToothFault
-from gear_env.geometry import check_geometry, geometry
-from gear_env.mesh_stiffness import PHASE_TOLERANCE, MeshStiffness
-from gear_env.params import GearboxParams
+from gear_env.model.geometry import (
+    CONTACT_RATIO_TOLERANCE,
+    check_geometry,
+    equal_addenda,
+    geometry,
+    involute,
+)
+from gear_env.model.geometry import contact_ratio as geometric_contact_ratio
+from gear_env.model.params import GearboxParams
+from gear_env.stiffness.base import PHASE_TOLERANCE, MeshStiffness
+from gear_env.stiffness.faults import ContactPath, Spall, ToothFault
+from gear_env.support.validation import InputError, real_number
 
 __all__ = [
     "SAINSOT_COEFFICIENTS",
     "PairCompliance",
     "PotentialEnergyMeshStiffness",
     "ToothProfile",
+    "build_potential_energy",
+    "clear_cache",
+    "contact_path",
     "hertz_stiffness",
     "pair_compliance",
+    "path_of_contact",
     "potential_energy_mesh",
+    "spall_positions",
     "tooth_compliance",
 ]
 
@@ -64,10 +77,6 @@ _GAUSS_POINTS = 6
 _MIN_INTERVALS = 32
 #: Default points of the single-pair curve per base pitch.
 DEFAULT_NODES_PER_PITCH = 256
-
-
-def _involute(angle: float) -> float:
-    return math.tan(angle) - angle
 
 
 def hertz_stiffness(youngs_modulus: float, poisson_ratio: float, width: float) -> float:
@@ -133,7 +142,7 @@ class ToothProfile:
     @property
     def base_half_angle(self) -> float:
         """psi_b, rad."""
-        return math.pi / (2.0 * self.teeth) + _involute(self.pressure_angle)
+        return math.pi / (2.0 * self.teeth) + involute(self.pressure_angle)
 
     @property
     def involute_start(self) -> float:
@@ -213,7 +222,7 @@ def _crack_kinks(profile: ToothProfile, h_q: float, tau_end: float) -> list[tupl
 
 
 def _section_integrals(
-    profile: ToothProfile, tau_c: NDArray[np.float64], crack: RootCrack | None
+    profile: ToothProfile, tau_c: NDArray[np.float64], fault: ToothFault | None
 ) -> NDArray[np.float64]:
     """Cumulative J0, J1, J2 (int xi^n dx / t^3) and JA (int dx / t) from the root section.
 
@@ -222,15 +231,8 @@ def _section_integrals(
     consecutive stations and section kinks (base circle, crack-tip crossings).
     """
     x_root, h_root = profile.root_section
-    h_q = math.inf
-    if crack is not None and not crack.is_healthy:
-        h_q = h_root - crack.depth * math.sin(math.radians(crack.angle_deg))
-        if not h_q > 0.0:
-            raise ValueError(
-                f"crack depth {crack.depth * 1e3:.3f} mm at {crack.angle_deg} deg reaches the "
-                f"tooth centre line (root half thickness {h_root * 1e3:.3f} mm); deeper "
-                "cracks are not modelled"
-            )
+    # A fault may cap what the loaded side of each section carries (a root crack).
+    h_q = math.inf if fault is None else fault.loaded_half_thickness(h_root)
     nodes, weights = np.polynomial.legendre.leggauss(_GAUSS_POINTS)
 
     def integrate(kind: str, lo: NDArray[np.float64], hi: NDArray[np.float64]):
@@ -304,7 +306,7 @@ def tooth_compliance(
     youngs_modulus: float,
     poisson_ratio: float,
     face_width: float,
-    crack: RootCrack | None = None,
+    fault: ToothFault | None = None,
 ) -> dict[str, NDArray[np.float64]]:
     """Bending, shear, axial and fillet-foundation compliances of one tooth, m/N.
 
@@ -315,7 +317,8 @@ def tooth_compliance(
         Roll parameter tan(alpha_r) of the contact point(s) on the involute.
     youngs_modulus, poisson_ratio, face_width : float
         Pa, -, m.
-    crack : RootCrack, optional
+    fault : ToothFault, optional
+        A fault of this tooth (its :meth:`~ToothFault.loaded_half_thickness` applies).
 
     Returns
     -------
@@ -330,7 +333,7 @@ def tooth_compliance(
     x_c, h_c, _ = profile.involute(tau_c)
     beta = tau_c - profile.base_half_angle
     cb, sb = np.cos(beta), np.sin(beta)
-    j0, j1, j2, ja = _section_integrals(profile, tau_c, crack)
+    j0, j1, j2, ja = _section_integrals(profile, tau_c, fault)
     arm = (x_c - x_root) * cb - h_c * sb  # moment arm at the root, per unit force
     bending = 12.0 * (arm**2 * j0 - 2.0 * arm * cb * j1 + cb**2 * j2) / (e * width)
     shear = SHEAR_FACTOR * cb**2 * ja / (g * width)
@@ -355,16 +358,33 @@ def tooth_compliance(
     }
 
 
-def _path(params: GearboxParams) -> tuple[float, float, float]:
-    """(start of active contact from the pinion tangency point, base pitch, line length)."""
+def path_of_contact(params: GearboxParams) -> tuple[float, float, float]:
+    """(start of active contact from the pinion tangency point, base pitch, line length), m."""
     g = geometry(params)
     line = g.centre_distance * math.sin(params.pressure_angle)
     reach_gear = math.sqrt(g.tip_radius[1] ** 2 - g.base_radius[1] ** 2)
     return line - reach_gear, g.base_pitch, line
 
 
+def contact_path(params: GearboxParams) -> ContactPath:
+    """The pinion flank along the path of contact, for the hooks of the faults."""
+    start, pitch, _ = path_of_contact(params)
+    pinion, _ = _profiles(params)
+    return ContactPath(
+        start=start,
+        base_pitch=pitch,
+        contact_ratio=geometry(params).contact_ratio,
+        base_radius=pinion.base_radius,
+        pitch_radius=pinion.pitch_radius,
+        face_width=params.face_width,
+    )
+
+
 def pair_compliance(
-    params: GearboxParams, position: ArrayLike, fault: ToothFault | None = None
+    params: GearboxParams,
+    position: ArrayLike,
+    fault: ToothFault | None = None,
+    contact_line: bool = True,
 ) -> PairCompliance:
     """Compliances of one tooth pair along the path of contact.
 
@@ -376,8 +396,11 @@ def pair_compliance(
     position : array_like
         Contact position along the line of action from the start of active contact
         (the gear tip on the pinion flank), in base pitches, 0 to eps.
-    fault : RootCrack or Spall, optional
+    fault : ToothFault, optional
         A fault of the pinion tooth.
+    contact_line : bool
+        Apply the fault's shorter contact line (:meth:`ToothFault.contact_edges`) to the
+        Hertzian term; the curve of :func:`potential_energy_mesh` applies it per segment.
 
     Returns
     -------
@@ -387,20 +410,22 @@ def pair_compliance(
     eps = geometry(params).contact_ratio
     if np.any(u < -1e-12) or np.any(u > eps + 1e-12):
         raise ValueError(f"contact position must be in [0, eps = {eps:.6f}] base pitches")
-    start, pitch, line = _path(params)
+    start, pitch, line = path_of_contact(params)
     pinion, gear = _profiles(params)
     d1 = start + u * pitch
     taus = (d1 / pinion.base_radius, (line - d1) / gear.base_radius)
     e, nu, width = params.youngs_modulus, params.poisson_ratio, params.face_width
-    crack = fault if isinstance(fault, RootCrack) else None
     terms = [
-        tooth_compliance(pinion, taus[0], e, nu, width, crack),
+        tooth_compliance(pinion, taus[0], e, nu, width, fault),
         tooth_compliance(gear, taus[1], e, nu, width),
     ]
     contact_width = np.full(u.shape, width)
-    if isinstance(fault, Spall) and not fault.is_healthy:
-        lo, hi = spall_positions(params, fault)
-        contact_width[(u >= lo) & (u < hi)] = width - fault.width
+    edges = (
+        None if fault is None or not contact_line else fault.contact_edges(contact_path(params))
+    )
+    if edges is not None:
+        lo, hi = edges
+        contact_width[(u >= lo) & (u < hi)] = width - fault.lost_width
     hertz = 1.0 / hertz_stiffness(e, nu, 1.0) / contact_width
     return PairCompliance(
         hertz=hertz,
@@ -411,40 +436,12 @@ def pair_compliance(
 def spall_positions(params: GearboxParams, spall: Spall) -> tuple[float, float]:
     """Path positions (base pitches) where the contact enters and leaves the spall.
 
-    Raises
-    ------
-    ValueError
-        If the spall is as wide as the face or not wholly on the active pinion flank.
+    :meth:`Spall.contact_edges` on the pair's :func:`contact_path`.
     """
-    if not spall.width < params.face_width:
-        raise ValueError(
-            f"spall width {spall.width * 1e3:.3f} mm must be below the face width "
-            f"{params.face_width * 1e3:.3f} mm"
-        )
-    pinion, _ = _profiles(params)
-    rb = pinion.base_radius
-    centre = pinion.pitch_radius if spall.centre_radius is None else spall.centre_radius
-    if not centre > rb:
-        raise ValueError(
-            f"spall centre_radius {centre * 1e3:.3f} mm must be above the base radius "
-            f"{rb * 1e3:.3f} mm"
-        )
-    # Involute arc length from the base circle: sigma = r_b tau^2 / 2.
-    sigma_c = rb * (centre**2 / rb**2 - 1.0) / 2.0
-    start, pitch, _ = _path(params)
-    eps = geometry(params).contact_ratio
-    edges = []
-    for sigma in (sigma_c - spall.length / 2.0, sigma_c + spall.length / 2.0):
-        tau = math.sqrt(max(2.0 * sigma / rb, 0.0))
-        edges.append((rb * tau - start) / pitch)
-    if edges[0] < 0.0 or edges[1] > eps:
-        low_r = math.hypot(rb, start)
-        high_r = math.hypot(rb, start + eps * pitch)
-        raise ValueError(
-            f"spall (centre {centre * 1e3:.3f} mm, length {spall.length * 1e3:.3f} mm) must lie "
-            f"on the active pinion flank, radii {low_r * 1e3:.3f} to {high_r * 1e3:.3f} mm"
-        )
-    return edges[0], edges[1]
+    edges = spall.contact_edges(contact_path(params))
+    if edges is None:
+        raise InputError("a zero-size spall has no edges")
+    return edges
 
 
 @dataclass(frozen=True, eq=False)
@@ -489,10 +486,6 @@ class PotentialEnergyMeshStiffness(MeshStiffness):
     @property
     def mean(self) -> float:
         return float(self.integral(float(self.period)) / self.period)
-
-    @property
-    def levels(self) -> tuple[float, float]:
-        raise AttributeError("a potential-energy mesh has no two-level form; use extremes()")
 
     def extremes(self) -> tuple[float, float]:
         """Exact minimum and maximum (a piecewise-linear k has them at segment ends), N/m."""
@@ -558,15 +551,14 @@ def _pair_curve(
     eps = geometry(params).contact_ratio
     n = math.floor(eps * nodes_per_pitch + 1e-9)
     nodes = np.arange(n + 1) / nodes_per_pitch
-    edges: tuple[float, float] | None = None
-    if isinstance(fault, Spall) and not fault.is_healthy:
-        edges = spall_positions(params, fault)
+    edges = None if fault is None else fault.contact_edges(contact_path(params))
+    if edges is not None:
         nodes = np.concatenate([nodes, edges])
     nodes = np.unique(np.concatenate([nodes, [eps]]))
     nodes = nodes[np.concatenate([[True], np.diff(nodes) > PHASE_TOLERANCE])]
     nodes[-1] = eps
-    healthy_fault = fault if isinstance(fault, RootCrack) else None
-    comp = pair_compliance(params, nodes, healthy_fault)
+    # The shorter contact line is applied per segment below (one-sided at its edges).
+    comp = pair_compliance(params, nodes, fault, contact_line=False)
     k_nodes = comp.stiffness
     k0, k1 = k_nodes[:-1].copy(), k_nodes[1:].copy()
     if edges is not None:
@@ -574,7 +566,7 @@ def _pair_curve(
         inside = (mids >= edges[0]) & (mids < edges[1])
         width = params.face_width
         extra = 1.0 / hertz_stiffness(params.youngs_modulus, params.poisson_ratio, 1.0)
-        extra *= 1.0 / (width - fault.width) - 1.0 / width
+        extra *= 1.0 / (width - fault.lost_width) - 1.0 / width
         k0[inside] = 1.0 / (1.0 / k0[inside] + extra)
         k1[inside] = 1.0 / (1.0 / k1[inside] + extra)
     return nodes, k0, k1
@@ -595,7 +587,7 @@ def potential_energy_mesh(
     Parameters
     ----------
     params : GearboxParams
-    fault : RootCrack or Spall, optional
+    fault : ToothFault, optional
         A fault of pinion tooth 0; a zero-size fault gives the healthy model.
     nodes_per_pitch : int
         Interpolation points per base pitch, >= 8 (256: the interpolation error is about
@@ -604,13 +596,13 @@ def potential_energy_mesh(
     Raises
     ------
     ValueError
-        If the geometry is infeasible (:func:`gear_env.geometry.check_geometry`) or the
+        If the geometry is infeasible (:func:`gear_env.model.geometry.check_geometry`) or the
         fault does not fit the tooth.
 
     Examples
     --------
     >>> from gear_env import GearboxParams
-    >>> from gear_env.faults import RootCrack
+    >>> from gear_env.stiffness.faults import RootCrack
     >>> k = potential_energy_mesh(GearboxParams.paper())
     >>> round(k.contact_ratio, 4), f"{k.mean:.4g}", f"{k.k_min:.4g}", f"{k.k_max:.4g}"
     (1.6456, '2.484e+08', '1.668e+08', '2.963e+08')
@@ -627,11 +619,18 @@ def potential_energy_mesh(
                 f"{name}_bore_radius {profile.bore_radius * 1e3:.3f} mm must be below the "
                 f"{name} root radius {profile.root_radius * 1e3:.3f} mm"
             )
-    if fault is not None and not isinstance(fault, RootCrack | Spall):
-        raise ValueError(f"fault must be a RootCrack or a Spall, got {type(fault).__name__}")
+    if fault is not None and not isinstance(fault, ToothFault):
+        raise InputError(
+            f"fault must be a ToothFault (RootCrack, Spall), got {type(fault).__name__}"
+        )
     if fault is not None and fault.is_healthy:
         fault = None
     return _build(params, fault, nodes_per_pitch)
+
+
+def clear_cache() -> None:
+    """Empty the cache of built stiffness curves (benchmarks time a cold build)."""
+    _build.cache_clear()
 
 
 @lru_cache(maxsize=512)
@@ -666,8 +665,9 @@ def _build(
     jumps = [np.arange(period, dtype=float)]
     if frac > PHASE_TOLERANCE:
         jumps.append(np.arange(period) + frac)
-    if isinstance(fault, Spall):
-        jumps.append(np.mod(np.array(spall_positions(params, fault)), period))
+    edges = None if fault is None else fault.contact_edges(contact_path(params))
+    if edges is not None:
+        jumps.append(np.mod(np.array(edges), period))
     jumps = np.unique(np.mod(np.concatenate(jumps), period))
     both = np.concatenate([k0, k1])
     for arr in (breaks, k0, k1, jumps):
@@ -689,3 +689,20 @@ def _build(
         jumps=jumps,
         description=description,
     )
+
+
+def build_potential_energy(
+    params: GearboxParams, contact_ratio: float | None = None, fault: ToothFault | None = None
+) -> PotentialEnergyMeshStiffness:
+    """Registry builder: the stiffness of the teeth that have ``contact_ratio``.
+
+    One meaning of a contact ratio everywhere (simulator, environments, study): the
+    params' own teeth when it is None or within :data:`CONTACT_RATIO_TOLERANCE` of
+    theirs, else equal addenda that give it with dedendum h_a + 0.25
+    (:func:`gear_env.model.geometry.equal_addenda`).
+    """
+    if contact_ratio is not None:
+        own = geometric_contact_ratio(params)
+        if abs(real_number("contact_ratio", contact_ratio) - own) > CONTACT_RATIO_TOLERANCE:
+            params = equal_addenda(params, contact_ratio)
+    return potential_energy_mesh(params, fault)

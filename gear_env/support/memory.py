@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 import re
 
-from gear_env.validation import InputError
+from gear_env.support.validation import InputError
 
 __all__ = ["MemoryLimitError", "check_memory", "memory_budget"]
 

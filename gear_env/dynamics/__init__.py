@@ -1,0 +1,1 @@
+"""Exact piecewise-LTI propagation, simulation results, energy balance."""

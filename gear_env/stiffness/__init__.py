@@ -1,0 +1,1 @@
+"""Mesh-stiffness models behind one interface, a registry of them by name, tooth faults."""
