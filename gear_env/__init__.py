@@ -9,7 +9,7 @@ works after ``import gear_env`` without this package importing Gymnasium itself.
 
 __version__ = "0.1.0"
 
-from gear_env import _compat  # noqa: E402  (before the submodules: old paths resolve)
+from gear_env import _compat
 
 _compat.install()
 

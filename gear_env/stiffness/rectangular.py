@@ -79,18 +79,6 @@ class TwoLevelMeshStiffness(MeshStiffness):
         b = self.delta_k * (1.0 - np.cos(arg)) / (np.pi * i)
         return a, b
 
-    def fourier_coefficients(self, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Cosine and sine coefficients a_i, b_i (i = 1..n) of the rectangular wave, N/m.
-
-        k(phase) = k_m + sum_i a_i cos(2 pi i phase) + b_i sin(2 pi i phase), with
-        a_i = dk sin(2 pi i f) / (pi i), b_i = dk (1 - cos(2 pi i f)) / (pi i), f = frac(eps).
-        """
-        i = np.arange(1, int(n) + 1, dtype=float)
-        arg = 2.0 * np.pi * i * self.fraction
-        a = self.delta_k * np.sin(arg) / (np.pi * i)
-        b = self.delta_k * (1.0 - np.cos(arg)) / (np.pi * i)
-        return a, b
-
     def extremes(self) -> tuple[float, float]:
         """Minimum and maximum of k over a mesh period, N/m (exact levels when k is
         piecewise constant)."""
