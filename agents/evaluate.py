@@ -13,37 +13,11 @@ import yaml
 import gear_env  # noqa: F401  (registers the environments)
 from agents.train import load_agent
 from baselines.controllers import POLICIES, make_policy
-from baselines.evaluate import evaluate, write_table
+from baselines.evaluate import contact_ratio_regret, evaluate, write_table
 from gear_env.model.gearbox import Y1
 from gear_env.support.validation import InputError
 
-__all__ = ["contact_ratio_regret", "evaluate_run", "plot_y1"]
-
-
-def contact_ratio_regret(policy: Any, points: int = 64, seed: int = 0) -> dict[str, float]:
-    """Regret of a contact-ratio policy against brute force on ``points`` operating points.
-
-    Operating point i is the first of an episode reset with seed + i. Returns the mean
-    regret (best reward - reward; rewards are -y1_rms / y1_rms of the standard design),
-    the fraction of points where the policy picked the best design, and its mean reward.
-    """
-    env = gym.make("SpurGearContactRatio-v0", **getattr(policy, "env_kwargs", {}))
-    regrets, hits, rewards = [], 0, []
-    for i in range(points):
-        obs, info = env.reset(seed=seed + i)
-        best = env.unwrapped.brute_force()
-        action = int(np.asarray(policy.act(obs, info)).reshape(()))
-        reward = best["rewards"][action]
-        regrets.append(best["best_reward"] - reward)
-        rewards.append(reward)
-        hits += action == best["best_action"]
-    env.close()
-    return {
-        "mean_regret": float(np.mean(regrets)),
-        "max_regret": float(np.max(regrets)),
-        "optimal_fraction": hits / points,
-        "mean_reward": float(np.mean(rewards)),
-    }
+__all__ = ["contact_ratio_regret", "evaluate_run", "plot_y1"]  # regret: re-exported
 
 
 class _FixedDesign:

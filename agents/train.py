@@ -171,7 +171,7 @@ class ProtocolMetrics(BaseCallback):
         self.steps = steps
 
     def _on_step(self) -> bool:
-        from agents.evaluate import contact_ratio_regret
+        from baselines.evaluate import contact_ratio_regret
 
         policy = AgentPolicy(
             self.model, unwrap_vec_normalize(self.training_env), env_kwargs=self.env_kwargs
@@ -343,7 +343,7 @@ def _load_evaluations(callback: EvalCallback, path: Path) -> None:
 
 
 def _write_marker(run: Path, status: str) -> None:
-    from gear_env import __version__
+    from gear_env.support.version import __version__
 
     data = {"program": "gear_env", "command": "train", "version": __version__, "status": status}
     tmp = run / f"{MARKER}.tmp"

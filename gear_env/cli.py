@@ -1,4 +1,12 @@
-"""The ``spurgear`` command line: one entry point, a subcommand per job."""
+"""The ``spurgear`` command line: one entry point, a subcommand per job.
+
+This module holds the physics and study commands (``simulate``, ``stiffness``,
+``reproduce``) and the helpers every command shares. The layers above add their own
+through the ``spurgear.commands`` entry-point group (``baselines.cli``: ``modal``,
+``evaluate``; ``agents.cli``: ``train``), so that this package never imports them: a
+layer that is not installed (no ``control`` or ``torch``) leaves its commands out, and
+says which extra brings them.
+"""
 
 from __future__ import annotations
 
@@ -6,11 +14,26 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
-__all__ = ["main"]
+__all__ = [
+    "add_fault_options",
+    "add_params_options",
+    "check_out",
+    "count",
+    "fault_from_args",
+    "main",
+    "number",
+    "params_from_args",
+]
+
+#: Entry-point group of the layers' subcommands: ``add_commands(subparsers)``.
+COMMAND_GROUP = "spurgear.commands"
+#: Extras that bring each optional dependency (for the message of a missing one).
+EXTRAS = {"control": "control", "torch": "agents", "stable_baselines3": "agents"}
 
 
-def _number(low: float | None = None, low_open: bool = False) -> Callable[[str], float]:
+def number(low: float | None = None, low_open: bool = False) -> Callable[[str], float]:
     """An argparse type: a finite float (>= low, or > low if ``low_open``)."""
 
     def parse(text: str) -> float:
@@ -30,7 +53,7 @@ def _number(low: float | None = None, low_open: bool = False) -> Callable[[str],
     return parse
 
 
-def _count(low: int) -> Callable[[str], int]:
+def count(low: int) -> Callable[[str], int]:
     """An argparse type: an integer >= ``low`` (``1e5`` is accepted when it is whole)."""
 
     def parse(text: str) -> int:
@@ -47,7 +70,7 @@ def _count(low: int) -> Callable[[str], int]:
     return parse
 
 
-def _params(args: argparse.Namespace):
+def params_from_args(args: argparse.Namespace):
     from gear_env.model.params import GearboxParams
 
     if args.params is not None:
@@ -56,7 +79,7 @@ def _params(args: argparse.Namespace):
     return p.balanced() if args.preset == "balanced" else p
 
 
-def _check_out(args: argparse.Namespace, command: str) -> None:
+def check_out(args: argparse.Namespace, command: str) -> None:
     """Refuse an unusable ``--out`` before any work (checked again when writing)."""
     if args.out is not None:
         from gear_env.support.atomic import prepare_output
@@ -64,7 +87,7 @@ def _check_out(args: argparse.Namespace, command: str) -> None:
         prepare_output(args.out, command, replace=args.overwrite)
 
 
-def _add_params_options(parser: argparse.ArgumentParser) -> None:
+def add_params_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--preset",
         choices=("paper", "balanced"),
@@ -77,27 +100,25 @@ def _add_params_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _add_fault_options(parser: argparse.ArgumentParser) -> None:
+def add_fault_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--crack-depth", type=number(0.0), help="root crack of pinion tooth 0, mm")
     parser.add_argument(
-        "--crack-depth", type=_number(0.0), help="root crack of pinion tooth 0, mm"
+        "--crack-angle", type=number(), default=45.0, help="crack to centre line, deg (45)"
     )
     parser.add_argument(
-        "--crack-angle", type=_number(), default=45.0, help="crack to centre line, deg (45)"
+        "--spall-length", type=number(0.0), help="spall on pinion tooth 0: profile, mm"
     )
+    parser.add_argument("--spall-width", type=number(0.0), help="spall across the face, mm")
     parser.add_argument(
-        "--spall-length", type=_number(0.0), help="spall on pinion tooth 0: profile, mm"
-    )
-    parser.add_argument("--spall-width", type=_number(0.0), help="spall across the face, mm")
-    parser.add_argument(
-        "--spall-centre", type=_number(0.0, True), help="spall centre radius, mm (pitch)"
+        "--spall-centre", type=number(0.0, True), help="spall centre radius, mm (pitch)"
     )
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from gear_env.dynamics.simulation import simulate
 
-    _check_out(args, "simulate")
-    p = _params(args)
+    check_out(args, "simulate")
+    p = params_from_args(args)
     sim = simulate(
         p,
         contact_ratio=args.contact_ratio,
@@ -106,7 +127,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         samples_per_mesh=args.samples_per_mesh,
         mesh=args.mesh,
         n_harmonics=args.n_harmonics,
-        fault=_fault(args, args.mesh),
+        fault=fault_from_args(args, args.mesh),
         method=args.method,
     )
     metrics = sim.metrics()
@@ -119,7 +140,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _fault(args: argparse.Namespace, mesh: str):
+def fault_from_args(args: argparse.Namespace, mesh: str):
     """The pinion tooth fault of the options, or None (mm and degrees in)."""
     from gear_env.stiffness.faults import RootCrack, Spall
 
@@ -144,11 +165,11 @@ def _cmd_stiffness(args: argparse.Namespace) -> int:
     from gear_env.study.geometric import curve_tables, geometry_for_contact_ratio
     from gear_env.study.report_io import pyplot, write_csv
 
-    _check_out(args, "stiffness")
-    p = _params(args)
+    check_out(args, "stiffness")
+    p = params_from_args(args)
     if args.contact_ratio is not None:
         p = geometry_for_contact_ratio(p, args.contact_ratio)
-    fault = _fault(args, "potential_energy")
+    fault = fault_from_args(args, "potential_energy")
     mesh = potential_energy_mesh(p, fault)
     mesh_rows, pair_rows = curve_tables(p, fault)
     pair_k = [r["k_pair"] for r in pair_rows]
@@ -202,123 +223,6 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_modal(args: argparse.Namespace) -> int:
-    import csv
-
-    import numpy as np
-
-    from baselines.figures import campbell_figure, frequency_response_figure, stability_figure
-    from baselines.linear import modal_analysis
-
-    _check_out(args, "modal")
-    p = _params(args)
-    m = modal_analysis(p, args.contact_ratio)
-    rows = m.table()
-    print(f"{'f_n [Hz]':>12} {'f_d [Hz]':>12} {'zeta':>8}  {'kind':<12} dominant DOF")
-    for r in rows:
-        print(
-            f"{r['natural_frequency_hz']:12.5g} {r['damped_frequency_hz']:12.5g} "
-            f"{r['damping_ratio']:8.4f}  {r['kind']:<12} {r['dominant_dof']}"
-        )
-    if args.out is not None:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        from gear_env.support.atomic import atomic_directory
-
-        with atomic_directory(args.out, replace=args.overwrite, command="modal") as out:
-            with (out / "modal.csv").open("w", newline="") as fh:
-                w = csv.DictWriter(fh, fieldnames=list(rows[0]), lineterminator="\n")
-                w.writeheader()
-                w.writerows(rows)
-            fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
-            m.plot_shapes(ax)
-            ax.set_title(f"Mode shapes, averaged model, eps = {args.contact_ratio:g}")
-            fig.savefig(out / "mode_shapes.png", dpi=110)
-            plt.close(fig)
-            frequency_response_figure(p, args.contact_ratio, out / "frequency_response.png")
-            campbell_figure(p, out / "campbell.png")
-            grid = stability_figure(
-                p,
-                out / "floquet_stability.png",
-                np.linspace(1.6456, 2.1256, 25),
-                np.linspace(200.0, 2000.0, 19),
-            )
-        out = args.out
-        print(f"largest elastic Floquet multiplier over the chart: {grid.max():.4f}")
-        print(f"wrote {out}")
-    return 0
-
-
-def _cmd_evaluate(args: argparse.Namespace) -> int:
-    from baselines.controllers import POLICIES, make_policy
-    from baselines.evaluate import RANDOM_OPERATING_POINTS, evaluate, write_table
-
-    if Path(args.policy).is_dir():
-        from agents.evaluate import evaluate_run
-
-        path = evaluate_run(args.policy, episodes=args.episodes, seed=args.seed)
-        print(path.read_text())
-        print(f"wrote {path}")
-        return 0
-    if args.policy not in (*POLICIES, "all"):
-        raise ValueError(
-            f"policy must be a run directory or one of {', '.join(POLICIES)}, all; "
-            f"got {args.policy!r}"
-        )
-    names = list(POLICIES) if args.policy == "all" else [args.policy]
-    env_kwargs = dict(RANDOM_OPERATING_POINTS) if args.random_operating_points else {}
-    fault = _fault(args, args.mesh)
-    if args.mesh != "rectangular":
-        env_kwargs["mesh"] = args.mesh
-    if fault is not None:
-        env_kwargs["fault"] = fault
-    results = []
-    for name in names:
-        r = evaluate(
-            make_policy(name),
-            episodes=args.episodes,
-            seed=args.seed,
-            env_kwargs=env_kwargs,
-            max_episode_steps=args.steps,
-        )
-        results.append(r)
-        print(
-            f"{r.policy:>14}: return {r.mean_return:9.1f} +- {r.return_ci95:6.1f}, "
-            f"{r.reduction_db:6.2f} dB, |a| {r.mean_abs_action:.3f}, "
-            f"saturated {100 * r.saturated_fraction:.1f}%"
-        )
-    tag = "_random" if args.random_operating_points else ""
-    if args.mesh != "rectangular":
-        tag += "_geometric"
-    if fault is not None:
-        tag += f"_{type(fault).__name__.lower()}"
-    note = f"Environment: SpurGear-v0 with {env_kwargs}" if env_kwargs else ""
-    path = write_table(results, args.out, f"evaluate_{args.policy}{tag}_seed{args.seed}", note)
-    print(f"wrote {path}")
-    return 0
-
-
-def _cmd_train(args: argparse.Namespace) -> int:
-    from agents.train import train
-
-    run = train(
-        algo=args.algo,
-        action_mode=args.action_mode,
-        timesteps=args.timesteps,
-        n_envs=args.n_envs,
-        seed=args.seed,
-        out=args.out,
-        config=args.config,
-        resume=args.resume,
-        progress_bar=not args.quiet and sys.stderr.isatty(),
-    )
-    print(f"wrote {run}")
-    return 0
-
-
 def _build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="spurgear", description="Spur gearbox dynamics with time-varying mesh stiffness."
@@ -326,21 +230,21 @@ def _build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     sim = sub.add_parser("simulate", help="one run: metrics, and with --out signals and plots")
-    _add_params_options(sim)
-    sim.add_argument("--contact-ratio", type=_number(), help="default: from the geometry")
+    add_params_options(sim)
+    sim.add_argument("--contact-ratio", type=number(), help="default: from the geometry")
     sim.add_argument(
-        "--mesh-frequency", type=_number(0.0, True), help="Hz; default the params' (570)"
+        "--mesh-frequency", type=number(0.0, True), help="Hz; default the params' (570)"
     )
-    sim.add_argument("--duration", type=_number(0.0, True), default=1.0, help="s (default 1)")
-    sim.add_argument("--samples-per-mesh", type=_count(2), default=64)
+    sim.add_argument("--duration", type=number(0.0, True), default=1.0, help="s (default 1)")
+    sim.add_argument("--samples-per-mesh", type=count(2), default=64)
     sim.add_argument(
         "--mesh",
         choices=("rectangular", "fourier", "potential_energy"),
         default="rectangular",
         help="eq. 17, eq. 18, or the stiffness from the tooth geometry (its own eps)",
     )
-    sim.add_argument("--n-harmonics", type=_count(1), default=20, help="Fourier model only")
-    _add_fault_options(sim)
+    sim.add_argument("--n-harmonics", type=count(1), default=20, help="Fourier model only")
+    add_fault_options(sim)
     sim.add_argument("--method", choices=("exact", "bdf", "radau", "lsoda"), default="exact")
     sim.add_argument("--out", type=Path, help="directory to write (refused if it exists)")
     sim.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
@@ -349,13 +253,13 @@ def _build_parser() -> argparse.ArgumentParser:
     stf = sub.add_parser(
         "stiffness", help="mesh stiffness from the tooth geometry: figures and tables"
     )
-    _add_params_options(stf)
+    add_params_options(stf)
     stf.add_argument(
         "--contact-ratio",
-        type=_number(),
+        type=number(),
         help="set equal addenda for this eps (dedendum h_a + 0.25); default the params'",
     )
-    _add_fault_options(stf)
+    add_fault_options(stf)
     stf.add_argument("--out", type=Path, help="write CSV tables, params and a figure here")
     stf.add_argument("--overwrite", action="store_true")
     stf.set_defaults(func=_cmd_stiffness)
@@ -365,61 +269,26 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     rep.add_argument("--out", type=Path, default=Path("runs/paper"), help="default runs/paper")
     rep.add_argument(
-        "--duration", type=_number(0.0, True), default=1.0, help="s per seed run (default 1)"
+        "--duration", type=number(0.0, True), default=1.0, help="s per seed run (default 1)"
     )
-    rep.add_argument("--jobs", type=_count(1), default=None, help="processes (default: all cores)")
+    rep.add_argument("--jobs", type=count(1), default=None, help="processes (default: all cores)")
     rep.add_argument("--quiet", action="store_true", help="no progress bars")
     rep.add_argument(
         "--force", action="store_true", help="replace --out if it exists (else refused)"
     )
     rep.set_defaults(func=_cmd_reproduce)
+    _add_layer_commands(sub)
 
-    mod = sub.add_parser("modal", help="linearised modal analysis (baselines)")
-    _add_params_options(mod)
-    mod.add_argument("--contact-ratio", type=_number(), default=1.6456)
-    mod.add_argument("--out", type=Path, help="write modal.csv and figures here")
-    mod.add_argument("--overwrite", action="store_true")
-    mod.set_defaults(func=_cmd_modal)
-
-    tr = sub.add_parser("train", help="train a Stable-Baselines3 agent (agents)")
-    tr.add_argument("--algo", choices=("ppo", "sac"), default="ppo")
-    tr.add_argument("--action-mode", choices=("torque", "contact_ratio"), default="torque")
-    tr.add_argument("--timesteps", type=_count(1), help="default: the hyperparameter file's")
-    tr.add_argument("--n-envs", type=_count(1), help="default: the hyperparameter file's")
-    tr.add_argument("--seed", type=_count(0), default=0)
-    tr.add_argument("--out", type=Path, default=Path("runs/agent"))
-    tr.add_argument("--config", type=Path, help="rl-zoo3-format YAML (default: shipped)")
-    tr.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
-    tr.add_argument("--quiet", action="store_true", help="no progress bar")
-    tr.set_defaults(func=_cmd_train)
-
-    ev = sub.add_parser("evaluate", help="the evaluation protocol for a controller")
-    ev.add_argument(
-        "policy",
-        help="a baseline (zero, lqr, feedforward, periodic-lqr), all of them, or a "
-        "spurgear train run directory (evaluated beside every baseline)",
-    )
-    ev.add_argument(
-        "--episodes", type=_count(2), default=10, help="episodes (at least 2: the CI needs two)"
-    )
-    ev.add_argument("--seed", type=_count(0), default=0, help="first seed, >= 0")
-    ev.add_argument("--steps", type=_count(1), default=None, help="episode length (default 2048)")
-    ev.add_argument(
-        "--random-operating-points",
-        action="store_true",
-        help="draw each episode's mesh frequency (400-900 Hz), load (20-40 N m) and "
-        "contact ratio (1.6-1.95) from its seed",
-    )
-    ev.add_argument(
-        "--mesh",
-        choices=("rectangular", "potential_energy"),
-        default="rectangular",
-        help="the environment's mesh stiffness (baselines only)",
-    )
-    _add_fault_options(ev)
-    ev.add_argument("--out", type=Path, default=Path("runs/evaluate"))
-    ev.set_defaults(func=_cmd_evaluate)
     return parser
+
+
+def _add_layer_commands(sub: Any) -> None:
+    """Load the subcommands of the installed layers (entry points, in layer order)."""
+    from importlib.metadata import entry_points
+
+    found = sorted(entry_points(group=COMMAND_GROUP), key=lambda e: (e.name, e.value))
+    for ep in found:
+        ep.load()(sub)
 
 
 class Terminated(BaseException):
@@ -473,6 +342,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Terminated:
         print(f"spurgear {args.command}: terminated", file=sys.stderr)
         return 128 + signal.SIGTERM
+    except ModuleNotFoundError as exc:
+        root = (exc.name or "").split(".")[0]
+        if root not in EXTRAS:
+            raise
+        print(
+            f"spurgear {args.command}: error: needs {root}: pip install "
+            f"'gear_env[{EXTRAS[root]}]'",
+            file=sys.stderr,
+        )
+        return 2
     except (ValueError, OSError) as exc:
         message = _user_error(exc)
         if message is None:

@@ -314,7 +314,6 @@ def test_geometric_and_cracked_envs_pass_the_checkers():
 
 def test_cracked_env_cycles_over_a_pinion_revolution_and_matches_simulate():
     from gear_env.stiffness.faults import RootCrack
-    from gear_env.study.geometric import geometry_for_contact_ratio
 
     env = gym.make("SpurGear-v0", **CRACKED).unwrapped
     assert env.fault == RootCrack(2e-3)
@@ -330,10 +329,11 @@ def test_cracked_env_cycles_over_a_pinion_revolution_and_matches_simulate():
         assert not terminated
     assert info["phase"] == 3  # wrapped around the revolution
     np.testing.assert_allclose(states[-1], env.plant.orbit[3], rtol=1e-8, atol=1e-15)
-    # The open-loop orbit is the simulator's periodic state of the same geometry.
-    params = geometry_for_contact_ratio(env.plant.model.params, 1.6456)
+    # The open-loop orbit is the simulator's periodic state of the same geometry: a
+    # contact ratio means the same teeth in both (here the params' own, within 1e-4).
     sim = simulate(
-        params,
+        env.plant.model.params,
+        contact_ratio=1.6456,
         mesh="potential_energy",
         fault=RootCrack(2e-3),
         duration=19 / 570,

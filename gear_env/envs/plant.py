@@ -19,7 +19,7 @@ from gear_env.model.gearbox import N_DOF, N_STATE, TH_1, TH_2, TH_B, TH_M, Y1, Y
 from gear_env.model.params import GearboxParams
 from gear_env.stiffness.base import MeshStiffness
 from gear_env.stiffness.faults import ToothFault
-from gear_env.stiffness.registry import RectangularMeshStiffness
+from gear_env.stiffness.registry import mesh_stiffness_model
 
 __all__ = [
     "OBSERVATION_NAMES",
@@ -169,26 +169,17 @@ def plant(
         Control periods per mesh period.
     max_torque : float
         Motor torque correction of action +1, N m.
-    mesh : {"rectangular", "potential_energy"}
-        The seed's two-level stiffness (k_min, k_max of ``base``) at the point's contact
-        ratio, or the stiffness from the geometry whose equal addenda give that contact
-        ratio (dedendum h_a + 0.25, :func:`gear_env.study.geometric.geometry_for_contact_ratio`).
+    mesh : str
+        A model of :mod:`gear_env.stiffness.registry` at the point's contact ratio: the
+        seed's two-level stiffness (``"rectangular"``, k_min, k_max of ``base``), or the
+        stiffness of the teeth with that contact ratio (``"potential_energy"``: the
+        base's own within 1e-4, else equal addenda with dedendum h_a + 0.25).
     fault : RootCrack or Spall, optional
         Pinion tooth fault (``mesh="potential_energy"`` only).
     """
     params = point.params(base)
     model = GearboxModel(params)
-    if mesh == "rectangular":
-        if fault is not None:
-            raise ValueError("a tooth fault needs mesh='potential_energy'")
-        k = RectangularMeshStiffness(params.k_min, params.k_max, float(point.contact_ratio))
-    elif mesh == "potential_energy":
-        from gear_env.stiffness.potential_energy import potential_energy_mesh
-        from gear_env.study.geometric import geometry_for_contact_ratio
-
-        k = potential_energy_mesh(geometry_for_contact_ratio(params, point.contact_ratio), fault)
-    else:
-        raise ValueError(f"mesh must be 'rectangular' or 'potential_energy', got {mesh!r}")
+    k = mesh_stiffness_model(params, point.contact_ratio, mesh, fault=fault)
     maps = period_maps(model, k, float(point.mesh_frequency), samples_per_mesh, k.default_substeps)
     n = maps.samples_per_period
     u0 = model.nominal_input

@@ -25,8 +25,8 @@ from gear_env.envs.registration import CONTACT_RATIO_EPISODE_STEPS, DEFAULT_MAX_
 from gear_env.model.gearbox import Y1
 from gear_env.model.geometry import contact_ratio_limit
 from gear_env.model.params import GearboxParams
+from gear_env.model.seed import CONTACT_RATIOS
 from gear_env.stiffness.registry import ToothFault, fault_from_dict
-from gear_env.study.paper import CONTACT_RATIOS
 from gear_env.support.validation import InputError, integer, mapping, positive_number, real_number
 
 __all__ = ["CONTACT_RATIO_EPISODE_STEPS", "DEFAULT_MAX_EPISODE_STEPS", "SpurGearEnv"]

@@ -8,6 +8,8 @@ and 9.56 x 10^9 for the maximum stiffness at eps = 1.8856 and 1.9456, where Tabl
 
 from __future__ import annotations
 
+from gear_env.model.seed import CONTACT_RATIOS, MESH_FREQUENCIES
+
 __all__ = [
     "CONTACT_RATIOS",
     "MESH_FREQUENCIES",
@@ -17,10 +19,6 @@ __all__ = [
     "published_table",
 ]
 
-#: The seed's contact ratios, 1.6456 to 2.1256 in steps of 0.06.
-CONTACT_RATIOS: tuple[float, ...] = tuple(round(1.6456 + 0.06 * i, 4) for i in range(9))
-#: The seed's mesh frequencies, Hz.
-MESH_FREQUENCIES: tuple[float, ...] = (570.0, 833.0)
 
 #: Table 2 (570 Hz): contact ratio -> (min, max) tooth stiffness, N/m, errata applied.
 TABLE_2: dict[float, tuple[float, float]] = {

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from gear_env.support.validation import InputError
+from gear_env.support.version import __version__
 
 __all__ = [
     "MARKER",
@@ -356,7 +357,6 @@ def results_directory(
 
 
 def _write_marker(directory: Path, command: str) -> None:
-    from gear_env import __version__
 
     marker = {"program": _PROGRAM, "command": command, "version": __version__}
     (directory / MARKER).write_text(json.dumps(marker, indent=2) + "\n")

@@ -1,0 +1,168 @@
+"""The ``spurgear`` subcommands of the baselines layer: ``modal`` and ``evaluate``.
+
+Found by ``spurgear`` through the ``spurgear.commands`` entry point. A higher layer may
+add what ``evaluate`` does with a run directory (:data:`RUN_EVALUATORS`: the agents).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from gear_env.cli import (
+    add_fault_options,
+    add_params_options,
+    check_out,
+    count,
+    fault_from_args,
+    number,
+    params_from_args,
+)
+from gear_env.support.validation import InputError
+
+__all__ = ["RUN_EVALUATORS", "add_commands"]
+
+#: ``evaluate(run_dir, episodes, seed) -> table path`` for ``spurgear evaluate RUN_DIR``,
+#: registered by the layers that train (the last one wins).
+RUN_EVALUATORS: list[Callable[[Path, int, int], Path]] = []
+
+
+def _cmd_modal(args: argparse.Namespace) -> int:
+    import csv
+
+    import numpy as np
+
+    from baselines.figures import campbell_figure, frequency_response_figure, stability_figure
+    from baselines.linear import modal_analysis
+
+    check_out(args, "modal")
+    p = params_from_args(args)
+    m = modal_analysis(p, args.contact_ratio)
+    rows = m.table()
+    print(f"{'f_n [Hz]':>12} {'f_d [Hz]':>12} {'zeta':>8}  {'kind':<12} dominant DOF")
+    for r in rows:
+        print(
+            f"{r['natural_frequency_hz']:12.5g} {r['damped_frequency_hz']:12.5g} "
+            f"{r['damping_ratio']:8.4f}  {r['kind']:<12} {r['dominant_dof']}"
+        )
+    if args.out is not None:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from gear_env.support.atomic import atomic_directory
+
+        with atomic_directory(args.out, replace=args.overwrite, command="modal") as out:
+            with (out / "modal.csv").open("w", newline="") as fh:
+                w = csv.DictWriter(fh, fieldnames=list(rows[0]), lineterminator="\n")
+                w.writeheader()
+                w.writerows(rows)
+            fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
+            m.plot_shapes(ax)
+            ax.set_title(f"Mode shapes, averaged model, eps = {args.contact_ratio:g}")
+            fig.savefig(out / "mode_shapes.png", dpi=110)
+            plt.close(fig)
+            frequency_response_figure(p, args.contact_ratio, out / "frequency_response.png")
+            campbell_figure(p, out / "campbell.png")
+            grid = stability_figure(
+                p,
+                out / "floquet_stability.png",
+                np.linspace(1.6456, 2.1256, 25),
+                np.linspace(200.0, 2000.0, 19),
+            )
+        out = args.out
+        print(f"largest elastic Floquet multiplier over the chart: {grid.max():.4f}")
+        print(f"wrote {out}")
+    return 0
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from baselines.controllers import POLICIES, make_policy
+    from baselines.evaluate import RANDOM_OPERATING_POINTS, evaluate, write_table
+
+    if Path(args.policy).is_dir():
+        if not RUN_EVALUATORS:
+            raise InputError(
+                f"{args.policy} is a directory: evaluating a trained run needs the agents "
+                "layer (pip install 'gear_env[agents]')"
+            )
+        path = RUN_EVALUATORS[-1](Path(args.policy), args.episodes, args.seed)
+        print(path.read_text())
+        print(f"wrote {path}")
+        return 0
+    if args.policy not in (*POLICIES, "all"):
+        raise ValueError(
+            f"policy must be a run directory or one of {', '.join(POLICIES)}, all; "
+            f"got {args.policy!r}"
+        )
+    names = list(POLICIES) if args.policy == "all" else [args.policy]
+    env_kwargs = dict(RANDOM_OPERATING_POINTS) if args.random_operating_points else {}
+    fault = fault_from_args(args, args.mesh)
+    if args.mesh != "rectangular":
+        env_kwargs["mesh"] = args.mesh
+    if fault is not None:
+        env_kwargs["fault"] = fault
+    results = []
+    for name in names:
+        r = evaluate(
+            make_policy(name),
+            episodes=args.episodes,
+            seed=args.seed,
+            env_kwargs=env_kwargs,
+            max_episode_steps=args.steps,
+        )
+        results.append(r)
+        print(
+            f"{r.policy:>14}: return {r.mean_return:9.1f} +- {r.return_ci95:6.1f}, "
+            f"{r.reduction_db:6.2f} dB, |a| {r.mean_abs_action:.3f}, "
+            f"saturated {100 * r.saturated_fraction:.1f}%"
+        )
+    tag = "_random" if args.random_operating_points else ""
+    if args.mesh != "rectangular":
+        tag += "_geometric"
+    if fault is not None:
+        tag += f"_{type(fault).__name__.lower()}"
+    note = f"Environment: SpurGear-v0 with {env_kwargs}" if env_kwargs else ""
+    path = write_table(results, args.out, f"evaluate_{args.policy}{tag}_seed{args.seed}", note)
+    print(f"wrote {path}")
+    return 0
+
+
+def add_commands(sub: Any) -> None:
+    """Add ``modal`` and ``evaluate`` to the ``spurgear`` subparsers ``sub``."""
+    mod = sub.add_parser("modal", help="linearised modal analysis (baselines)")
+    add_params_options(mod)
+    mod.add_argument("--contact-ratio", type=number(), default=1.6456)
+    mod.add_argument("--out", type=Path, help="write modal.csv and figures here")
+    mod.add_argument("--overwrite", action="store_true")
+    mod.set_defaults(func=_cmd_modal)
+
+    ev = sub.add_parser("evaluate", help="the evaluation protocol for a controller")
+    ev.add_argument(
+        "policy",
+        help="a baseline (zero, lqr, feedforward, periodic-lqr), all of them, or a "
+        "spurgear train run directory (evaluated beside every baseline)",
+    )
+    ev.add_argument(
+        "--episodes", type=count(2), default=10, help="episodes (at least 2: the CI needs two)"
+    )
+    ev.add_argument("--seed", type=count(0), default=0, help="first seed, >= 0")
+    ev.add_argument("--steps", type=count(1), default=None, help="episode length (default 2048)")
+    ev.add_argument(
+        "--random-operating-points",
+        action="store_true",
+        help="draw each episode's mesh frequency (400-900 Hz), load (20-40 N m) and "
+        "contact ratio (1.6-1.95) from its seed",
+    )
+    ev.add_argument(
+        "--mesh",
+        choices=("rectangular", "potential_energy"),
+        default="rectangular",
+        help="the environment's mesh stiffness (baselines only)",
+    )
+    add_fault_options(ev)
+    ev.add_argument("--out", type=Path, default=Path("runs/evaluate"))
+    ev.set_defaults(func=_cmd_evaluate)
