@@ -59,7 +59,7 @@ class Policy(Protocol):
     def act(self, obs: NDArray[np.float32], info: dict[str, Any]) -> NDArray[np.float32]: ...
 
 
-def _cost_weights(env: Any) -> tuple[NDArray[np.float64], float]:
+def cost_weights(env: Any) -> tuple[NDArray[np.float64], float]:
     """Q (on the state after a step) and R of the environment's reward."""
     e = env.unwrapped
     q = np.zeros((N_STATE, N_STATE))
@@ -107,7 +107,7 @@ class LQRPolicy:
     def reset(self, env: Any) -> None:
         e = env.unwrapped
         a, b = self.discrete_model(env)
-        q, r = _cost_weights(env)
+        q, r = cost_weights(env)
         b = b[:, None]
         g = np.sqrt(self.gamma)
         qe = a.T @ q @ a
@@ -215,7 +215,7 @@ class PeriodicLQRPolicy:
     def reset(self, env: Any) -> None:
         e = env.unwrapped
         p: Plant = e.plant
-        q, r = _cost_weights(env)
+        q, r = cost_weights(env)
         spm, gamma = p.n_phases, self.gamma  # one period of the plant's control phases
         xs = p.static
         d = np.einsum("jab,b->ja", p.step_state, xs) + p.step_drift - xs

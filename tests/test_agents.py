@@ -92,7 +92,28 @@ def test_contact_ratio_mode_end_to_end(tmp_path):
     train("ppo", "contact_ratio", timesteps=256, n_envs=2, seed=0, out=run, eval_freq=256)
     agent = load_agent(run)
     r = contact_ratio_regret(agent, points=4, seed=0)
-    assert r["mean_regret"] >= 0 and 0 <= r["optimal_fraction"] <= 1
+    # The regret against brute force, checked on two policies whose answer is known.
+    env = gym.make("SpurGearContactRatio-v0")
+
+    class Oracle:
+        def act(self, obs, info):
+            return env.unwrapped.brute_force(info["operating_point"])["best_action"]
+
+    class First:
+        def act(self, obs, info):
+            return 0
+
+    oracle = contact_ratio_regret(Oracle(), points=4, seed=0)
+    assert oracle["mean_regret"] == 0.0 and oracle["optimal_fraction"] == 1.0
+    first = contact_ratio_regret(First(), points=4, seed=0)
+    expected = []
+    for i in range(4):
+        env.reset(seed=i)
+        best = env.unwrapped.brute_force()
+        expected.append(best["best_reward"] - best["rewards"][0])
+    assert first["mean_regret"] == pytest.approx(np.mean(expected), rel=1e-12)
+    assert first["mean_regret"] > 0  # 1.6456 is never the best design
+    assert r["mean_regret"] >= 0 and np.isfinite(r["mean_reward"])
     path = evaluate_run(run, episodes=4, seed=0, out=tmp_path / "ev")
     assert "always eps = 1.6456" in path.read_text()
 

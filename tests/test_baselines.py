@@ -4,7 +4,6 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import gear_env
 from baselines.controllers import (
     FeedforwardPolicy,
     LQRPolicy,
@@ -107,13 +106,27 @@ def test_periodic_optimum_beats_lqr_and_feedforward_on_the_same_episodes():
 
 
 def test_periodic_lqr_satisfies_its_riccati_equation():
+    from baselines.controllers import cost_weights
+
     env = gym.make("SpurGear-v0")
     env.reset(seed=0)
     pol = PeriodicLQRPolicy()
     pol.reset(env)
-    p = pol.value_matrix
-    np.testing.assert_allclose(p, p.T, rtol=0, atol=1e-12 * np.abs(p).max())
-    assert np.linalg.eigvalsh(0.5 * (p + p.T)).min() > -1e-9 * np.abs(p).max()
+    plant = env.unwrapped.plant
+    q, r = cost_weights(env)
+    p0 = pol.value_matrix
+    # One period of the periodic Riccati recursion, written out here in its textbook
+    # form, must map the policy's P back onto itself and give its gains.
+    p = p0
+    for j in reversed(range(plant.n_phases)):
+        phi, g = plant.step_state[j], plant.step_action[j]
+        w = q + pol.gamma * p
+        denom = r + g @ w @ g
+        gain = (g @ w @ phi) / denom
+        np.testing.assert_allclose(pol.gains[j], gain, rtol=1e-7, atol=1e-9 * np.abs(gain).max())
+        p = phi.T @ w @ phi - np.outer(phi.T @ w @ g, g @ w @ phi) / denom
+    assert np.abs(p - p0).max() <= 1e-8 * np.abs(p0).max()
+    assert np.linalg.eigvalsh(0.5 * (p0 + p0.T)).min() > -1e-9 * np.abs(p0).max()
 
 
 def test_feedforward_cancels_the_harmonics_it_targets():
@@ -180,4 +193,3 @@ def test_cli_modal_and_evaluate(tmp_path, capsys):
     args = ["evaluate", "zero", "--episodes", "2", "--steps", "32", "--out", str(tmp_path / "e")]
     assert main(args) == 0
     assert (tmp_path / "e" / "evaluate_zero_seed0.md").exists()
-    assert gear_env  # registers the environment for gym.make above

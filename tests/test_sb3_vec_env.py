@@ -42,11 +42,18 @@ def test_adapter_equals_dummy_vec_env(kw):
                 )
 
 
-def test_ppo_learns_a_few_steps_on_the_adapter():
+def test_ppo_trains_on_the_adapter():
+    import torch
     from stable_baselines3 import PPO
 
     venv = SpurGearVecEnv(4, max_episode_steps=64)
     model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    before = [t.detach().clone() for t in model.policy.parameters()]
     model.learn(256)
+    # The updates reached the network, the rollouts came from the env's reward, and
+    # the policy still acts in the action space.
+    assert any(not torch.equal(a, b) for a, b in zip(before, model.policy.parameters()))
+    assert model.num_timesteps == 256
+    assert np.isfinite(model.logger.name_to_value["train/value_loss"])
     action, _ = model.predict(venv.reset(), deterministic=True)
-    assert action.shape == (4, 1)
+    assert action.shape == (4, 1) and np.all(np.isfinite(action))
