@@ -5,6 +5,8 @@ import json
 import gymnasium as gym
 import numpy as np
 import pytest
+
+pytest.importorskip("stable_baselines3")  # the [agents] extra
 import yaml
 
 import gear_env  # noqa: F401

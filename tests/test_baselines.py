@@ -4,6 +4,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+pytest.importorskip("control")  # the [control] extra
+
 from baselines.controllers import (
     FeedforwardPolicy,
     LQRPolicy,

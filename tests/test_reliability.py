@@ -184,7 +184,7 @@ def test_huge_requests_are_refused_before_allocating(monkeypatch):
         {"duration": 2.0},
         {"duration": 0.5, "samples_per_mesh": 512},
         {"duration": 0.1, "mesh": "fourier", "n_harmonics": 2000},
-        {"duration": 0.005, "method": "radau"},
+        pytest.param({"duration": 0.005, "method": "radau"}, marks=pytest.mark.slow),
     ],
 )
 def test_memory_estimate_bounds_the_measured_peak(kwargs):

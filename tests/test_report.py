@@ -36,11 +36,10 @@ SECTIONS = [
 ]
 
 
-@pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("rep") / "paper"
-    reproduce(out, jobs=2, quiet=True, **SMALL)
-    return out
+@pytest.fixture(scope="session")
+def run(build_once):
+    """The small report, built once per test session (xdist workers share it; read only)."""
+    return build_once("report_run", lambda out: reproduce(out, jobs=2, quiet=True, **SMALL))
 
 
 def _rows(path):
@@ -154,6 +153,7 @@ def test_reruns_are_identical_to_the_last_digit(run, tmp_path):
         assert (again / path.name).read_bytes() == path.read_bytes(), path.name
 
 
+@pytest.mark.slow  # three small reproduce runs; tests/test_reliability.py covers the rules fast
 def test_existing_output_is_refused_or_replaced_whole(run, tmp_path, capsys):
     out = tmp_path / "paper"
     out.mkdir()

@@ -3,6 +3,8 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+
+pytest.importorskip("stable_baselines3")  # the [agents] extra
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import gear_env  # noqa: F401
@@ -52,7 +54,9 @@ def test_ppo_trains_on_the_adapter():
     model.learn(256)
     # The updates reached the network, the rollouts came from the env's reward, and
     # the policy still acts in the action space.
-    assert any(not torch.equal(a, b) for a, b in zip(before, model.policy.parameters()))
+    assert any(
+        not torch.equal(a, b) for a, b in zip(before, model.policy.parameters(), strict=False)
+    )
     assert model.num_timesteps == 256
     assert np.isfinite(model.logger.name_to_value["train/value_loss"])
     action, _ = model.predict(venv.reset(), deterministic=True)
