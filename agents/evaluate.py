@@ -15,6 +15,7 @@ from agents.train import load_agent
 from baselines.controllers import POLICIES, make_policy
 from baselines.evaluate import contact_ratio_regret, evaluate, write_table
 from gear_env.model.gearbox import Y1
+from gear_env.support.plotting import pyplot
 from gear_env.support.validation import InputError
 
 __all__ = ["contact_ratio_regret", "evaluate_run", "plot_y1"]  # regret: re-exported
@@ -30,11 +31,7 @@ class _FixedDesign:
 
 def plot_y1(policies: list[Any], path: Path, seed: int, steps: int = 320) -> None:
     """y1 (dynamic part) over one episode, with and without control."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(9, 4), constrained_layout=True)
     for policy in policies:
         kwargs = getattr(policy, "env_kwargs", {})

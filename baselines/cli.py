@@ -48,12 +48,10 @@ def _cmd_modal(args: argparse.Namespace) -> int:
             f"{r['damping_ratio']:8.4f}  {r['kind']:<12} {r['dominant_dof']}"
         )
     if args.out is not None:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
         from gear_env.support.atomic import atomic_directory
+        from gear_env.support.plotting import pyplot
+
+        plt = pyplot()
 
         with atomic_directory(args.out, replace=args.overwrite, command="modal") as out:
             with (out / "modal.csv").open("w", newline="") as fh:

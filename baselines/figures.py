@@ -12,22 +12,14 @@ from baselines.floquet import stability_chart
 from baselines.linear import averaged_system, modal_analysis
 from gear_env.model.params import GearboxParams
 from gear_env.model.seed import CONTACT_RATIOS, MESH_FREQUENCIES
+from gear_env.support.plotting import pyplot
 
 __all__ = ["campbell_figure", "frequency_response_figure", "stability_figure"]
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def frequency_response_figure(params: GearboxParams, contact_ratio: float, path: Path) -> None:
     """|G| from motor torque and from the stiffness variation to y1 and DTE (Bode magnitude)."""
-    plt = _plt()
+    plt = pyplot()
     sys = averaged_system(params, contact_ratio)
     omega = 2 * np.pi * np.logspace(1, 5, 600)
     resp = control.frequency_response(sys, omega=omega)
@@ -62,7 +54,7 @@ def campbell_figure(
     params: GearboxParams, path: Path, contact_ratios: Sequence[float] = CONTACT_RATIOS
 ) -> None:
     """Mesh-harmonic frequencies against input speed, over the natural frequencies."""
-    plt = _plt()
+    plt = pyplot()
     speed_rpm = np.linspace(0, 6000, 200)
     f_mesh = speed_rpm / 60.0 * params.pinion_teeth
     fig, ax = plt.subplots(figsize=(8, 5), constrained_layout=True)
@@ -91,7 +83,7 @@ def stability_figure(
     mesh_frequencies: Sequence[float],
 ) -> np.ndarray:
     """Floquet stability chart (elastic spectral radius); returns the grid."""
-    plt = _plt()
+    plt = pyplot()
     grid = stability_chart(params, contact_ratios, mesh_frequencies)
     fig, ax = plt.subplots(figsize=(8, 5), constrained_layout=True)
     mesh = ax.pcolormesh(contact_ratios, mesh_frequencies, grid, shading="nearest", cmap="magma")

@@ -163,7 +163,8 @@ def fault_from_args(args: argparse.Namespace, mesh: str):
 def _cmd_stiffness(args: argparse.Namespace) -> int:
     from gear_env.stiffness.potential_energy import potential_energy_mesh
     from gear_env.study.geometric import curve_tables, geometry_for_contact_ratio
-    from gear_env.study.report_io import pyplot, write_csv
+    from gear_env.study.report_io import write_csv
+    from gear_env.support.plotting import pyplot
 
     check_out(args, "stiffness")
     p = params_from_args(args)

@@ -31,6 +31,7 @@ from gear_env.stiffness.registry import (
 from gear_env.support.atomic import atomic_directory
 from gear_env.support.blas import single_thread
 from gear_env.support.memory import check_memory
+from gear_env.support.plotting import pyplot
 from gear_env.support.validation import InputError, positive_number
 
 if TYPE_CHECKING:
@@ -329,11 +330,7 @@ class Simulation:
         return target
 
     def _save_plot(self, path: Path) -> None:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
+        plt = pyplot()
         fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 7), constrained_layout=True)
         self.plot(("y1",), ax=ax1)
         self.plot_psd("y1", ax=ax2)

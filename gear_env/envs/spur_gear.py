@@ -27,6 +27,7 @@ from gear_env.model.geometry import contact_ratio_limit
 from gear_env.model.params import GearboxParams
 from gear_env.model.seed import CONTACT_RATIOS
 from gear_env.stiffness.registry import ToothFault, fault_from_dict
+from gear_env.support.plotting import pyplot
 from gear_env.support.validation import InputError, integer, mapping, positive_number, real_number
 
 __all__ = ["CONTACT_RATIO_EPISODE_STEPS", "DEFAULT_MAX_EPISODE_STEPS", "SpurGearEnv"]
@@ -643,11 +644,10 @@ class SpurGearEnv(gym.Env):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode")
             return None
-        import matplotlib
-
         if self.render_mode == "rgb_array":
-            matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+            plt = pyplot()
+        else:  # "human": the user's interactive backend
+            import matplotlib.pyplot as plt
 
         if self._figure is None:
             self._figure = plt.figure(figsize=(6, 4), dpi=80)

@@ -22,7 +22,7 @@ from gear_env.model.params import GearboxParams
 from gear_env.stiffness.registry import DEFAULT_N_HARMONICS, mesh_stiffness_model
 from gear_env.study.geometric_report import GEOMETRIC_SWEEP_POINTS, geometric_section
 from gear_env.study.paper import CONTACT_RATIOS, MESH_FREQUENCIES, TABLE_2_ERRATA
-from gear_env.study.report_io import METRICS, md_table, pyplot, save_figure, write_csv
+from gear_env.study.report_io import METRICS, md_table, write_csv
 from gear_env.study.sweeps import (
     PRESETS,
     SteadyTask,
@@ -36,6 +36,7 @@ from gear_env.study.sweeps import (
 )
 from gear_env.support.atomic import atomic_directory, prepare_output
 from gear_env.support.blas import single_thread
+from gear_env.support.plotting import pyplot, save_figure
 
 __all__ = ["FINE_CONTACT_RATIOS", "METRICS", "SPEED_SWEEP", "reproduce"]
 

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["METRICS", "md_table", "pyplot", "save_figure", "write_csv"]
+__all__ = ["METRICS", "md_table", "write_csv"]
 
 #: Dynamic figures of the study, with labels and units for tables and plots.
 METRICS: dict[str, tuple[str, str, float]] = {
@@ -33,19 +33,3 @@ def md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     return "\n".join(lines)
-
-
-def pyplot():
-    """matplotlib.pyplot on the non-interactive Agg backend."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def save_figure(fig, path: Path) -> None:
-    """Save a figure reproducibly (no software stamp) and close it."""
-    fig.savefig(path, dpi=110, metadata={"Software": None})
-    pyplot().close(fig)
