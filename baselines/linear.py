@@ -12,7 +12,15 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
-from gear_env.model.gearbox import DOF_NAMES, N_DOF, STATE_NAMES, TH_B, TH_M, GearboxModel
+from gear_env.model.gearbox import (
+    DOF_NAMES,
+    N_DOF,
+    STATE_NAMES,
+    TH_B,
+    TH_M,
+    GearboxModel,
+    is_oscillatory,
+)
 from gear_env.model.params import GearboxParams
 from gear_env.stiffness.registry import mesh_stiffness_model
 
@@ -173,7 +181,7 @@ def modal_analysis(params: GearboxParams, contact_ratio: float) -> ModalAnalysis
         # tiny real or complex pair, so its poles cannot tell it apart.
         if np.abs(np.abs(shapes[:, i]) - np.abs(r)).max() < 0.05:
             kind.append("rigid-body")
-        elif abs(p.imag) > 1e-6 * abs(p):
+        elif is_oscillatory(p):
             kind.append("oscillatory")
         else:
             kind.append("overdamped")

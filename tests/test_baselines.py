@@ -195,3 +195,19 @@ def test_cli_modal_and_evaluate(tmp_path, capsys):
     args = ["evaluate", "zero", "--episodes", "2", "--steps", "32", "--out", str(tmp_path / "e")]
     assert main(args) == 0
     assert (tmp_path / "e" / "evaluate_zero_seed0.md").exists()
+
+
+def test_modal_table_and_study_agree_on_the_vibration_modes(balanced):
+    from baselines.linear import modal_analysis
+    from gear_env.study.sweeps import natural_frequencies
+
+    m = modal_analysis(balanced, 1.6456)
+    osc = sorted(
+        {
+            round(f, 6)
+            for f, k in zip(m.natural_frequency, m.kind, strict=True)
+            if k == "oscillatory"
+        }
+    )
+    study = natural_frequencies(balanced, 1.6456)
+    np.testing.assert_allclose(osc, study, rtol=1e-9)

@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from gear_env.model.params import GearboxParams
 
-__all__ = ["DOF_NAMES", "INPUT_NAMES", "STATE_NAMES", "GearboxModel"]
+__all__ = ["DOF_NAMES", "INPUT_NAMES", "STATE_NAMES", "GearboxModel", "is_oscillatory"]
 
 DOF_NAMES = ("y1", "y2", "theta_m", "theta_1", "theta_2", "theta_b")
 STATE_NAMES = DOF_NAMES + tuple(f"{n}_dot" for n in DOF_NAMES)
@@ -38,6 +38,16 @@ N_DOF = len(DOF_NAMES)
 N_STATE = len(STATE_NAMES)
 
 Y1, Y2, TH_M, TH_1, TH_2, TH_B = range(N_DOF)
+
+
+def is_oscillatory(poles: NDArray[np.complex128]) -> NDArray[np.bool_]:
+    """Which poles belong to vibration modes: a complex pair, not the rigid-body zero.
+
+    The one criterion of the package (the study's natural frequencies, the baselines'
+    modal table): Im > 1e-6 |lambda| and |lambda| > 1 1/s.
+    """
+    lam = np.asarray(poles)
+    return (np.abs(lam.imag) > 1e-6 * np.abs(lam)) & (np.abs(lam) > 1.0)
 
 
 @dataclass(frozen=True)
@@ -156,6 +166,16 @@ class GearboxModel:
         """A(k) = [[0, I], [-M^-1 K(k), -M^-1 C(k)]], shape (12, 12), 1/s and 1/s^2."""
         a0, a1 = self.state_matrix_parts
         return a0 + k * a1
+
+    def natural_frequencies(self, k: float) -> NDArray[np.float64]:
+        """Undamped natural frequencies |lambda| / 2 pi of the vibration modes of A(k), Hz.
+
+        One per complex pair (the upper pole), sorted; overdamped poles and the
+        rigid-body pair are left out (:func:`is_oscillatory`).
+        """
+        lam = np.linalg.eigvals(self.state_matrix(k))
+        osc = lam[is_oscillatory(lam) & (lam.imag > 0)]
+        return np.sort(np.abs(osc)) / (2.0 * np.pi)
 
     @cached_property
     def input_matrix(self) -> NDArray[np.float64]:

@@ -244,8 +244,5 @@ def natural_frequencies(params: GearboxParams, contact_ratio: float) -> NDArray[
     Eigenvalues of the time-averaged model A(k_m) with the rectangular wave's mean
     stiffness; real (overdamped) poles and the rigid-body pair are left out.
     """
-    model = GearboxModel(params)
     k_m = mesh_stiffness_model(params, contact_ratio).mean
-    lam = np.linalg.eigvals(model.state_matrix(k_m))
-    osc = lam[(lam.imag > 1e-6 * np.abs(lam)) & (np.abs(lam) > 1.0)]
-    return np.sort(np.abs(osc)) / (2.0 * np.pi)
+    return GearboxModel(params).natural_frequencies(k_m)
