@@ -360,7 +360,7 @@ def test_periodic_lqr_runs_on_the_cracked_env():
     ("kwargs", "message"),
     [
         (dict(fault={"kind": "crack", "depth": 1e-3}), "needs mesh='potential_energy'"),
-        (dict(mesh="fem"), "mesh must be 'rectangular' or 'potential_energy'"),
+        (dict(mesh="fem"), "mesh must be one of rectangular, fourier, potential_energy"),
         (dict(mesh="potential_energy", contact_ratio=2.1), "out of reach of the geometry"),
         (
             dict(mesh="potential_energy", action_mode="contact_ratio", contact_ratios=(1.7, 2.1)),

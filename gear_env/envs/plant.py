@@ -22,7 +22,17 @@ from gear_env.stiffness.faults import ToothFault
 from gear_env.stiffness.registry import mesh_stiffness_model
 
 __all__ = [
+    "N_LINEAR",
     "OBSERVATION_NAMES",
+    "Y_FORCE",
+    "Y_OBS",
+    "Y_SIZE",
+    "Y_STATE",
+    "Y_VIBRATION",
+    "Z_ACTION",
+    "Z_ONE",
+    "Z_SIZE",
+    "Z_STATE",
     "OperatingPoint",
     "Plant",
     "fused_maps",
@@ -30,7 +40,7 @@ __all__ = [
     "reference_scales",
 ]
 
-#: Entries of the torque-mode observation, in order (see SpurGearEnv's docstring).
+#: Entries of the torque task's observation with the trig phase encoding, in order.
 OBSERVATION_NAMES = (
     "y1",
     "y2",
@@ -46,7 +56,29 @@ OBSERVATION_NAMES = (
     "sin_mesh_phase",
     "cos_mesh_phase",
 )
-N_LINEAR = 11  # entries that are linear in the state
+#: Entries of the observation that are linear in the state (the rest are phase features).
+N_LINEAR = OBSERVATION_NAMES.index("sin_mesh_phase")
+
+# The layout of the fused maps (one product per step, :func:`fused_maps`): the input row
+# z = (state, 1, action) and the output y = z @ W[j].
+#: Input: the state.
+Z_STATE = slice(0, N_STATE)
+#: Input: the constant one (drift and offsets).
+Z_ONE = N_STATE
+#: Input: the action (normalised motor torque correction).
+Z_ACTION = N_STATE + 1
+#: Length of the input row.
+Z_SIZE = N_STATE + 2
+#: Output: the new state.
+Y_STATE = slice(0, N_STATE)
+#: Output: the scaled linear observation entries.
+Y_OBS = slice(N_STATE, N_STATE + N_LINEAR)
+#: Output: the mesh force after the step (the next phase's stiffness), N.
+Y_FORCE = N_STATE + N_LINEAR
+#: Output: (y1 - y1_static) / y1_rms_ref, whose square is the vibration cost.
+Y_VIBRATION = Y_FORCE + 1
+#: Length of the output row.
+Y_SIZE = Y_VIBRATION + 1
 
 
 @dataclass(frozen=True)
@@ -249,24 +281,25 @@ def fused_maps(
 ) -> NDArray[np.float64]:
     """Per-phase maps that give a step's every output in one product, (n_phases, 14, 25).
 
-    With z = (x, 1, a) (state, a constant one, the action), ``z @ W[j]`` is the new
-    state (columns 0-11), the 11 scaled linear observation entries ``rows x - offset``
-    (12-22), the mesh force after the step with the next phase's stiffness (23) and
-    (y1 - y1_static) / y1_rms_ref (24).
+    With z = (x, 1, a) (state :data:`Z_STATE`, a constant one :data:`Z_ONE`, the action
+    :data:`Z_ACTION`), ``z @ W[j]`` is the new state (:data:`Y_STATE`), the 11 scaled
+    linear observation entries ``rows x - offset`` (:data:`Y_OBS`), the mesh force after
+    the step with the next phase's stiffness (:data:`Y_FORCE`) and (y1 - y1_static) /
+    y1_rms_ref (:data:`Y_VIBRATION`).
     """
     n = p.n_phases
-    w = np.zeros((n, 14, 25))
+    w = np.zeros((n, Z_SIZE, Y_SIZE))
     for j in range(n):
-        step = np.zeros((N_STATE, 14))  # new state = step @ z
-        step[:, :N_STATE] = p.step_state[j]
-        step[:, 12] = p.step_drift[j]
-        step[:, 13] = p.step_action[j]
-        out = np.zeros((25, 14))
-        out[:N_STATE] = step
-        out[12:23] = rows @ step
-        out[12:23, 12] -= offset
-        out[23] = p.stiffness[(j + 1) % n] * (p.force_row @ step)
-        out[24] = step[Y1] / y1_rms_ref
-        out[24, 12] -= y1_static / y1_rms_ref
+        step = np.zeros((N_STATE, Z_SIZE))  # new state = step @ z
+        step[:, Z_STATE] = p.step_state[j]
+        step[:, Z_ONE] = p.step_drift[j]
+        step[:, Z_ACTION] = p.step_action[j]
+        out = np.zeros((Y_SIZE, Z_SIZE))
+        out[Y_STATE] = step
+        out[Y_OBS] = rows @ step
+        out[Y_OBS, Z_ONE] -= offset
+        out[Y_FORCE] = p.stiffness[(j + 1) % n] * (p.force_row @ step)
+        out[Y_VIBRATION] = step[Y1] / y1_rms_ref
+        out[Y_VIBRATION, Z_ONE] -= y1_static / y1_rms_ref
         w[j] = out.T
     return w

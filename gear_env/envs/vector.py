@@ -11,7 +11,17 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from gear_env.envs.plant import N_LINEAR
+from gear_env.envs.plant import (
+    N_LINEAR,
+    Y_FORCE,
+    Y_OBS,
+    Y_STATE,
+    Y_VIBRATION,
+    Z_ACTION,
+    Z_ONE,
+    Z_SIZE,
+    Z_STATE,
+)
 from gear_env.envs.spur_gear import DEFAULT_MAX_EPISODE_STEPS, SpurGearEnv
 from gear_env.support.memory import check_memory
 from gear_env.support.validation import integer
@@ -80,7 +90,7 @@ class SpurGearVectorEnv(VectorEnv):
         first = SpurGearEnv(**kwargs)
         # Refuse a batch that cannot fit before building it (each env holds its maps).
         check_memory(
-            num_envs * (ENV_BYTES + first._w.nbytes),
+            num_envs * (ENV_BYTES + first.fused.nbytes),
             f"SpurGearVectorEnv(num_envs={num_envs})",
             "use fewer environments",
         )
@@ -93,8 +103,8 @@ class SpurGearVectorEnv(VectorEnv):
         self.spm = first.n_phases  # the phase cycle (one period of the mesh model)
         self._steps = np.zeros(num_envs, dtype=np.int64)
         self._done = np.zeros(num_envs, dtype=bool)
-        self._x = np.zeros((num_envs, 14))
-        self._x[:, 12] = 1.0
+        self._x = np.zeros((num_envs, Z_SIZE))
+        self._x[:, Z_ONE] = 1.0
         self._phases = np.zeros(num_envs, dtype=np.int64)
         self._any_done = False
         self._n_clipped = np.zeros(num_envs, dtype=np.int64)
@@ -114,12 +124,12 @@ class SpurGearVectorEnv(VectorEnv):
         plants = [env.plant for env in self.envs]
         shared = all(p is plants[0] for p in plants)
         if shared:
-            self._w = self.envs[0]._w
+            self._w = self.envs[0].fused
         elif rows is not None and not self._shared:
             for i in rows:
-                self._w[:, i] = self.envs[i]._w
+                self._w[:, i] = self.envs[i].fused
         else:
-            self._w = np.stack([env._w for env in self.envs], axis=1)
+            self._w = np.stack([env.fused for env in self.envs], axis=1)
         self._shared = shared
 
     def _reset_env(
@@ -129,8 +139,8 @@ class SpurGearVectorEnv(VectorEnv):
         self._steps[i] = 0
         self._n_clipped[i] = 0
         if self.action_mode == "torque":
-            self._x[i, :12] = self.envs[i]._z[:12]
-            self._phases[i] = self.envs[i]._phase
+            self._x[i, Z_STATE] = self.envs[i].state
+            self._phases[i] = self.envs[i].phase
         return obs
 
     # ------------------------------------------------------------------ API
@@ -194,14 +204,14 @@ class SpurGearVectorEnv(VectorEnv):
         if clipped.any():
             a = np.clip(a, -1.0, 1.0)
             self._n_clipped += clipped
-        self._x[:, 13] = a
+        self._x[:, Z_ACTION] = a
         j = self._phases
         y = self._advance(j)
-        self._x[:, :12] = y[:, :12]
+        self._x[:, Z_STATE] = y[:, Y_STATE]
         self._phases = j = (j + 1) % self.spm
         env0 = self.envs[0]
-        force = y[:, 23]
-        vibration = y[:, 24] ** 2
+        force = y[:, Y_FORCE]
+        vibration = y[:, Y_VIBRATION] ** 2
         action_cost = a * a
         reward = -env0.vibration_weight * vibration - env0.action_weight * action_cost
         # A non-finite state makes the force and the observation non-finite too.
@@ -210,9 +220,10 @@ class SpurGearVectorEnv(VectorEnv):
             reward[terminated] -= env0.separation_penalty
         self._steps += 1
         truncated = (self._steps >= self.max_episode_steps) & ~terminated
-        obs = np.empty((self.num_envs, N_LINEAR + env0._trig.shape[1]), dtype=np.float32)
-        obs[:, :N_LINEAR] = y[:, 12:23]
-        obs[:, N_LINEAR:] = env0._trig[j]
+        features = env0.phase_features
+        obs = np.empty((self.num_envs, N_LINEAR + features.shape[1]), dtype=np.float32)
+        obs[:, :N_LINEAR] = y[:, Y_OBS]
+        obs[:, N_LINEAR:] = features[j]
         infos = {
             "vibration": vibration,
             "action_cost": action_cost,

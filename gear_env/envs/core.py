@@ -1,0 +1,451 @@
+"""The plant core every ``SpurGear`` task shares: operating points, the plant's maps, resets.
+
+A task (:mod:`gear_env.envs.torque`, :mod:`gear_env.envs.design`) is a subclass of
+:class:`SpurGearTask` that adds its action, observation and reward; the physics of a step
+is the plant's (:mod:`gear_env.envs.plant`).
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections import OrderedDict, deque
+from collections.abc import Mapping
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+from gear_env.envs.plant import (
+    Z_ONE,
+    Z_SIZE,
+    OperatingPoint,
+    Plant,
+    fused_maps,
+    plant,
+    reference_scales,
+)
+from gear_env.envs.plant import Z_STATE as STATE_COLUMNS
+from gear_env.model.gearbox import Y1
+from gear_env.model.geometry import contact_ratio_limit
+from gear_env.model.params import GearboxParams
+from gear_env.model.seed import CONTACT_RATIOS
+from gear_env.stiffness.registry import ToothFault, fault_from_dict, mesh_names
+from gear_env.support.plotting import pyplot
+from gear_env.support.validation import InputError, integer, mapping, positive_number, real_number
+
+__all__ = ["OBSERVATION_BOUND", "RESET_OPTIONS", "SpurGearTask"]
+
+#: Bound of the torque-mode observation box: an envelope (see the class docstring).
+OBSERVATION_BOUND = 1.0e4
+#: Operating points whose fused maps an environment keeps.
+FUSED_CACHE_SIZE = 16
+#: Contact ratio of the reference design that sets the observation and reward scales.
+REFERENCE_CONTACT_RATIO = 1.6456
+#: Mesh-frequency and load ranges the contact-ratio mode samples by default.
+DEFAULT_CR_MODE_FREQUENCIES = (200.0, 2000.0)
+DEFAULT_CR_MODE_LOADS = (15.0, 45.0)
+
+
+#: The keys ``reset(options=...)`` knows (a task may refuse some of them).
+RESET_OPTIONS = ("mesh_frequency", "load_torque", "contact_ratio", "phase")
+#: What a reset changes besides the state vector: restored when a reset fails.
+_RESET_STATE = (
+    "_np_random",
+    "_np_random_seed",
+    "_point",
+    "plant",
+    "_rows",
+    "_offset",
+    "_w",
+    "_y1_static",
+    "_phase",
+    "_n_clipped",
+    "_history",
+)
+
+
+def _range(name: str, value: Any, lower: float) -> tuple[float, float] | None:
+    if value is None:
+        return None
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a (low, high) pair, got {value!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lower <= lo <= hi):
+        raise ValueError(f"{name} must satisfy {lower} <= low <= high (finite), got {value!r}")
+    return lo, hi
+
+
+class SpurGearTask(gym.Env):
+    """Base of the two tasks: the plant core, operating points, atomic resets.
+
+    Holds what both tasks share: the gearbox parameters and nominal operating point, the
+    sampling ranges, the mesh model and fault, the reference plant that sets the
+    scales, the plant of the current point with its fused maps, the drawing and checking
+    of operating points, and :meth:`reset`'s guarantee that a failed reset changes
+    nothing. Its arguments are documented on :class:`gear_env.envs.spur_gear.SpurGearEnv`.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
+    #: The task's action mode (each task class sets its own).
+    action_mode = ""
+
+    def __init__(
+        self,
+        action_mode: str = "torque",
+        params: GearboxParams | None = None,
+        mesh_frequency: float = 570.0,
+        load_torque: float | None = None,
+        contact_ratio: float = 1.6456,
+        mesh_frequency_range: tuple[float, float] | None = None,
+        load_torque_range: tuple[float, float] | None = None,
+        contact_ratio_range: tuple[float, float] | None = None,
+        control_periods_per_mesh: int = 32,
+        max_torque: float = 25.0,
+        load_damping: float = 5.0,
+        vibration_weight: float = 1.0,
+        action_weight: float = 0.01,
+        separation_penalty: float = 1000.0,
+        contact_ratios: tuple[float, ...] | None = None,
+        phase_encoding: str = "trig",
+        mesh: str = "rectangular",
+        fault: ToothFault | dict[str, Any] | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        if action_mode != self.action_mode:
+            raise InputError(
+                f"{type(self).__name__} is the {self.action_mode!r} task, got "
+                f"action_mode={action_mode!r}"
+            )
+        if params is None:
+            params = GearboxParams.paper().balanced()
+        if not isinstance(params, GearboxParams):
+            raise ValueError(f"params must be a GearboxParams, got {type(params).__name__}")
+        if isinstance(load_damping, bool) or not isinstance(load_damping, numbers.Real):
+            raise ValueError(f"load_damping must be a number, got {load_damping!r}")
+        if not (math.isfinite(load_damping) and load_damping >= 0):
+            raise ValueError(f"load_damping must be finite and >= 0, got {load_damping!r}")
+        spm = control_periods_per_mesh
+        if isinstance(spm, bool) or not isinstance(spm, numbers.Integral) or spm < 2:
+            raise ValueError(f"control_periods_per_mesh must be an integer >= 2, got {spm!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of human, rgb_array, None, got {render_mode!r}"
+            )
+        weights = (
+            ("vibration_weight", vibration_weight),
+            ("action_weight", action_weight),
+            ("separation_penalty", separation_penalty),
+        )
+        for name, w in weights:
+            if (
+                isinstance(w, bool)
+                or not isinstance(w, numbers.Real)
+                or not (math.isfinite(w) and w >= 0)
+            ):
+                raise ValueError(f"{name} must be a finite number >= 0, got {w!r}")
+        self.base_params = params.replace(load_damping=float(load_damping))
+        self.samples_per_mesh = int(spm)
+        self.max_torque = positive_number("max_torque", max_torque)
+        self.vibration_weight = float(vibration_weight)
+        self.action_weight = float(action_weight)
+        self.separation_penalty = float(separation_penalty)
+        ratio = params.base_radius_pinion / params.base_radius_gear
+        if load_torque is None:
+            load_torque = params.motor_torque / ratio
+        self.nominal = OperatingPoint(
+            positive_number("mesh_frequency", mesh_frequency),
+            positive_number("load_torque", load_torque),
+            real_number(
+                "contact_ratio",
+                contact_ratio,
+                low=1.0,
+                high=round(contact_ratio_limit(params), 4),
+            ),
+        )
+        mesh_frequency_range, load_torque_range = self._default_ranges(
+            mesh_frequency_range, load_torque_range, contact_ratio_range
+        )
+        self.ranges = {
+            "mesh_frequency": _range("mesh_frequency_range", mesh_frequency_range, 1e-9),
+            "load_torque": _range("load_torque_range", load_torque_range, 1e-9),
+            "contact_ratio": _range("contact_ratio_range", contact_ratio_range, 1.0),
+        }
+        self.render_mode = render_mode
+        if mesh not in mesh_names():
+            raise InputError(f"mesh must be one of {', '.join(mesh_names())}, got {mesh!r}")
+        if isinstance(fault, Mapping):
+            fault = fault_from_dict(fault)
+        if fault is not None and mesh not in mesh_names(fault=True):
+            raise InputError(
+                f"a tooth fault needs mesh={' or '.join(map(repr, mesh_names(fault=True)))}"
+            )
+        self.mesh = mesh
+        self.fault = fault
+        self._init_task(contact_ratios=contact_ratios, phase_encoding=phase_encoding)
+        if mesh == "potential_energy":
+            self._check_reachable()
+
+        reference = self._plant(
+            OperatingPoint(
+                self.nominal.mesh_frequency, self.nominal.load_torque, REFERENCE_CONTACT_RATIO
+            )
+        )
+        self.scale = reference_scales(reference)
+        self.y1_rms_ref = reference.y1_rms()
+        #: Control phases per period of the mesh model (spm, or spm N1 with a fault).
+        self.n_phases = reference.n_phases
+        self._init_spaces()
+        self._point = self.nominal
+        self._z = np.zeros(Z_SIZE)  # (state, 1, action): see fused_maps
+        self._z[Z_ONE] = 1.0
+        self._phase = 0
+        self._n_clipped = 0
+        self._history: deque[tuple[float, float]] | None = None
+        # Fused maps per operating point (reset to a seen point rebuilds nothing).
+        self._fused: OrderedDict[OperatingPoint, tuple[Any, ...]] = OrderedDict()
+        self._figure = None
+        self._load_plant(reference)
+
+    # ------------------------------------------------------------------ task hooks
+    #: Reset options this task refuses.
+    refused_options: tuple[str, ...] = ()
+    #: Whether reset options must lie inside the sampling ranges.
+    options_inside_ranges = False
+
+    def _default_ranges(
+        self, frequencies: Any, loads: Any, contact_ratios: Any
+    ) -> tuple[Any, Any]:
+        return frequencies, loads
+
+    def _init_task(self, contact_ratios: Any, phase_encoding: str) -> None:
+        """Task-specific arguments (checked before any plant is built)."""
+
+    def _init_spaces(self) -> None:
+        raise NotImplementedError
+
+    def _design_grid(self, contact_ratios: Any) -> tuple[float, ...]:
+        """The contact ratios of the design task (default the seed's reachable ones)."""
+        if contact_ratios is None:
+            grid = CONTACT_RATIOS
+            if self.mesh == "potential_energy":
+                # The geometry reaches only the seed's contact ratios below 2.0567.
+                from gear_env.model.geometry import max_contact_ratio
+
+                limit = max_contact_ratio(self.base_params)[0]
+                grid = tuple(c for c in CONTACT_RATIOS if c < limit)
+        else:
+            grid = tuple(float(c) for c in contact_ratios)
+        if len(grid) < 2 or not all(math.isfinite(c) and c >= 1.0 for c in grid):
+            raise InputError(
+                f"contact_ratios must hold at least 2 values >= 1, got {contact_ratios!r}"
+            )
+        return grid
+
+    def _asked_contact_ratios(self) -> dict[str, list[float]]:
+        return {}
+
+    def _reset(
+        self, seed: int | None, options: Mapping[str, Any] | None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ public state
+    @property
+    def phase(self) -> int:
+        """Control phase of the next step, in [0, n_phases)."""
+        return self._phase
+
+    @property
+    def state(self) -> NDArray[np.float64]:
+        """The plant state (12, in :data:`gear_env.model.gearbox.STATE_NAMES` order), a copy."""
+        return self._z[STATE_COLUMNS].copy()
+
+    @property
+    def fused(self) -> NDArray[np.float64]:
+        """The fused per-phase maps of the current plant, (n_phases, 14, 25), read only.
+
+        Layout: :data:`gear_env.envs.plant.STATE_COLUMNS` ... :data:`~gear_env.envs.plant.Y_SIZE`.
+        """
+        return self._w
+
+    # ------------------------------------------------------------------ helpers
+    def _plant(self, point: OperatingPoint) -> Plant:
+        return plant(
+            self.base_params,
+            point,
+            self.samples_per_mesh,
+            self.max_torque,
+            self.mesh,
+            self.fault,
+        )
+
+    def _check_reachable(self) -> None:
+        """Refuse contact ratios the geometry cannot reach (potential-energy mesh)."""
+        from gear_env.model.geometry import max_contact_ratio
+
+        limit = max_contact_ratio(self.base_params)[0]
+        asked = {"contact_ratio": [self.nominal.contact_ratio]}
+        if self.ranges["contact_ratio"] is not None:
+            asked["contact_ratio_range"] = [self.ranges["contact_ratio"][1]]
+        asked.update(self._asked_contact_ratios())
+        for name, values in asked.items():
+            bad = [v for v in values if not v < limit]
+            if bad:
+                raise ValueError(
+                    f"{name} {bad} out of reach of the geometry with mesh='potential_energy': "
+                    f"tip interference at contact ratio {limit:.4f} (equal addenda)"
+                )
+
+    def _load_plant(self, p: Plant) -> None:
+        self.plant = p
+        cached = self._fused.get(p.point)
+        if cached is None or cached[0] is not p:
+            rows = p.linear_rows / self.scale[:, None]
+            offset = rows @ p.static
+            w = fused_maps(p, rows, offset, p.static[Y1], self.y1_rms_ref)
+            cached = (p, rows, offset, w)
+            self._fused[p.point] = cached
+            if len(self._fused) > FUSED_CACHE_SIZE:
+                self._fused.popitem(last=False)
+        else:
+            self._fused.move_to_end(p.point)
+        _, self._rows, self._offset, self._w = cached
+        self._y1_static = p.static[Y1]
+
+    def _draw_point(self, options: dict[str, Any]) -> OperatingPoint:
+        values = {}
+        for key in ("mesh_frequency", "load_torque", "contact_ratio"):
+            rng = self.ranges[key]
+            if key in options:
+                if key == "contact_ratio":
+                    values[key] = real_number(
+                        "reset option contact_ratio",
+                        options[key],
+                        low=1.0,
+                        high=round(contact_ratio_limit(self.base_params), 4),
+                    )
+                else:
+                    values[key] = positive_number(f"reset option {key}", options[key])
+                if self.options_inside_ranges and rng is not None:
+                    # The observation is the point's place in the ranges: stay inside.
+                    real_number(f"reset option {key}", values[key], low=rng[0], high=rng[1])
+            elif rng is not None:
+                values[key] = float(self.np_random.uniform(*rng))
+            else:
+                values[key] = float(getattr(self.nominal, key))
+        return OperatingPoint(**values)
+
+    @property
+    def _state(self) -> NDArray[np.float64]:
+        return self._z[STATE_COLUMNS]
+
+    def _info(self, **extra: Any) -> dict[str, Any]:
+        return {
+            "state": self._state.copy(),
+            "phase": self._phase,
+            "operating_point": self._point,
+            "n_clipped": self._n_clipped,
+            **extra,
+        }
+
+    # ------------------------------------------------------------------ API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        # A reset that fails (bad options) leaves the environment as it was.
+        saved = {name: getattr(self, name) for name in _RESET_STATE}
+        z = self._z.copy()
+        try:
+            return self._reset(seed, options)
+        except BaseException:
+            for name, value in saved.items():
+                setattr(self, name, value)
+            self._z[:] = z
+            raise
+
+    def check_reset(self, seed: Any, options: Any) -> dict[str, Any]:
+        """Check the arguments of :meth:`reset` without changing anything.
+
+        Returns the options as a dict; raises :class:`~gear_env.support.validation.InputError`
+        naming what is wrong (a seed < 0, options that are not a mapping, an unknown
+        key, a non-numeric or out-of-range value).
+        """
+        if seed is not None:
+            integer("seed", seed, low=0)
+        options = dict(mapping("reset options", {} if options is None else options))
+        unknown = set(options) - set(RESET_OPTIONS)
+        if unknown:
+            raise InputError(f"unknown reset option(s): {', '.join(sorted(unknown))}")
+        refused = set(options) & set(self.refused_options)
+        if refused:
+            raise InputError(
+                f"{self.action_mode} mode takes no {', '.join(sorted(refused))} option; its "
+                "options: " + ", ".join(k for k in RESET_OPTIONS if k not in self.refused_options)
+            )
+        phase = options.get("phase", 0)
+        if (
+            isinstance(phase, bool)
+            or not isinstance(phase, numbers.Integral)
+            or not 0 <= phase < self.n_phases
+        ):
+            raise InputError(f"phase must be an integer in [0, {self.n_phases}), got {phase!r}")
+        for key in ("mesh_frequency", "load_torque", "contact_ratio"):
+            if key in options:
+                if key == "contact_ratio":
+                    real_number(
+                        "reset option contact_ratio",
+                        options[key],
+                        low=1.0,
+                        high=round(contact_ratio_limit(self.base_params), 4),
+                    )
+                else:
+                    positive_number(f"reset option {key}", options[key])
+        return options
+
+    def render(self) -> NDArray[np.uint8] | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode")
+            return None
+        if self.render_mode == "rgb_array":
+            plt = pyplot()
+        else:  # "human": the user's interactive backend
+            import matplotlib.pyplot as plt
+
+        if self._figure is None:
+            self._figure = plt.figure(figsize=(6, 4), dpi=80)
+        fig = self._figure
+        fig.clf()
+        ax1, ax2 = fig.subplots(2, 1, sharex=True)
+        hist = list(self._history or [])
+        if hist:
+            y1, k = np.array(hist).T
+            steps = np.arange(-len(hist) + 1, 1) / self.samples_per_mesh
+            ax1.plot(steps, (y1 - self._y1_static) * 1e9)
+            ax2.step(steps, k / 1e8, where="post")
+        ax1.set_ylabel("y1 - static [nm]")
+        ax2.set_ylabel("k [1e8 N/m]")
+        ax2.set_xlabel("mesh periods before now")
+        ax1.set_title(
+            f"SpurGear-v0: {self._point.mesh_frequency:g} Hz, "
+            f"eps = {self._point.contact_ratio:.4f}"
+        )
+        fig.canvas.draw()
+        if self.render_mode == "human":
+            plt.pause(1.0 / self.metadata["render_fps"])
+            return None
+        return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+
+    def close(self) -> None:
+        if self._figure is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._figure)
+            self._figure = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_figure"] = None
+        return state

@@ -1,0 +1,116 @@
+"""The design task: pick the contact ratio for the operating point (``action_mode=
+"contact_ratio"``, ``SpurGearContactRatio-v0``); the manual is the docstring of
+:class:`gear_env.envs.spur_gear.SpurGearEnv`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from gear_env.envs.core import (
+    DEFAULT_CR_MODE_FREQUENCIES,
+    DEFAULT_CR_MODE_LOADS,
+    REFERENCE_CONTACT_RATIO,
+    SpurGearTask,
+)
+from gear_env.envs.plant import OperatingPoint
+from gear_env.support.validation import InputError
+
+__all__ = ["DesignSelectionEnv"]
+
+
+class DesignSelectionEnv(SpurGearTask):
+    """Choose the design contact ratio for each operating point (``"contact_ratio"``).
+
+    See :class:`gear_env.envs.spur_gear.SpurGearEnv` for the spaces, the reward and every
+    argument; :meth:`brute_force` gives the best choice.
+    """
+
+    action_mode = "contact_ratio"
+    refused_options = ("contact_ratio", "phase")
+    options_inside_ranges = True
+
+    def _default_ranges(
+        self, frequencies: Any, loads: Any, contact_ratios: Any
+    ) -> tuple[Any, Any]:
+        if contact_ratios is not None:
+            raise InputError("contact_ratio_range does not apply to action_mode='contact_ratio'")
+        return frequencies or DEFAULT_CR_MODE_FREQUENCIES, loads or DEFAULT_CR_MODE_LOADS
+
+    def _init_task(self, contact_ratios: Any, phase_encoding: str) -> None:
+        if phase_encoding != "trig":
+            raise InputError("phase_encoding applies to action_mode='torque' only")
+        self.contact_ratios = self._design_grid(contact_ratios)
+
+    def _asked_contact_ratios(self) -> dict[str, list[float]]:
+        return {"contact_ratios": list(self.contact_ratios)}
+
+    def _init_spaces(self) -> None:
+        self.action_space = spaces.Discrete(len(self.contact_ratios))
+        self.observation_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+
+    def _reset(
+        self, seed: int | None, options: Mapping[str, Any] | None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        options = self.check_reset(seed, options)
+        gym.Env.reset(self, seed=seed)
+        self._n_clipped = 0
+        self._point = self._draw_point(options | {"contact_ratio": REFERENCE_CONTACT_RATIO})
+        return self._observe_point(), self._info()
+
+    def _observe_point(self) -> NDArray[np.float32]:
+        out = np.zeros(2, dtype=np.float32)
+        for i, key in enumerate(("mesh_frequency", "load_torque")):
+            rng = self.ranges[key]
+            if rng is not None and rng[1] > rng[0]:
+                value = getattr(self._point, key)
+                out[i] = 2.0 * (value - rng[0]) / (rng[1] - rng[0]) - 1.0
+        return out
+
+    def design_vibration(self, point: OperatingPoint) -> float:
+        """Steady-state y1 RMS (m) of a design: ``point.contact_ratio`` at its frequency/load."""
+        return self._plant(point).y1_rms()
+
+    def brute_force(self, point: OperatingPoint | None = None) -> dict[str, Any]:
+        """Evaluate every contact ratio of the grid at an operating point (default current).
+
+        Returns
+        -------
+        dict
+            ``rewards`` (one per action), ``best_action``, ``best_reward``.
+        """
+        point = self._point if point is None else point
+        ref = self.design_vibration(
+            OperatingPoint(point.mesh_frequency, point.load_torque, REFERENCE_CONTACT_RATIO)
+        )
+        rewards = [
+            -self.design_vibration(OperatingPoint(point.mesh_frequency, point.load_torque, c))
+            / ref
+            for c in self.contact_ratios
+        ]
+        best = int(np.argmax(rewards))
+        return {"rewards": rewards, "best_action": best, "best_reward": rewards[best]}
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        a = np.asarray(action)
+        if a.shape not in ((), (1,)) or not np.issubdtype(a.dtype, np.integer):
+            raise ValueError(f"action must be an integer index, got {action!r}")
+        index = int(a.reshape(()))
+        if not 0 <= index < len(self.contact_ratios):
+            raise ValueError(f"action must be in [0, {len(self.contact_ratios)}), got {index}")
+        point = self._point
+        eps = self.contact_ratios[index]
+        vib = self.design_vibration(OperatingPoint(point.mesh_frequency, point.load_torque, eps))
+        ref = self.design_vibration(
+            OperatingPoint(point.mesh_frequency, point.load_torque, REFERENCE_CONTACT_RATIO)
+        )
+        reward = -vib / ref
+        info = self._info(contact_ratio=eps, y1_rms=vib, y1_rms_reference=ref)
+        self._point = self._draw_point({"contact_ratio": REFERENCE_CONTACT_RATIO})
+        return self._observe_point(), float(reward), False, False, info

@@ -1,0 +1,150 @@
+"""The vibration-control task: a motor torque correction each control period.
+
+``SpurGear-v0`` (``action_mode="torque"``); the manual is the docstring of
+:class:`gear_env.envs.spur_gear.SpurGearEnv`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Mapping
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from gear_env.envs.core import OBSERVATION_BOUND, SpurGearTask
+from gear_env.envs.plant import N_LINEAR, Y_FORCE, Y_OBS, Y_STATE, Y_VIBRATION, Z_ACTION, Z_STATE
+from gear_env.model.gearbox import Y1
+from gear_env.support.validation import InputError
+
+__all__ = ["TorqueControlEnv"]
+
+
+class TorqueControlEnv(SpurGearTask):
+    """Suppress the vibration by a motor torque correction (``action_mode="torque"``).
+
+    See :class:`gear_env.envs.spur_gear.SpurGearEnv` for the spaces, the reward, the
+    episode and every argument.
+    """
+
+    action_mode = "torque"
+
+    def _init_task(self, contact_ratios: Any, phase_encoding: str) -> None:
+        # Accepted as in v0 (checked, unused): the designs of the other task.
+        self.contact_ratios = self._design_grid(contact_ratios)
+        if phase_encoding not in ("trig", "one_hot"):
+            raise InputError(f"phase_encoding must be 'trig' or 'one_hot', got {phase_encoding!r}")
+        self.phase_encoding = phase_encoding
+
+    def _init_spaces(self) -> None:
+        n = self.samples_per_mesh
+        phase_encoding = self.phase_encoding
+        phase = np.arange(self.n_phases) / n  # mesh periods
+        if phase_encoding == "trig":
+            self._trig = np.stack([np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)], axis=1)
+        elif phase_encoding == "one_hot":
+            self._trig = np.eye(n)[np.arange(self.n_phases) % n]
+        else:
+            raise InputError(f"phase_encoding must be 'trig' or 'one_hot', got {phase_encoding!r}")
+        if self.n_phases > n:
+            # A faulted tooth: the pinion's angle within its revolution is observable too.
+            turn = 2 * np.pi * np.arange(self.n_phases) / self.n_phases
+            self._trig = np.hstack([self._trig, np.stack([np.sin(turn), np.cos(turn)], 1)])
+        self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
+        self.observation_space = spaces.Box(
+            -OBSERVATION_BOUND,
+            OBSERVATION_BOUND,
+            (N_LINEAR + self._trig.shape[1],),
+            np.float32,
+        )
+
+    # ------------------------------------------------------------------ for the vector env
+    @property
+    def phase_features(self) -> NDArray[np.float64]:
+        """The phase entries of the observation for each control phase, (n_phases, m)."""
+        return self._trig
+
+    # ------------------------------------------------------------------ the task
+    def _reset(
+        self, seed: int | None, options: Mapping[str, Any] | None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        options = self.check_reset(seed, options)
+        phase = options.get("phase", 0)
+        gym.Env.reset(self, seed=seed)
+        self._n_clipped = 0
+        self._point = self._draw_point(options)
+        self._load_plant(self._plant(self._point))
+        self._check_envelope()
+        self._phase = int(phase)
+        self._z[Z_STATE] = self.plant.orbit[self._phase]
+        if self.render_mode is not None:
+            self._history = deque(maxlen=4 * self.samples_per_mesh)
+        return self._observe(), self._info()
+
+    def _check_envelope(self) -> None:
+        """Refuse a plant whose open-loop orbit leaves a tenth of the observation bound.
+
+        The vibration grows in proportion to the load (and near a resonance): this keeps
+        every observation of the open loop, and a decade of control transients above it,
+        inside the declared ``observation_space``.
+        """
+        peak = float(np.abs(self.plant.orbit @ self._rows.T - self._offset).max())
+        if not peak <= OBSERVATION_BOUND / 10:
+            point = self._point
+            raise InputError(
+                f"operating point mesh_frequency={point.mesh_frequency:g} Hz, "
+                f"load_torque={point.load_torque:g} N m, contact_ratio="
+                f"{point.contact_ratio:g}: its open-loop vibration reaches {peak:.3g} in "
+                f"observation units, beyond a tenth of the observation bound "
+                f"{OBSERVATION_BOUND:g} (observations scale with the load; the nominal point "
+                "gives 1): choose a point nearer the nominal one or another nominal point"
+            )
+
+    def _observe(self) -> NDArray[np.float32]:
+        obs = np.empty(N_LINEAR + self._trig.shape[1], dtype=np.float32)
+        obs[:N_LINEAR] = self._rows @ self._z[Z_STATE] - self._offset
+        obs[N_LINEAR:] = self._trig[self._phase]
+        return obs
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (1,):
+            raise ValueError(f"action must have shape (1,), got shape {a.shape}")
+        value = float(a[0])
+        if not math.isfinite(value):
+            raise ValueError(f"action must be finite, got {value!r}")
+        clipped = not -1.0 <= value <= 1.0
+        if clipped:
+            value = min(max(value, -1.0), 1.0)
+            self._n_clipped += 1
+        j = self._phase
+        z = self._z
+        z[Z_ACTION] = value
+        y = z @ self._w[j]
+        z[Z_STATE] = y[Y_STATE]
+        self._phase = j = (j + 1) % self.n_phases
+        force = float(y[Y_FORCE])
+        vibration = float(y[Y_VIBRATION]) ** 2
+        action_cost = value * value
+        reward = -self.vibration_weight * vibration - self.action_weight * action_cost
+        # A non-finite state makes the force and y1 non-finite too.
+        terminated = not (force >= 0.0 and math.isfinite(vibration))
+        if terminated:
+            reward -= self.separation_penalty
+        if self._history is not None:
+            self._history.append((float(z[Y1]), float(self.plant.stiffness[j])))
+        obs = np.empty(N_LINEAR + self._trig.shape[1], dtype=np.float32)
+        obs[:N_LINEAR] = y[Y_OBS]
+        obs[N_LINEAR:] = self._trig[j]
+        info = self._info(
+            vibration=vibration,
+            action_cost=action_cost,
+            mesh_force=force,
+            clipped=clipped,
+            tooth_separation=force < 0.0,
+        )
+        return obs, float(reward), terminated, False, info
