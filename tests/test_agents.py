@@ -136,9 +136,9 @@ def test_a_run_that_fails_after_parsing_leaves_nothing(tmp_path):
     with pytest.raises(ValueError, match="mesh must be"):
         train("ppo", "torque", n_envs=2, out=run, config=config)
     assert not run.exists()
-    with pytest.raises(ValueError, match="timesteps must be at least 1"):
+    with pytest.raises(ValueError, match="timesteps must be a positive integer"):
         train("ppo", "torque", timesteps=-5, out=run)
-    with pytest.raises(ValueError, match="n_envs must be at least 1"):
+    with pytest.raises(ValueError, match="n_envs must be a positive integer"):
         train("ppo", "torque", n_envs=0, out=run)
     assert not run.exists()
 

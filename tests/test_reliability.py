@@ -261,7 +261,7 @@ def test_vector_env_needs_a_reset():
         venv.reset(options=[{}, {"load_torque": 1e6}])
     with pytest.raises(gym.error.ResetNeeded):
         venv.step(np.zeros((2, 1)))
-    with pytest.raises(ValueError, match="seed must be at least 0"):
+    with pytest.raises(ValueError, match="seed must be an integer >= 0"):
         venv.reset(seed=-1)
 
 

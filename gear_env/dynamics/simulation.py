@@ -5,7 +5,6 @@ from __future__ import annotations
 import itertools
 import json
 import math
-import numbers
 import os
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -32,7 +31,7 @@ from gear_env.support.atomic import atomic_directory
 from gear_env.support.blas import single_thread
 from gear_env.support.memory import check_memory
 from gear_env.support.plotting import pyplot
-from gear_env.support.validation import InputError, positive_number
+from gear_env.support.validation import InputError, integer, positive_number
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -413,12 +412,7 @@ def simulate(
         "mesh_frequency", params.mesh_frequency if mesh_frequency is None else mesh_frequency
     )
     duration = positive_number("duration", duration)
-    if (
-        isinstance(samples_per_mesh, bool)
-        or not isinstance(samples_per_mesh, numbers.Integral)
-        or samples_per_mesh < 2
-    ):
-        raise ValueError(f"samples_per_mesh must be an integer >= 2, got {samples_per_mesh!r}")
+    integer("samples_per_mesh", samples_per_mesh, low=2)
     spm = int(samples_per_mesh)
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
@@ -481,8 +475,7 @@ def simulate(
     if method != "exact" and substeps is not None:
         raise ValueError("substeps applies to method='exact' only")
     sub = model_k.default_substeps if substeps is None else substeps
-    if isinstance(sub, bool) or not isinstance(sub, numbers.Integral) or sub < 1:
-        raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+    integer("substeps", sub, low=1)
     with single_thread():
         if method == "exact" or periodic:
             maps = period_maps(model, model_k, f, spm, int(sub))

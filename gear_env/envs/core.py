@@ -128,8 +128,7 @@ class SpurGearTask(gym.Env):
         if not (math.isfinite(load_damping) and load_damping >= 0):
             raise ValueError(f"load_damping must be finite and >= 0, got {load_damping!r}")
         spm = control_periods_per_mesh
-        if isinstance(spm, bool) or not isinstance(spm, numbers.Integral) or spm < 2:
-            raise ValueError(f"control_periods_per_mesh must be an integer >= 2, got {spm!r}")
+        integer("control_periods_per_mesh", spm, low=2)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode must be one of human, rgb_array, None, got {render_mode!r}"
@@ -140,12 +139,7 @@ class SpurGearTask(gym.Env):
             ("separation_penalty", separation_penalty),
         )
         for name, w in weights:
-            if (
-                isinstance(w, bool)
-                or not isinstance(w, numbers.Real)
-                or not (math.isfinite(w) and w >= 0)
-            ):
-                raise ValueError(f"{name} must be a finite number >= 0, got {w!r}")
+            real_number(name, w, low=0.0)
         self.base_params = params.replace(load_damping=float(load_damping))
         self.samples_per_mesh = int(spm)
         self.max_torque = positive_number("max_torque", max_torque)
@@ -385,13 +379,7 @@ class SpurGearTask(gym.Env):
                 f"{self.action_mode} mode takes no {', '.join(sorted(refused))} option; its "
                 "options: " + ", ".join(k for k in RESET_OPTIONS if k not in self.refused_options)
             )
-        phase = options.get("phase", 0)
-        if (
-            isinstance(phase, bool)
-            or not isinstance(phase, numbers.Integral)
-            or not 0 <= phase < self.n_phases
-        ):
-            raise InputError(f"phase must be an integer in [0, {self.n_phases}), got {phase!r}")
+        integer("phase", options.get("phase", 0), low=0, below=self.n_phases)
         for key in ("mesh_frequency", "load_torque", "contact_ratio"):
             if key in options:
                 if key == "contact_ratio":

@@ -19,7 +19,7 @@ from typing import Any
 
 import tomli_w
 
-from gear_env.support.validation import InputError
+from gear_env.support.validation import InputError, integer
 
 __all__ = ["KMAX_REFERENCE_MODULUS", "KMAX_REFERENCE_STIFFNESS", "GearboxParams"]
 
@@ -205,8 +205,7 @@ class GearboxParams:
         for f in fields(self):
             value = getattr(self, f.name)
             if f.name in _INTEGER_FIELDS:
-                if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-                    raise InputError(f"{f.name} must be an integer, got {value!r}")
+                integer(f.name, value)
                 if value < 5:
                     raise InputError(f"{f.name} must be at least 5 teeth, got {value!r}")
                 continue

@@ -79,16 +79,41 @@ def positive_number(name: str, value: Any, high: float | None = None) -> float:
     return x
 
 
-def integer(name: str, value: Any, *, low: int | None = None, high: int | None = None) -> int:
-    """``value`` as an int if it is an integer (not a bool, not a float) within the bounds."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise InputError(f"{name} must be an integer, got {value!r}")
-    n = int(value)
-    if low is not None and n < low:
-        raise InputError(f"{name} must be at least {low}, got {value!r}")
-    if high is not None and n > high:
-        raise InputError(f"{name} must be at most {high}, got {value!r}")
-    return n
+def integer(
+    name: str,
+    value: Any,
+    *,
+    low: int | None = None,
+    high: int | None = None,
+    below: int | None = None,
+) -> int:
+    """``value`` as an int if it is an integer (not a bool, not a float) within the bounds.
+
+    ``low`` and ``high`` are inclusive, ``below`` exclusive (an index into ``below``
+    items). The message says which: "a positive integer", "an integer >= 2", "an integer
+    in [0, 32)".
+    """
+    if below is not None:
+        wanted = f"an integer in [{0 if low is None else low}, {below})"
+    elif low is not None and high is not None:
+        wanted = f"an integer in [{low}, {high}]"
+    elif low == 1:
+        wanted = "a positive integer"
+    elif low is not None:
+        wanted = f"an integer >= {low}"
+    else:
+        wanted = "an integer"
+    ok = not isinstance(value, bool) and isinstance(value, numbers.Integral)
+    if ok:
+        n = int(value)
+        ok = (
+            (low is None or n >= low)
+            and (high is None or n <= high)
+            and (below is None or n < below)
+        )
+    if not ok:
+        raise InputError(f"{name} must be {wanted}, got {value!r}")
+    return int(value)
 
 
 def mapping(name: str, value: Any) -> Mapping[str, Any]:
