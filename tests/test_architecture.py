@@ -173,3 +173,9 @@ def test_a_new_fault_is_one_registration(balanced):
         np.testing.assert_allclose(pitted.at_phase(phase), healthy.at_phase(phase), rtol=1e-12)
     finally:
         registry.FAULTS.pop("pit")
+
+
+def test_the_diagram_in_the_docs_is_the_code():
+    from tools.layer_diagram import mermaid
+
+    assert mermaid() in (ROOT / "docs" / "architecture.md").read_text()
