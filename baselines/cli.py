@@ -20,6 +20,7 @@ from gear_env.cli import (
     number,
     params_from_args,
 )
+from gear_env.stiffness.registry import mesh_names
 from gear_env.support.validation import InputError
 
 __all__ = ["RUN_EVALUATORS", "add_commands"]
@@ -157,7 +158,7 @@ def add_commands(sub: Any) -> None:
     )
     ev.add_argument(
         "--mesh",
-        choices=("rectangular", "potential_energy"),
+        choices=mesh_names(),
         default="rectangular",
         help="the environment's mesh stiffness (baselines only)",
     )

@@ -143,12 +143,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def fault_from_args(args: argparse.Namespace, mesh: str):
     """The pinion tooth fault of the options, or None (mm and degrees in)."""
     from gear_env.stiffness.faults import RootCrack, Spall
+    from gear_env.stiffness.registry import mesh_names
 
     crack = args.crack_depth is not None
     spall = args.spall_length is not None or args.spall_width is not None
     if crack and spall:
         raise ValueError("give a crack (--crack-depth) or a spall (--spall-*), not both")
-    if mesh != "potential_energy" and (crack or spall):
+    if mesh not in mesh_names(fault=True) and (crack or spall):
         raise ValueError("tooth faults need --mesh potential_energy")
     if crack:
         return RootCrack(args.crack_depth * 1e-3, args.crack_angle)
@@ -225,6 +226,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _build_parser() -> argparse.ArgumentParser:
+    from gear_env.stiffness.registry import mesh_names
+
     parser = argparse.ArgumentParser(
         prog="spurgear", description="Spur gearbox dynamics with time-varying mesh stiffness."
     )
@@ -240,7 +243,7 @@ def _build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--samples-per-mesh", type=count(2), default=64)
     sim.add_argument(
         "--mesh",
-        choices=("rectangular", "fourier", "potential_energy"),
+        choices=mesh_names(),
         default="rectangular",
         help="eq. 17, eq. 18, or the stiffness from the tooth geometry (its own eps)",
     )

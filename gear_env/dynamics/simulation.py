@@ -343,7 +343,7 @@ def simulate(
     mesh_frequency: float | None = None,
     duration: float = 1.0,
     samples_per_mesh: int = 64,
-    mesh: Literal["rectangular", "fourier", "potential_energy"] | MeshStiffness = "rectangular",
+    mesh: str | MeshStiffness = "rectangular",
     n_harmonics: int = DEFAULT_N_HARMONICS,
     fault: ToothFault | None = None,
     method: Method = "exact",
@@ -368,10 +368,12 @@ def simulate(
         Simulated time, s; samples at t = j / (f_mesh samples_per_mesh) up to duration.
     samples_per_mesh : int
         Samples per mesh period.
-    mesh : {"rectangular", "fourier", "potential_energy"} or MeshStiffness
-        Mesh-stiffness model, or a model object (its own eps is then used).
-        ``"potential_energy"`` computes k from the tooth geometry (its eps is the
-        geometry's; :mod:`gear_env.stiffness.potential_energy`).
+    mesh : str or MeshStiffness
+        A name of :func:`gear_env.stiffness.registry.mesh_names` (built in:
+        ``"rectangular"``, ``"fourier"``, ``"potential_energy"``) or a model object (its
+        own eps is then used). ``"potential_energy"`` computes k from the teeth that
+        have ``contact_ratio``: the params' own when it is None or within 1e-4 of
+        theirs, else equal addenda (:mod:`gear_env.stiffness.potential_energy`).
     n_harmonics : int
         Harmonics of the Fourier model.
     fault : RootCrack or Spall, optional

@@ -146,9 +146,8 @@ class SpurGearTask(gym.Env):
         self.vibration_weight = float(vibration_weight)
         self.action_weight = float(action_weight)
         self.separation_penalty = float(separation_penalty)
-        ratio = params.base_radius_pinion / params.base_radius_gear
         if load_torque is None:
-            load_torque = params.motor_torque / ratio
+            load_torque = params.balanced_load_torque()
         self.nominal = OperatingPoint(
             positive_number("mesh_frequency", mesh_frequency),
             positive_number("load_torque", load_torque),

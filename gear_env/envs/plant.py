@@ -102,13 +102,8 @@ class OperatingPoint:
             raise ValueError(f"contact_ratio must be a finite number >= 1, got {eps!r}")
 
     def params(self, base: GearboxParams) -> GearboxParams:
-        """``base`` at this operating point (balanced torques)."""
-        ratio = base.base_radius_pinion / base.base_radius_gear
-        return base.replace(
-            mesh_frequency=float(self.mesh_frequency),
-            load_torque=float(self.load_torque),
-            motor_torque=float(self.load_torque) * ratio,
-        )
+        """``base`` at this operating point (balanced torques: :meth:`GearboxParams.at_load`)."""
+        return base.at_load(self.load_torque).replace(mesh_frequency=float(self.mesh_frequency))
 
 
 def _linear_observation(model: GearboxModel) -> NDArray[np.float64]:

@@ -194,7 +194,21 @@ class GearboxParams:
 
     def balanced(self) -> GearboxParams:
         """The same gearbox with the load torque that balances the motor, M2 = M1 Rb2/Rb1."""
-        return self.replace(load_torque=self.motor_torque * self.gear_ratio)
+        return self.replace(load_torque=self.balanced_load_torque())
+
+    def balanced_load_torque(self) -> float:
+        """The load torque that balances the motor torque, M2 = M1 Rb2/Rb1 = M1 N2/N1, N m.
+
+        The one place of the torque balance: :meth:`balanced`, :meth:`at_load`, the
+        environments' nominal load.
+        """
+        return self.motor_torque * self.gear_ratio
+
+    def at_load(self, load_torque: float) -> GearboxParams:
+        """The gearbox at load ``load_torque`` with the motor torque that balances it, N m."""
+        return self.replace(
+            load_torque=float(load_torque), motor_torque=float(load_torque) / self.gear_ratio
+        )
 
     def replace(self, **changes: Any) -> GearboxParams:
         """Return a copy with ``changes`` applied (validated like the constructor)."""
