@@ -30,7 +30,14 @@ __all__ = [
 #: Entry-point group of the layers' subcommands: ``add_commands(subparsers)``.
 COMMAND_GROUP = "spurgear.commands"
 #: Extras that bring each optional dependency (for the message of a missing one).
-EXTRAS = {"control": "control", "torch": "agents", "stable_baselines3": "agents"}
+EXTRAS = {
+    "control": "control",
+    "torch": "agents",
+    "stable_baselines3": "agents",
+    "yaml": "agents",
+    "tensorboard": "agents",
+    "rich": "agents",
+}
 
 
 def number(low: float | None = None, low_open: bool = False) -> Callable[[str], float]:

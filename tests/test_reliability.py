@@ -446,3 +446,15 @@ def test_sigterm_and_ctrl_c_clean_up_and_exit_with_one_line(tmp_path, sig, statu
     assert err.strip().splitlines() == [f"spurgear reproduce: {word}"]
     assert not any(_alive(w) for w in workers)
     assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_a_missing_layer_says_which_extra_brings_it(monkeypatch, capsys):
+    import sys as _sys
+
+    for name in ("baselines.linear", "baselines.figures"):
+        monkeypatch.delitem(_sys.modules, name, raising=False)
+    monkeypatch.setitem(_sys.modules, "control", None)  # as if not installed
+    assert main(["modal"]) == 2
+    assert capsys.readouterr().err.strip() == (
+        "spurgear modal: error: needs control: pip install 'gear_env[control]'"
+    )
