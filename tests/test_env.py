@@ -205,18 +205,60 @@ def test_pickle_round_trip_continues_identically():
     np.testing.assert_array_equal(a, b)
 
 
-def test_render_rgb_array():
+def _frames(seed, steps=40, action=0.2):
     env = gym.make("SpurGear-v0", render_mode="rgb_array")
-    env.reset(seed=0)
-    for _ in range(40):
-        env.step(np.zeros(1, np.float32))
-    frame = env.render()
-    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
-    assert frame.std() > 5  # something is drawn
+    env.reset(seed=seed)
+    first = env.render()
+    for _ in range(steps):
+        env.step(np.full(1, action, np.float32))
+    return first, env.render(), env
+
+
+def test_render_rgb_array():
+    first, frame, env = _frames(0)
+    for f in (first, frame):
+        assert f.dtype == np.uint8 and f.shape == (480, 640, 3)
+        assert f.std() > 5  # something is drawn, on the reset frame too
+    assert not np.array_equal(first, frame)  # the moving part moved
+    again = _frames(0)[1]
+    np.testing.assert_array_equal(frame, again)  # deterministic
     env.close()
     plain = SpurGearEnv()
     plain.reset(seed=0)
     assert plain._history is None  # nothing recorded when not rendering
+
+
+def test_design_mode_frame_shows_the_choice():
+    env = gym.make("SpurGearContactRatio-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    before = env.render()
+    env.step(3)
+    after = env.render()
+    assert after.shape == (480, 640, 3) and after.std() > 5
+    assert not np.array_equal(before, after)
+    # Red marks the chosen design.
+    red = (after[..., 0] > 180) & (after[..., 1] < 80) & (after[..., 2] < 80)
+    assert red.sum() > 500
+
+
+def test_render_leaves_the_users_matplotlib_backend_alone():
+    import subprocess
+    import sys
+
+    code = (
+        "import matplotlib, gymnasium as gym, gear_env, numpy as np\n"
+        "env = gym.make('SpurGear-v0', render_mode='rgb_array'); env.reset(seed=0)\n"
+        "env.step(np.zeros(1, np.float32)); env.render()\n"
+        "print(matplotlib.get_backend())"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={**__import__("os").environ, "MPLBACKEND": "svg"},
+    )
+    assert out.stdout.strip() == "svg"
 
 
 @pytest.mark.parametrize("case", ["shared", "randomised", "separating", "cracked"])

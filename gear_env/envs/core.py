@@ -32,7 +32,6 @@ from gear_env.model.geometry import contact_ratio_limit
 from gear_env.model.params import GearboxParams
 from gear_env.model.seed import CONTACT_RATIOS
 from gear_env.stiffness.registry import ToothFault, fault_from_dict, mesh_names
-from gear_env.support.plotting import pyplot
 from gear_env.support.validation import InputError, integer, mapping, positive_number, real_number
 
 __all__ = ["OBSERVATION_BOUND", "RESET_OPTIONS", "SpurGearTask"]
@@ -199,7 +198,11 @@ class SpurGearTask(gym.Env):
         self._history: deque[tuple[float, float]] | None = None
         # Fused maps per operating point (reset to a seen point rebuilds nothing).
         self._fused: OrderedDict[OperatingPoint, tuple[Any, ...]] = OrderedDict()
-        self._figure = None
+        self._figure: Any = None  # the task's frame drawer (gear_env.envs.rendering)
+        self._window: Any = None  # the "human" mode's window
+        self._steps = 0
+        self._return = 0.0
+        self._last_reward = 0.0
         self._load_plant(reference)
 
     # ------------------------------------------------------------------ task hooks
@@ -393,46 +396,45 @@ class SpurGearTask(gym.Env):
         return options
 
     def render(self) -> NDArray[np.uint8] | None:
+        """The current frame (``rgb_array``: an (480, 640, 3) uint8 array), or shown in a
+        window (``human``, with the user's own matplotlib backend)."""
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode")
             return None
+        frame = self._frame()
         if self.render_mode == "rgb_array":
-            plt = pyplot()
-        else:  # "human": the user's interactive backend
-            import matplotlib.pyplot as plt
+            return frame
+        import matplotlib.pyplot as plt  # the user's interactive backend, not switched
 
-        if self._figure is None:
-            self._figure = plt.figure(figsize=(6, 4), dpi=80)
-        fig = self._figure
-        fig.clf()
-        ax1, ax2 = fig.subplots(2, 1, sharex=True)
-        hist = list(self._history or [])
-        if hist:
-            y1, k = np.array(hist).T
-            steps = np.arange(-len(hist) + 1, 1) / self.samples_per_mesh
-            ax1.plot(steps, (y1 - self._y1_static) * 1e9)
-            ax2.step(steps, k / 1e8, where="post")
-        ax1.set_ylabel("y1 - static [nm]")
-        ax2.set_ylabel("k [1e8 N/m]")
-        ax2.set_xlabel("mesh periods before now")
-        ax1.set_title(
-            f"SpurGear-v0: {self._point.mesh_frequency:g} Hz, "
-            f"eps = {self._point.contact_ratio:.4f}"
+        if self._window is None:
+            fig, ax = plt.subplots(figsize=(frame.shape[1] / 80, frame.shape[0] / 80), dpi=80)
+            ax.set_axis_off()
+            fig.subplots_adjust(0, 0, 1, 1)
+            self._window = (fig, ax.imshow(frame))
+        self._window[1].set_data(frame)
+        plt.pause(1.0 / self.metadata["render_fps"])
+        return None
+
+    def _frame(self) -> NDArray[np.uint8]:
+        raise NotImplementedError
+
+    def _title(self) -> str:
+        p = self._point
+        return (
+            f"{type(self).__name__}: {p.mesh_frequency:g} Hz, {p.load_torque:.3g} N m, "
+            f"eps = {p.contact_ratio:.4f}"
         )
-        fig.canvas.draw()
-        if self.render_mode == "human":
-            plt.pause(1.0 / self.metadata["render_fps"])
-            return None
-        return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
 
     def close(self) -> None:
-        if self._figure is not None:
+        self._figure = None
+        if self._window is not None:
             import matplotlib.pyplot as plt
 
-            plt.close(self._figure)
-            self._figure = None
+            plt.close(self._window[0])
+            self._window = None
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state["_figure"] = None
+        state["_window"] = None
         return state

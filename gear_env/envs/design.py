@@ -62,6 +62,8 @@ class DesignSelectionEnv(SpurGearTask):
         gym.Env.reset(self, seed=seed)
         self._n_clipped = 0
         self._point = self._draw_point(options | {"contact_ratio": REFERENCE_CONTACT_RATIO})
+        self._shown: tuple[OperatingPoint, int | None, list[float] | None] | None = None
+        self._steps = 0
         return self._observe_point(), self._info()
 
     def _observe_point(self) -> NDArray[np.float32]:
@@ -112,5 +114,23 @@ class DesignSelectionEnv(SpurGearTask):
         )
         reward = -vib / ref
         info = self._info(contact_ratio=eps, y1_rms=vib, y1_rms_reference=ref)
+        if self.render_mode is not None:  # what the frame shows: this point's choices
+            self._shown = (point, index, self.brute_force(point)["rewards"])
+            self._steps += 1
         self._point = self._draw_point({"contact_ratio": REFERENCE_CONTACT_RATIO})
         return self._observe_point(), float(reward), False, False, info
+
+    def _frame(self) -> NDArray[np.uint8]:
+        from gear_env.envs.rendering import DesignFrame
+
+        if self._figure is None:
+            self._figure = DesignFrame(self.contact_ratios)
+        shown = getattr(self, "_shown", None)
+        if shown is None:  # before the first choice: the point to choose for
+            return self._figure.draw(None, None, self._title(), self._steps)
+        point, chosen, rewards = shown
+        title = (
+            f"{point.mesh_frequency:g} Hz, {point.load_torque:.3g} N m: chose eps = "
+            f"{self.contact_ratios[chosen]:.4f}, reward {rewards[chosen]:.3f}"
+        )
+        return self._figure.draw(rewards, chosen, title, self._steps)

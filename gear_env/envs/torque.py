@@ -83,6 +83,8 @@ class TorqueControlEnv(SpurGearTask):
         self._z[Z_STATE] = self.plant.orbit[self._phase]
         if self.render_mode is not None:
             self._history = deque(maxlen=4 * self.samples_per_mesh)
+            self._figure = None  # new point, new fixed axes
+            self._steps, self._return, self._last_reward = 0, 0.0, 0.0
         return self._observe(), self._info()
 
     def _check_envelope(self) -> None:
@@ -136,7 +138,10 @@ class TorqueControlEnv(SpurGearTask):
         if terminated:
             reward -= self.separation_penalty
         if self._history is not None:
-            self._history.append((float(z[Y1]), float(self.plant.stiffness[j])))
+            self._history.append((j, float(z[Y1]) - self._y1_static, value * self.max_torque))
+            self._steps += 1
+            self._last_reward = float(reward)
+            self._return += float(reward)
         obs = np.empty(N_LINEAR + self._trig.shape[1], dtype=np.float32)
         obs[:N_LINEAR] = y[Y_OBS]
         obs[N_LINEAR:] = self._trig[j]
@@ -148,3 +153,25 @@ class TorqueControlEnv(SpurGearTask):
             tooth_separation=force < 0.0,
         )
         return obs, float(reward), terminated, False, info
+
+    def _frame(self) -> NDArray[np.uint8]:
+        from gear_env.envs.rendering import TorqueFrame
+
+        if self._figure is None:
+            p = self.plant
+            self._figure = TorqueFrame(
+                self.samples_per_mesh,
+                p.orbit[:, Y1] - p.static[Y1],
+                p.stiffness,
+                self.max_torque,
+                self._title(),
+            )
+        hist = list(self._history or [])
+        return self._figure.draw(
+            [h[0] for h in hist] or [self._phase],
+            [h[1] for h in hist],
+            [h[2] for h in hist],
+            self._steps,
+            self._last_reward,
+            self._return,
+        )
