@@ -28,7 +28,7 @@ from gear_env.envs.plant import (
 )
 from gear_env.envs.plant import Z_STATE as STATE_COLUMNS
 from gear_env.model.gearbox import Y1
-from gear_env.model.geometry import contact_ratio_limit
+from gear_env.model.geometry import check_contact_ratio
 from gear_env.model.params import GearboxParams
 from gear_env.model.seed import CONTACT_RATIOS
 from gear_env.stiffness.registry import ToothFault, fault_from_dict, mesh_names
@@ -150,12 +150,7 @@ class SpurGearTask(gym.Env):
         self.nominal = OperatingPoint(
             positive_number("mesh_frequency", mesh_frequency),
             positive_number("load_torque", load_torque),
-            real_number(
-                "contact_ratio",
-                contact_ratio,
-                low=1.0,
-                high=round(contact_ratio_limit(params), 4),
-            ),
+            check_contact_ratio(params, contact_ratio),
         )
         mesh_frequency_range, load_torque_range = self._default_ranges(
             mesh_frequency_range, load_torque_range, contact_ratio_range
@@ -195,7 +190,7 @@ class SpurGearTask(gym.Env):
         self._z[Z_ONE] = 1.0
         self._phase = 0
         self._n_clipped = 0
-        self._history: deque[tuple[float, float]] | None = None
+        self._history: deque[tuple[int, float, float]] | None = None
         # Fused maps per operating point (reset to a seen point rebuilds nothing).
         self._fused: OrderedDict[OperatingPoint, tuple[Any, ...]] = OrderedDict()
         self._figure: Any = None  # the task's frame drawer (gear_env.envs.rendering)
@@ -312,22 +307,12 @@ class SpurGearTask(gym.Env):
         self._y1_static = p.static[Y1]
 
     def _draw_point(self, options: dict[str, Any]) -> OperatingPoint:
+        """The operating point: the (checked) options, else drawn from the ranges, else nominal."""
         values = {}
         for key in ("mesh_frequency", "load_torque", "contact_ratio"):
             rng = self.ranges[key]
-            if key in options:
-                if key == "contact_ratio":
-                    values[key] = real_number(
-                        "reset option contact_ratio",
-                        options[key],
-                        low=1.0,
-                        high=round(contact_ratio_limit(self.base_params), 4),
-                    )
-                else:
-                    values[key] = positive_number(f"reset option {key}", options[key])
-                if self.options_inside_ranges and rng is not None:
-                    # The observation is the point's place in the ranges: stay inside.
-                    real_number(f"reset option {key}", values[key], low=rng[0], high=rng[1])
+            if key in options:  # checked by check_reset
+                values[key] = float(options[key])
             elif rng is not None:
                 values[key] = float(self.np_random.uniform(*rng))
             else:
@@ -383,16 +368,17 @@ class SpurGearTask(gym.Env):
             )
         integer("phase", options.get("phase", 0), low=0, below=self.n_phases)
         for key in ("mesh_frequency", "load_torque", "contact_ratio"):
-            if key in options:
-                if key == "contact_ratio":
-                    real_number(
-                        "reset option contact_ratio",
-                        options[key],
-                        low=1.0,
-                        high=round(contact_ratio_limit(self.base_params), 4),
-                    )
-                else:
-                    positive_number(f"reset option {key}", options[key])
+            if key not in options:
+                continue
+            what = f"reset option {key}"
+            if key == "contact_ratio":
+                options[key] = check_contact_ratio(self.base_params, options[key], what)
+            else:
+                options[key] = positive_number(what, options[key])
+            rng = self.ranges[key]
+            if self.options_inside_ranges and rng is not None:
+                # The observation is the point's place in the ranges: stay inside.
+                real_number(what, options[key], low=rng[0], high=rng[1])
         return options
 
     def render(self) -> NDArray[np.uint8] | None:

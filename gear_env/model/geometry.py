@@ -22,6 +22,7 @@ __all__ = [
     "GearGeometry",
     "ToothedPair",
     "addendum_for_contact_ratio",
+    "check_contact_ratio",
     "check_geometry",
     "contact_ratio",
     "contact_ratio_limit",
@@ -254,6 +255,16 @@ def contact_ratio_limit(params: ToothedPair) -> float:
         * math.tan(params.pressure_angle)
         / (2.0 * math.pi)
     )
+
+
+def check_contact_ratio(params: ToothedPair, value: object, name: str = "contact_ratio") -> float:
+    """``value`` as a float if it is a contact ratio this pair can have at all.
+
+    1 <= eps <= :func:`contact_ratio_limit` (to the 4 digits the message prints); the one
+    check of a contact ratio given apart from the teeth (the seed's models, the
+    environments' operating points). Raises :class:`InputError` naming ``name``.
+    """
+    return real_number(name, value, low=1.0, high=round(contact_ratio_limit(params), 4))
 
 
 def addendum_for_contact_ratio(params: ToothedPair, contact_ratio: float) -> float:

@@ -18,11 +18,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from gear_env.model.geometry import check_contact_ratio
 from gear_env.model.geometry import contact_ratio as geometric_contact_ratio
-from gear_env.model.geometry import contact_ratio_limit
 from gear_env.model.params import GearboxParams
 from gear_env.stiffness.base import MeshStiffness
-from gear_env.support.validation import InputError, real_number
+from gear_env.support.validation import InputError
 
 __all__ = [
     "DEFAULT_N_HARMONICS",
@@ -189,9 +189,7 @@ class FourierMeshStiffness(TwoLevelMeshStiffness):
 def _seed_contact_ratio(params: GearboxParams, contact_ratio: float | None) -> float:
     if contact_ratio is None:  # the geometry's
         return geometric_contact_ratio(params)
-    return real_number(
-        "contact_ratio", contact_ratio, low=1.0, high=round(contact_ratio_limit(params), 4)
-    )
+    return check_contact_ratio(params, contact_ratio)
 
 
 def build_rectangular(
