@@ -392,7 +392,7 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
-def _start_reproduce(tmp_path: Path) -> tuple[subprocess.Popen, list[int]]:
+def _start_reproduce(tmp_path: Path, workers: int = 2) -> tuple[subprocess.Popen, list[int]]:
     proc = subprocess.Popen(
         [*SPURGEAR, "reproduce", "--out", str(tmp_path / "paper"), "--quiet", "--jobs", "2"],
         stdout=subprocess.PIPE,
@@ -403,14 +403,14 @@ def _start_reproduce(tmp_path: Path) -> tuple[subprocess.Popen, list[int]]:
     )
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
-        workers = [
+        found = [
             c
             for c in _children(proc.pid)
             if "spawn_main" in Path(f"/proc/{c}/cmdline").read_text()
         ]
-        if len(workers) >= 2:
-            return proc, workers
-        time.sleep(0.1)
+        if len(found) >= workers:
+            return proc, found
+        time.sleep(0.005)
     proc.kill()
     pytest.fail("reproduce started no worker processes within 60 s")
 
@@ -432,11 +432,17 @@ def test_sigkill_takes_the_workers_down_and_the_next_run_cleans_up(tmp_path):
 
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
 @pytest.mark.parametrize(
-    ("sig", "status", "word"),
-    [(signal.SIGTERM, 143, "terminated"), (signal.SIGINT, 130, "interrupted")],
+    ("sig", "status", "word", "started"),
+    [
+        (signal.SIGTERM, 143, "terminated", 2),
+        (signal.SIGINT, 130, "interrupted", 2),
+        # As soon as the first worker exists: the others are still being spawned.
+        (signal.SIGTERM, 143, "terminated", 1),
+        (signal.SIGINT, 130, "interrupted", 1),
+    ],
 )
-def test_sigterm_and_ctrl_c_clean_up_and_exit_with_one_line(tmp_path, sig, status, word):
-    proc, workers = _start_reproduce(tmp_path)
+def test_sigterm_and_ctrl_c_clean_up_and_exit_with_one_line(tmp_path, sig, status, word, started):
+    proc, workers = _start_reproduce(tmp_path, started)
     if sig == signal.SIGINT:
         os.killpg(proc.pid, sig)  # Ctrl-C reaches the whole foreground group
     else:

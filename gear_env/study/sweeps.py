@@ -98,9 +98,9 @@ def run_parallel(
         )
         out = []
         try:
-            # Workers start with Ctrl-C ignored (inherited across exec), so one still
-            # importing when it comes prints no traceback; the parent handles it.
-            with _sigint_ignored():
+            # Ctrl-C and SIGTERM are held while the workers are spawned, then acted on: a
+            # worker half started (or half sent its start-up data) would print a traceback.
+            with _signals_deferred():
                 results = pool.map(func, tasks, chunksize=chunk)
             for r in results:
                 out.append(r)
@@ -115,18 +115,31 @@ def run_parallel(
 
 
 @contextmanager
-def _sigint_ignored() -> Iterator[None]:
+def _signals_deferred() -> Iterator[None]:
+    """Hold Ctrl-C and SIGTERM for the block, then deliver them (main thread only).
+
+    Both are blocked in this thread, so the processes it spawns start with them blocked
+    (the mask survives exec); one that another thread takes meanwhile is recorded. After
+    the block the recorded signals are raised again, to the handlers they had before.
+    """
     import signal
     import threading
 
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    held = (signal.SIGINT, signal.SIGTERM)
+    caught: list[int] = []
+    handlers = {s: signal.signal(s, lambda signum, frame: caught.append(signum)) for s in held}
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, set(held))
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        for s, handler in handlers.items():
+            signal.signal(s, handler)
+        for s in dict.fromkeys(caught):
+            signal.raise_signal(s)
 
 
 def _init_worker(parent: int) -> None:
