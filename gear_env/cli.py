@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 __all__ = [
+    "add_executor_options",
     "add_fault_options",
     "add_params_options",
     "check_out",
@@ -104,6 +105,26 @@ def add_params_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--params", type=Path, help="TOML file of GearboxParams, used as is (overrides --preset)"
+    )
+
+
+def add_executor_options(parser: argparse.ArgumentParser, default: str | None) -> None:
+    """``--executor`` and ``--address`` (see :mod:`gear_env.study.executors`)."""
+    from gear_env.study.executors import EXECUTORS
+
+    said = default or "ray if installed, else local"
+    parser.add_argument(
+        "--executor",
+        choices=EXECUTORS,
+        default=default,
+        help=f"where the tasks run: local (this process), processes (a pool of --jobs), "
+        f"ray (an in-process Ray instance, or the cluster of --address); default {said}",
+    )
+    parser.add_argument(
+        "--address",
+        default=None,
+        help="Ray cluster to run on (ray://HOST:10001 or HOST:6379); default RAY_ADDRESS, "
+        "else a new in-process instance",
     )
 
 
@@ -225,10 +246,93 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     out = reproduce(
-        args.out, duration=args.duration, jobs=args.jobs, quiet=args.quiet, force=args.force
+        args.out,
+        duration=args.duration,
+        jobs=args.jobs,
+        quiet=args.quiet,
+        force=args.force,
+        executor=args.executor,
+        address=args.address,
     )
     if not args.quiet:
         print(f"wrote {out / 'report.md'} in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    import os
+
+    from gear_env.study.executors import make_executor, ray_available
+    from gear_env.study.sweep_design import DESIGNS, MODES, SweepSpec, parse_axis
+    from gear_env.study.sweep_figures import plot_heatmap
+    from gear_env.study.sweep_run import SPEC_FILE, load_spec, read_sweep, run_sweep
+
+    options = {
+        "design": args.design,
+        "points": args.points,
+        "seed": args.seed,
+        "mode": args.mode,
+        "duration": args.duration,
+        "preset": args.preset,
+        "mesh": args.mesh,
+        "samples_per_mesh": args.samples_per_mesh,
+        "batch_size": args.batch_size,
+    }
+    given = {k: v for k, v in options.items() if v is not None}
+    if args.spec is not None:
+        if args.axis or given:
+            raise ValueError("--spec gives the whole sweep: do not add --axis or design options")
+        spec = load_spec(args.spec)
+    elif args.axis:
+        spec = SweepSpec(axes=tuple(parse_axis(a) for a in args.axis), **given)
+    elif (args.out / SPEC_FILE).is_file():
+        if given:
+            raise ValueError(f"resuming {args.out}: its {SPEC_FILE} gives the sweep; no options")
+        spec = load_spec(args.out / SPEC_FILE)
+    else:
+        raise ValueError(
+            f"give the sweep with --axis NAME=LOW:HIGH:NUM (or --spec FILE.toml); "
+            f"designs {', '.join(DESIGNS)}, modes {', '.join(MODES)}"
+        )
+    executor = args.executor
+    if executor is None and (args.address or os.environ.get("RAY_ADDRESS")):
+        executor = "ray"
+    if executor is None:
+        executor = "ray" if ray_available() else "local"
+        if executor == "local" and not args.quiet:
+            print(
+                "spurgear sweep: Ray is not installed, running here "
+                "(pip install 'gear_env[distributed]' for the ray executor)",
+                file=sys.stderr,
+            )
+    say = (lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
+    with make_executor(executor, args.jobs, args.address) as pool:
+        say(f"{spec.size} points in {spec.n_batches} tasks of {spec.batch} on {pool.describe()}")
+        try:
+            result = run_sweep(spec, args.out, pool, force=args.force, quiet=args.quiet, log=say)
+        except KeyboardInterrupt:
+            print(
+                f"spurgear sweep: the batches written are kept in {args.out}; "
+                "rerun the same command to resume",
+                file=sys.stderr,
+            )
+            raise
+    if result.computed:
+        say(f"{result.computed} points in {result.seconds:.1f} s: {result.rate:.0f} points/s")
+    maps = args.heatmap or []
+    numeric = [n for n in spec.names if n not in ("fault_kind", "mesh")]
+    if not maps and len(numeric) >= 2:
+        maps = [f"{numeric[0]},{numeric[1]}"]
+    table = read_sweep(args.out) if maps else None
+    for text in maps:
+        parts = [t.strip() for t in text.split(",")]
+        if len(parts) not in (2, 3):
+            raise ValueError(f"--heatmap is X,Y or X,Y,METRIC, got {text!r}")
+        x, y, metric = (*parts, "y1_rms")[:3]
+        path = args.out / f"heatmap_{metric}_{x}_{y}.png"
+        plot_heatmap(spec, table, x, y, metric, path, reduce=args.reduce)
+        say(f"wrote {path}")
+    print(f"wrote {args.out / 'sweep.parquet'}")
     return 0
 
 
@@ -283,14 +387,65 @@ def _build_parser() -> argparse.ArgumentParser:
         "--duration", type=number(0.0, True), default=1.0, help="s per seed run (default 1)"
     )
     rep.add_argument("--jobs", type=count(1), default=None, help="processes (default: all cores)")
+    add_executor_options(rep, default="processes")
     rep.add_argument("--quiet", action="store_true", help="no progress bars")
     rep.add_argument(
         "--force", action="store_true", help="replace --out if it exists (else refused)"
     )
     rep.set_defaults(func=_cmd_reproduce)
+    _add_sweep_parser(sub)
     _add_layer_commands(sub)
 
     return parser
+
+
+def _add_sweep_parser(sub: Any) -> None:
+    from gear_env.study.sweep_design import DESIGNS, MODES
+    from gear_env.study.sweep_figures import REDUCTIONS
+    from gear_env.study.sweeps import PRESETS
+
+    sw = sub.add_parser(
+        "sweep",
+        help="design-space sweep: every point's metrics in Parquet, resumable, local or on Ray",
+        description="Evaluate the model over a grid or a random design of its parameters and "
+        "contexts. Results go to OUT/sweep.parquet (parts while it runs); rerun the same "
+        "command to resume. See docs/scale-out.md.",
+    )
+    sw.add_argument("--out", type=Path, required=True, help="the sweep directory")
+    sw.add_argument(
+        "--axis",
+        action="append",
+        metavar="NAME=SPEC",
+        help="a swept quantity: NAME=LOW:HIGH:NUM (grid), NAME=LOW:HIGH (random), "
+        "NAME=A,B,... (values); repeat per axis. Names: contact_ratio, mesh_frequency, "
+        "load_torque, fault_kind, fault_size, mesh, or a GearboxParams field",
+    )
+    sw.add_argument("--spec", type=Path, help="the sweep as a TOML file (docs/scale-out.md)")
+    sw.add_argument("--design", choices=DESIGNS, help="grid (default) or random")
+    sw.add_argument("--points", type=count(1), help="points of a random design")
+    sw.add_argument("--seed", type=count(0), help="seed of a random design (0)")
+    sw.add_argument("--mode", choices=MODES, help="steady (periodic orbit, default) or transient")
+    sw.add_argument("--duration", type=number(0.0, True), help="s per transient run (1)")
+    sw.add_argument("--preset", choices=PRESETS, help="gearbox (default balanced)")
+    sw.add_argument(
+        "--mesh",
+        choices=("rectangular", "fourier", "potential_energy"),
+        help="stiffness model when mesh is not an axis (default rectangular)",
+    )
+    sw.add_argument("--samples-per-mesh", type=count(2), help="default 64")
+    sw.add_argument("--batch-size", type=count(1), help="points per task (steady 256)")
+    sw.add_argument("--jobs", type=count(1), help="workers on this machine (default: all cores)")
+    add_executor_options(sw, default=None)
+    sw.add_argument(
+        "--heatmap",
+        action="append",
+        metavar="X,Y[,METRIC]",
+        help="draw METRIC (default y1_rms) over two axes; repeatable (default: the first two)",
+    )
+    sw.add_argument("--reduce", choices=REDUCTIONS, default="max", help="over the other axes")
+    sw.add_argument("--force", action="store_true", help="replace a sweep of another spec")
+    sw.add_argument("--quiet", action="store_true", help="no progress bar or messages")
+    sw.set_defaults(func=_cmd_sweep)
 
 
 def _add_layer_commands(sub: Any) -> None:

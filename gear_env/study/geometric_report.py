@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from gear_env.model.geometry import max_contact_ratio
+from gear_env.study.executors import Executor
 from gear_env.study.geometric import (
     TIP_CLEARANCE,
     GeometricTask,
@@ -35,7 +36,7 @@ _KEYS = ("y1_rms", "dte_ptp", "dynamic_factor")
 
 def geometric_section(
     out: Path,
-    jobs: int,
+    jobs: int | Executor,
     quiet: bool,
     seed_model_rows: Sequence[dict[str, Any]],
     n_points: int = GEOMETRIC_SWEEP_POINTS,

@@ -20,6 +20,7 @@ from gear_env.dynamics.simulation import simulate
 from gear_env.model.geometry import addendum_for_contact_ratio
 from gear_env.model.params import GearboxParams
 from gear_env.stiffness.registry import DEFAULT_N_HARMONICS, mesh_stiffness_model
+from gear_env.study.executors import Executor, make_executor
 from gear_env.study.geometric_report import GEOMETRIC_SWEEP_POINTS, geometric_section
 from gear_env.study.paper import CONTACT_RATIOS, MESH_FREQUENCIES, TABLE_2_ERRATA
 from gear_env.study.report_io import METRICS, md_table, write_csv
@@ -550,6 +551,8 @@ def reproduce(
     quiet: bool = False,
     force: bool = False,
     *,
+    executor: str = "processes",
+    address: str | None = None,
     fine_contact_ratios: Sequence[float] = FINE_CONTACT_RATIOS,
     speed_sweep: Sequence[float] = SPEED_SWEEP,
     geometric_points: int = GEOMETRIC_SWEEP_POINTS,
@@ -564,7 +567,8 @@ def reproduce(
     duration : float
         Simulated time of each seed-protocol run, s.
     jobs : int, optional
-        Processes for the sweeps; default the machine's cores.
+        Processes (or CPUs of an in-process Ray) for the sweeps; default the machine's
+        cores.
     quiet : bool
         No progress bars (they are shown only on a terminal anyway).
     force : bool
@@ -577,6 +581,12 @@ def reproduce(
     geometric_points : int
         Contact ratios of the sweep with the stiffness from the geometry (plus the
         seed's reachable ones), >= 2.
+    executor : {"processes", "local", "ray"}
+        Where the sweeps run (:func:`gear_env.study.executors.make_executor`); the
+        outputs are byte-identical whatever it is.
+    address : str, optional
+        Ray cluster address (``executor="ray"``; default ``RAY_ADDRESS`` or a new
+        in-process instance).
 
     Returns
     -------
@@ -601,12 +611,16 @@ def reproduce(
     if jobs < 1:
         raise ValueError(f"jobs must be at least 1, got {jobs!r}")
     # One BLAS thread everywhere, in this process and in the workers: the numbers
-    # then do not depend on the machine's core count or on --jobs.
-    with atomic_directory(target, replace=force, command="reproduce") as tmp, single_thread():
+    # then do not depend on the machine's core count, on --jobs or on the executor.
+    with (
+        make_executor(executor, jobs, address) as pool,
+        atomic_directory(target, replace=force, command="reproduce") as tmp,
+        single_thread(),
+    ):
         _run(
             tmp,
             duration,
-            jobs,
+            pool,
             quiet,
             list(fine_contact_ratios),
             list(speed_sweep),
@@ -618,7 +632,7 @@ def reproduce(
 def _run(
     out: Path,
     duration: float,
-    jobs: int,
+    jobs: Executor,
     quiet: bool,
     grid_eps: list[float],
     grid_f: list[float],

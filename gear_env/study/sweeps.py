@@ -1,20 +1,15 @@
 """The seed's contact-ratio study as data: stiffness tables, dynamic sweeps, resonances.
 
 Everything here returns plain rows (lists of dicts) so the report can write them as CSV
-and plot them; :func:`run_parallel` spreads a sweep over processes with a progress bar.
+and plot them; :func:`run_parallel` spreads a sweep over an executor (processes by
+default, or Ray: :mod:`gear_env.study.executors`) with a progress bar.
 Results do not depend on the number of processes: each task is a pure function of its
 arguments and results are gathered in task order.
 """
 
 from __future__ import annotations
 
-import multiprocessing
-import os
-import sys
-import time
-from collections.abc import Callable, Iterable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor
-from contextlib import contextmanager
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
@@ -25,8 +20,8 @@ from gear_env.dynamics.simulation import simulate
 from gear_env.model.gearbox import GearboxModel
 from gear_env.model.params import GearboxParams
 from gear_env.stiffness.registry import DEFAULT_N_HARMONICS, mesh_stiffness_model
+from gear_env.study.executors import Executor, ProcessExecutor, progress_bar
 from gear_env.study.paper import published_table
-from gear_env.support.blas import single_thread
 
 __all__ = [
     "PRESETS",
@@ -42,9 +37,6 @@ __all__ = [
 
 #: The two gearboxes of the study: the literal Table 1 and its balanced-load twin.
 PRESETS = ("paper", "balanced")
-
-#: Seconds between a worker's checks that its parent is alive.
-ORPHAN_POLL_S = 0.2
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -62,106 +54,21 @@ def preset(name: str) -> GearboxParams:
 def run_parallel(
     func: Callable[[T], R],
     tasks: Sequence[T],
-    jobs: int,
+    jobs: int | Executor,
     desc: str,
     quiet: bool = False,
 ) -> list[R]:
-    """``[func(t) for t in tasks]`` over ``jobs`` processes, in task order, with a bar.
+    """``[func(t) for t in tasks]`` on an executor, in task order, with a progress bar.
 
-    The progress bar (tqdm, on stderr) is shown only on a terminal and not when quiet.
+    ``jobs`` is an :class:`~gear_env.study.executors.Executor` (kept open), or a number
+    of processes (a :class:`~gear_env.study.executors.ProcessExecutor` for this call).
+    The bar (tqdm, on stderr) is shown only on a terminal and not when quiet.
     """
-    from tqdm import tqdm
-
-    show = not quiet and sys.stderr.isatty()
-    # The maps are 12 x 12: BLAS threads only add overhead, and on top of one process
-    # per core they oversubscribe the machine (measured: a 2-process sweep 5x slower).
-    # Limiting the parent before forking limits the workers too.
-    with (
-        single_thread(),
-        tqdm(total=len(tasks), desc=desc, disable=not show, unit="run", leave=False) as bar,
-    ):
-        if jobs <= 1 or len(tasks) < 2:
-            out = []
-            for t in tasks:
-                out.append(func(t))
-                bar.update()
-            return out
-        chunk = max(1, len(tasks) // (jobs * 16))
-        # 'spawn': a fresh interpreter per worker; forking a process that holds BLAS and
-        # other threads can deadlock.
-        context = multiprocessing.get_context("spawn")
-        pool = ProcessPoolExecutor(
-            max_workers=jobs,
-            mp_context=context,
-            initializer=_init_worker,
-            initargs=(os.getpid(),),
-        )
-        out = []
-        try:
-            # Ctrl-C and SIGTERM are held while the workers are spawned, then acted on: a
-            # worker half started (or half sent its start-up data) would print a traceback.
-            with _signals_deferred():
-                results = pool.map(func, tasks, chunksize=chunk)
-            for r in results:
-                out.append(r)
-                bar.update()
-        except BaseException:
-            # Interrupted (Ctrl-C, SIGTERM) or failed: drop the queued chunks, let the
-            # running ones (milliseconds) end, and take the workers down with us.
-            pool.shutdown(wait=True, cancel_futures=True)
-            raise
-        pool.shutdown()
-        return out
-
-
-@contextmanager
-def _signals_deferred() -> Iterator[None]:
-    """Hold Ctrl-C and SIGTERM for the block, then deliver them (main thread only).
-
-    Both are blocked in this thread, so the processes it spawns start with them blocked
-    (the mask survives exec); one that another thread takes meanwhile is recorded. After
-    the block the recorded signals are raised again, to the handlers they had before.
-    """
-    import signal
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    held = (signal.SIGINT, signal.SIGTERM)
-    caught: list[int] = []
-    handlers = {s: signal.signal(s, lambda signum, frame: caught.append(signum)) for s in held}
-    mask = signal.pthread_sigmask(signal.SIG_BLOCK, set(held))
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
-        for s, handler in handlers.items():
-            signal.signal(s, handler)
-        for s in dict.fromkeys(caught):
-            signal.raise_signal(s)
-
-
-def _init_worker(parent: int) -> None:
-    """Worker initialiser: one BLAS thread, Ctrl-C left to the parent, die with it.
-
-    A worker whose parent is killed (SIGKILL included) notices within
-    :data:`ORPHAN_POLL_S` that it was re-parented and exits.
-    """
-    import signal
-    import threading
-
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(1)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-    def watch() -> None:
-        while os.getppid() == parent:
-            time.sleep(ORPHAN_POLL_S)
-        os._exit(1)
-
-    threading.Thread(target=watch, name="orphan-watch", daemon=True).start()
+    with progress_bar(len(tasks), desc, "run", quiet) as bar:
+        if isinstance(jobs, Executor):
+            return jobs.map(func, tasks, bar.update)
+        with ProcessExecutor(jobs) as pool:
+            return pool.map(func, tasks, bar.update)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,398 @@
+"""Where a sweep's tasks run: in this process, in a process pool, or on Ray.
+
+Every executor offers the same two calls, so that a study does not know where it runs:
+
+- :meth:`Executor.map`: ``[func(t) for t in tasks]`` in task order (the reproduction's
+  sweeps: their outputs are byte-identical whatever the executor);
+- :meth:`Executor.imap_unordered`: ``(index, func(tasks[index]))`` pairs as they finish,
+  with at most :attr:`Executor.window` tasks in flight (``spurgear sweep``: each result
+  is written as it arrives, and the driver never holds more than the window).
+
+Executors, by name (:func:`make_executor`):
+
+``local``
+    In this process, one task after another.
+``processes``
+    A pool of ``jobs`` fresh interpreters (``spawn``) on this machine; its workers die
+    with the parent (SIGKILL included).
+``ray``
+    Ray tasks (the ``[distributed]`` extra). With no address, a Ray instance is started
+    in this process with ``jobs`` CPUs (no server to set up); with ``address`` (or the
+    ``RAY_ADDRESS`` environment variable, Ray's own convention) the tasks go to that
+    cluster. A task whose worker dies is retried by Ray (:data:`RAY_MAX_RETRIES`).
+
+A task is a pure function of its arguments, so a retried or reordered task gives the
+same result. BLAS is limited to one thread in every worker (12 x 12 matrices: threads
+only add overhead, and beside one worker per core they oversubscribe).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import sys
+import time
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from contextlib import contextmanager
+from typing import Any, TypeVar
+
+from gear_env.support.blas import single_thread
+from gear_env.support.validation import InputError
+
+__all__ = [
+    "EXECUTORS",
+    "RAY_MAX_RETRIES",
+    "Executor",
+    "LocalExecutor",
+    "ProcessExecutor",
+    "RayExecutor",
+    "make_executor",
+    "progress_bar",
+    "ray_available",
+]
+
+#: Names of :func:`make_executor`.
+EXECUTORS = ("local", "processes", "ray")
+#: Times Ray resubmits a task whose worker died before it gives up.
+RAY_MAX_RETRIES = 3
+#: Seconds between a pool worker's checks that its parent is alive.
+ORPHAN_POLL_S = 0.2
+#: How to get Ray, for the message when it is missing.
+RAY_INSTALL = "pip install 'gear_env[distributed]'"
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+class Executor:
+    """Base class: runs pure functions over tasks; see the module docstring."""
+
+    #: Registry name.
+    name = "executor"
+
+    def __init__(self, workers: int):
+        self.workers = int(workers)
+
+    @property
+    def window(self) -> int:
+        """Tasks in flight at once in :meth:`imap_unordered`: two per worker."""
+        return 2 * self.workers
+
+    def imap_unordered(
+        self, func: Callable[[T], R], tasks: Sequence[T]
+    ) -> Iterator[tuple[int, R]]:  # pragma: no cover - abstract
+        """``(i, func(tasks[i]))`` pairs in the order the tasks finish."""
+        raise NotImplementedError
+
+    def map(
+        self,
+        func: Callable[[T], R],
+        tasks: Sequence[T],
+        progress: Callable[[int], object] | None = None,
+    ) -> list[R]:
+        """``[func(t) for t in tasks]`` in task order; ``progress(1)`` after each task."""
+        out: list[Any] = [None] * len(tasks)
+        for i, result in self.imap_unordered(func, tasks):
+            out[i] = result
+            if progress is not None:
+                progress(1)
+        return out
+
+    def close(self) -> None:
+        """Release the workers (a no-op where there are none)."""
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def describe(self) -> str:
+        """One line for logs: the executor and its workers."""
+        return f"{self.name} ({self.workers} worker{'s' if self.workers != 1 else ''})"
+
+
+class LocalExecutor(Executor):
+    """In this process, in task order, BLAS on one thread."""
+
+    name = "local"
+
+    def __init__(self) -> None:
+        super().__init__(1)
+
+    def imap_unordered(
+        self, func: Callable[[T], R], tasks: Sequence[T]
+    ) -> Iterator[tuple[int, R]]:
+        for i, task in enumerate(tasks):
+            with single_thread():
+                result = func(task)
+            yield i, result
+
+
+class ProcessExecutor(Executor):
+    """A pool of ``jobs`` spawned interpreters on this machine (one BLAS thread each).
+
+    The pool is started on first use and kept until :meth:`close`. Ctrl-C and SIGTERM are
+    held while the workers start (a worker half started would print a traceback), and the
+    workers ignore Ctrl-C and exit when their parent dies.
+    """
+
+    name = "processes"
+
+    def __init__(self, jobs: int):
+        if int(jobs) < 1:
+            raise InputError(f"jobs must be at least 1, got {jobs!r}")
+        super().__init__(int(jobs))
+        self._pool: ProcessPoolExecutor | None = None
+
+    def _get_pool(self) -> ProcessPoolExecutor:
+        if self._pool is None:
+            # 'spawn': a fresh interpreter per worker; forking a process that holds BLAS
+            # and other threads can deadlock.
+            self._pool = ProcessPoolExecutor(
+                max_workers=self.workers,
+                mp_context=multiprocessing.get_context("spawn"),
+                initializer=_init_worker,
+                initargs=(os.getpid(),),
+            )
+        return self._pool
+
+    def map(
+        self,
+        func: Callable[[T], R],
+        tasks: Sequence[T],
+        progress: Callable[[int], object] | None = None,
+    ) -> list[R]:
+        if self.workers <= 1 or len(tasks) < 2:
+            return LocalExecutor().map(func, tasks, progress)
+        chunk = max(1, len(tasks) // (self.workers * 16))
+        out = []
+        with single_thread():
+            try:
+                with _signals_deferred():
+                    results = self._get_pool().map(func, tasks, chunksize=chunk)
+                for r in results:
+                    out.append(r)
+                    if progress is not None:
+                        progress(1)
+            except BaseException:
+                self._abort()
+                raise
+        return out
+
+    def imap_unordered(
+        self, func: Callable[[T], R], tasks: Sequence[T]
+    ) -> Iterator[tuple[int, R]]:
+        with single_thread():
+            try:
+                with _signals_deferred():
+                    pool = self._get_pool()
+                pending: dict[Future[R], int] = {}
+                todo = iter(range(len(tasks)))
+                for i in todo:
+                    pending[pool.submit(func, tasks[i])] = i
+                    if len(pending) >= self.window:
+                        break
+                while pending:
+                    done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                    for future in done:
+                        i = pending.pop(future)
+                        yield i, future.result()
+                        nxt = next(todo, None)
+                        if nxt is not None:
+                            pending[pool.submit(func, tasks[nxt])] = nxt
+            except BaseException:
+                self._abort()
+                raise
+
+    def _abort(self) -> None:
+        # Interrupted or failed: drop the queued tasks, let the running ones end, and take
+        # the workers down with us.
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+
+def ray_available() -> bool:
+    """True if Ray can be imported (the ``[distributed]`` extra)."""
+    import importlib.util
+
+    return importlib.util.find_spec("ray") is not None
+
+
+def _import_ray() -> Any:
+    try:
+        import ray
+    except ImportError:
+        raise InputError(f"the ray executor needs Ray: {RAY_INSTALL}") from None
+    return ray
+
+
+def _ray_call(func: Callable[[T], R], task: T) -> R:
+    """Body of every Ray task: ``func(task)`` with BLAS on one thread."""
+    with single_thread():
+        return func(task)
+
+
+class RayExecutor(Executor):
+    """Ray tasks, one CPU each, retried when their worker dies.
+
+    Parameters
+    ----------
+    jobs : int, optional
+        CPUs of the Ray instance started here when there is none (default: all cores).
+        Ignored when connecting to a cluster.
+    address : str, optional
+        A cluster's address (``ray://host:10001`` or ``host:6379``); default the
+        ``RAY_ADDRESS`` environment variable, else a new in-process instance.
+
+    Notes
+    -----
+    If Ray is already initialised in this process (a test's session instance, a user's
+    notebook), that instance is used and left running; an instance started here is shut
+    down by :meth:`close`.
+    """
+
+    name = "ray"
+
+    def __init__(self, jobs: int | None = None, address: str | None = None):
+        ray = _import_ray()
+        self._ray = ray
+        self._owned = False
+        if not ray.is_initialized():
+            address = address or os.environ.get("RAY_ADDRESS") or None
+            kwargs: dict[str, Any] = {
+                "include_dashboard": False,
+                "logging_level": "warning",
+                "log_to_driver": False,
+                # Workers on this machine import the package from the driver's path.
+                "runtime_env": {"env_vars": {"OMP_NUM_THREADS": "1"}},
+            }
+            if address is None:
+                kwargs["num_cpus"] = int(jobs) if jobs else (os.cpu_count() or 1)
+            ray.init(address=address, **kwargs)
+            self._owned = True
+        super().__init__(max(1, int(ray.cluster_resources().get("CPU", 1))))
+        self._remote = ray.remote(num_cpus=1, max_retries=RAY_MAX_RETRIES)(_ray_call)
+
+    def imap_unordered(
+        self, func: Callable[[T], R], tasks: Sequence[T]
+    ) -> Iterator[tuple[int, R]]:
+        ray = self._ray
+        func_ref = ray.put(func)
+        pending: dict[Any, int] = {}
+        todo = iter(range(len(tasks)))
+        try:
+            for i in todo:
+                pending[self._remote.remote(func_ref, tasks[i])] = i
+                if len(pending) >= self.window:
+                    break
+            while pending:
+                done, _ = ray.wait(list(pending), num_returns=1)
+                for ref in done:
+                    i = pending.pop(ref)
+                    yield i, ray.get(ref)
+                    nxt = next(todo, None)
+                    if nxt is not None:
+                        pending[self._remote.remote(func_ref, tasks[nxt])] = nxt
+        finally:
+            for ref in pending:
+                ray.cancel(ref, force=True)
+
+    def close(self) -> None:
+        if self._owned and self._ray.is_initialized():
+            self._ray.shutdown()
+        self._owned = False
+
+    def describe(self) -> str:
+        where = "this machine" if self._owned and not os.environ.get("RAY_ADDRESS") else "cluster"
+        return f"ray ({self.workers} CPUs, {where})"
+
+
+def make_executor(name: str, jobs: int | None = None, address: str | None = None) -> Executor:
+    """The executor called ``name`` (:data:`EXECUTORS`).
+
+    Parameters
+    ----------
+    name : {"local", "processes", "ray"}
+    jobs : int, optional
+        Worker processes (``processes``) or CPUs of an in-process Ray instance (``ray``);
+        default all cores. Ignored by ``local``.
+    address : str, optional
+        Ray cluster address (``ray`` only; default ``RAY_ADDRESS``).
+    """
+    if name not in EXECUTORS:
+        raise InputError(f"executor must be one of {', '.join(EXECUTORS)}, got {name!r}")
+    if jobs is not None and int(jobs) < 1:
+        raise InputError(f"jobs must be at least 1, got {jobs!r}")
+    if address is not None and name != "ray":
+        raise InputError(f"an address is for the ray executor, not {name!r}")
+    if name == "local":
+        return LocalExecutor()
+    if name == "processes":
+        return ProcessExecutor(jobs or os.cpu_count() or 1)
+    return RayExecutor(jobs, address)
+
+
+def progress_bar(total: int, desc: str, unit: str, quiet: bool) -> Any:
+    """A tqdm bar on stderr, shown only on a terminal and when not quiet."""
+    from tqdm import tqdm
+
+    show = not quiet and sys.stderr.isatty()
+    return tqdm(total=total, desc=desc, disable=not show, unit=unit, leave=False)
+
+
+@contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """Hold Ctrl-C and SIGTERM for the block, then deliver them (main thread only).
+
+    Both are blocked in this thread, so the processes it spawns start with them blocked
+    (the mask survives exec); one that another thread takes meanwhile is recorded. After
+    the block the recorded signals are raised again, to the handlers they had before.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held = (signal.SIGINT, signal.SIGTERM)
+    caught: list[int] = []
+    handlers = {s: signal.signal(s, lambda signum, frame: caught.append(signum)) for s in held}
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, set(held))
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        for s, handler in handlers.items():
+            signal.signal(s, handler)
+        for s in dict.fromkeys(caught):
+            signal.raise_signal(s)
+
+
+def _init_worker(parent: int) -> None:
+    """Pool worker initialiser: one BLAS thread, Ctrl-C left to the parent, die with it.
+
+    A worker whose parent is killed (SIGKILL included) notices within
+    :data:`ORPHAN_POLL_S` that it was re-parented and exits.
+    """
+    import signal
+    import threading
+
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(ORPHAN_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="orphan-watch", daemon=True).start()
