@@ -1,5 +1,5 @@
-"""The ``spurgear`` subcommand of the agents layer: ``train``; and run directories for
-``spurgear evaluate``. Found by ``spurgear`` through the ``spurgear.commands`` entry point.
+"""The ``spurgear`` subcommands of the agents layer: ``train``, ``tune``; and run directories
+for ``spurgear evaluate``. Found by ``spurgear`` through the ``spurgear.commands`` entry point.
 """
 
 from __future__ import annotations
@@ -33,6 +33,42 @@ def _cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _seeds(text: str) -> list[int]:
+    """``0,1,5`` or ``0:10`` (0 to 9)."""
+    import argparse
+
+    try:
+        if ":" in text:
+            low, high = (int(t) for t in text.split(":"))
+            return list(range(low, high))
+        return [int(t) for t in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"seeds are A,B,C or LOW:HIGH, got {text!r}") from None
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from agents.tune import run_trials
+
+    rows = run_trials(
+        args.kind,
+        args.out,
+        algo=args.algo,
+        action_mode=args.action_mode,
+        seeds=args.seeds,
+        trials=args.trials,
+        timesteps=args.timesteps,
+        n_envs=args.n_envs,
+        config=args.config,
+        eval_freq=args.eval_freq,
+        grace_period=args.grace_period,
+        jobs=args.jobs,
+        address=args.address,
+    )
+    failed = [r for r in rows if r["error"]]
+    print(f"wrote {args.out / 'summary.md'} ({len(rows)} trials, {len(failed)} failed)")
+    return 1 if failed else 0
+
+
 def _evaluate_run(run: Path, episodes: int, seed: int) -> Path:
     from agents.evaluate import evaluate_run
 
@@ -53,3 +89,25 @@ def add_commands(sub: Any) -> None:
     tr.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
     tr.set_defaults(func=_cmd_train)
+
+    tu = sub.add_parser(
+        "tune",
+        help="many train runs as Ray Tune trials: seeds, or an Optuna search (agents)",
+        description="Run the seeds of a benchmark, or a hyperparameter search (Optuna with "
+        "ASHA early stopping), as Ray Tune trials, one spurgear train run each in "
+        "OUT/runs/. Rerun the same command to resume. See docs/scale-out.md.",
+    )
+    tu.add_argument("kind", choices=("seeds", "search"))
+    tu.add_argument("--algo", choices=("ppo", "sac"), default="ppo")
+    tu.add_argument("--action-mode", choices=("torque", "contact_ratio"), default="torque")
+    tu.add_argument("--seeds", type=_seeds, default=[0], help="A,B,C or LOW:HIGH (default 0)")
+    tu.add_argument("--trials", type=count(1), default=8, help="search: trials (8)")
+    tu.add_argument("--timesteps", type=count(1), help="per trial; default the file's")
+    tu.add_argument("--n-envs", type=count(1), help="per trial; default the file's")
+    tu.add_argument("--config", type=Path, help="rl-zoo3-format YAML (default: shipped)")
+    tu.add_argument("--eval-freq", type=count(1), help="environment steps between reports")
+    tu.add_argument("--grace-period", type=count(1), help="search: steps before ASHA stops")
+    tu.add_argument("--jobs", type=count(1), help="CPUs of the in-process Ray (all cores)")
+    tu.add_argument("--address", help="Ray cluster (default RAY_ADDRESS, else in-process)")
+    tu.add_argument("--out", type=Path, required=True, help="the experiment directory")
+    tu.set_defaults(func=_cmd_tune)

@@ -24,6 +24,7 @@ import sys
 import time
 import warnings
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -53,8 +54,10 @@ __all__ = [
     "ALGOS",
     "ENV_IDS",
     "AgentPolicy",
+    "has_checkpoint",
     "load_agent",
     "load_hyperparams",
+    "load_raw_hyperparams",
     "make_env",
     "train",
 ]
@@ -101,6 +104,13 @@ def _raw_entry(algo: str, action_mode: str, path: str | Path | None) -> tuple[di
     if not isinstance(data[env_id], dict):
         raise InputError(f"{path}: {env_id} must be a mapping of settings")
     return dict(data[env_id]), f"{path}: {env_id}"
+
+
+def load_raw_hyperparams(
+    algo: str, action_mode: str, path: str | Path | None = None
+) -> dict[str, Any]:
+    """The mode's entry of ``path`` (default the shipped file) as written, unresolved."""
+    return _raw_entry(algo, action_mode, path)[0]
 
 
 def load_hyperparams(
@@ -162,8 +172,10 @@ class ProtocolMetrics(BaseCallback):
         episodes: int = 2,
         steps: int = 512,
         env_kwargs: dict[str, Any] | None = None,
+        on_evaluation: Callable[[int, dict[str, float]], object] | None = None,
     ):
         super().__init__()
+        self.on_evaluation = on_evaluation
         self.env_kwargs = dict(env_kwargs or {})
         self.action_mode = action_mode
         self.path = path
@@ -197,6 +209,8 @@ class ProtocolMetrics(BaseCallback):
             self.logger.record(f"protocol/{key}", value)
         with self.path.open("a") as fh:
             fh.write(json.dumps({"timesteps": self.num_timesteps, **metrics}) + "\n")
+        if self.on_evaluation is not None:
+            self.on_evaluation(int(self.num_timesteps), metrics)
         return True
 
 
@@ -285,6 +299,11 @@ def _checkpoints(run: Path) -> list[tuple[int, Path, Path | None]]:
     return sorted(found, key=lambda c: c[0], reverse=True)
 
 
+def has_checkpoint(run: str | Path) -> bool:
+    """True if ``run`` holds a checkpoint that ``train(..., resume=True)`` can continue."""
+    return bool(_checkpoints(Path(run)))
+
+
 #: What a damaged (truncated, killed while saving) checkpoint raises when loaded.
 _DAMAGED = (zipfile.BadZipFile, EOFError, pickle.UnpicklingError, ValueError, KeyError, OSError)
 
@@ -368,6 +387,7 @@ def train(
     progress_bar: bool = False,
     eval_freq: int | None = None,
     verbose: int = 0,
+    on_evaluation: Callable[[int, dict[str, float]], object] | None = None,
 ) -> Path:
     """Train an agent and write its run directory (see the module docstring).
 
@@ -389,6 +409,9 @@ def train(
     eval_freq : int, optional
         Environment steps between evaluations and checkpoints (default:
         :func:`_eval_interval`).
+    on_evaluation : callable, optional
+        Called after each evaluation with the timesteps so far and the protocol's metrics
+        (what ``eval/protocol.jsonl`` gets); a Ray Tune trial reports them through it.
 
     Notes
     -----
@@ -491,6 +514,7 @@ def train(
                 done,
                 resume,
                 progress_bar,
+                on_evaluation,
             )
         except BaseException:
             if created and not _checkpoints(run):
@@ -516,6 +540,7 @@ def _learn(
     done: int,
     resume: bool,
     progress_bar: bool,
+    on_evaluation: Callable[[int, dict[str, float]], object] | None = None,
 ) -> None:
     (run / "eval").mkdir(exist_ok=True)
     (run / "best").mkdir(exist_ok=True)
@@ -527,7 +552,10 @@ def _learn(
         best_model_save_path=str(run / "best"),
         deterministic=True,
         callback_after_eval=ProtocolMetrics(
-            action_mode, run / "eval" / "protocol.jsonl", env_kwargs=env_kwargs
+            action_mode,
+            run / "eval" / "protocol.jsonl",
+            env_kwargs=env_kwargs,
+            on_evaluation=on_evaluation,
         ),
         callback_on_new_best=_SaveNormalizeWithBest(run / "best" / "vecnormalize.pkl"),
         verbose=0,

@@ -65,3 +65,12 @@ def paper() -> gear_env.GearboxParams:
 @pytest.fixture
 def balanced() -> gear_env.GearboxParams:
     return gear_env.GearboxParams.paper().balanced()
+
+
+@pytest.fixture(scope="session")
+def ray_instance():
+    """One in-process Ray with 2 CPUs for the tests that need it (xdist group "ray")."""
+    ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level="error")
+    yield ray
+    ray.shutdown()

@@ -153,6 +153,14 @@ def test_reruns_are_identical_to_the_last_digit(run, tmp_path):
         assert (again / path.name).read_bytes() == path.read_bytes(), path.name
 
 
+@pytest.mark.xdist_group("ray")
+def test_reproduce_on_ray_is_byte_identical(run, ray_instance, tmp_path):
+    on_ray = reproduce(tmp_path / "ray", quiet=True, executor="ray", **SMALL)
+    assert sorted(p.name for p in on_ray.iterdir()) == sorted(p.name for p in run.iterdir())
+    for path in sorted(run.iterdir()):
+        assert (on_ray / path.name).read_bytes() == path.read_bytes(), path.name
+
+
 @pytest.mark.slow  # three small reproduce runs; tests/test_reliability.py covers the rules fast
 def test_existing_output_is_refused_or_replaced_whole(run, tmp_path, capsys):
     out = tmp_path / "paper"

@@ -218,9 +218,10 @@ def parse_axis(text: str) -> Axis:
     if name in CATEGORICAL:
         return Axis(name, values=tuple(items))
     try:
-        return Axis(name, values=tuple(float(v) for v in items))
+        numbers = tuple(float(v) for v in items)
     except ValueError:
         raise InputError(f"axis {name}: not numbers in {rhs!r}") from None
+    return Axis(name, values=numbers)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,339 @@
+"""Many training runs as Ray Tune trials: the seeds of a benchmark, a hyperparameter search.
+
+One trial is one :func:`agents.train.train` run with its own directory
+``OUT/runs/NAME`` (the same layout as ``spurgear train``: checkpoints, evaluations,
+``config.yml``, the final model), so a trial's result is read, evaluated and resumed
+like any other run. Two kinds (``spurgear tune seeds|search``):
+
+``seeds``
+    The shipped (or given) settings, one trial per seed (``seed_000``, ...): Tune's grid.
+``search``
+    ``trials`` trials whose settings Optuna proposes (Tune's :class:`OptunaSearch`, TPE)
+    over :data:`SEARCH_SPACES`, stopped early by the asynchronous successive-halving
+    scheduler (:class:`ASHAScheduler`) on the protocol's metric at each evaluation.
+    The search runs on the mode's training environment only (never on ``heldout``).
+
+Each trial reports the protocol's metrics after every evaluation (``reduction_db`` for
+the torque mode, higher is better; ``mean_regret`` for the contact-ratio mode, lower is
+better), through :func:`train`'s ``on_evaluation`` hook. A trial takes one CPU
+(torch on one thread); Tune runs as many at once as the Ray instance has CPUs.
+
+Where it runs: a Ray instance started in this process (all cores, or ``jobs``), or the
+cluster of ``address`` / ``RAY_ADDRESS`` (then ``OUT`` must be on storage every node
+sees; see docs/scale-out.md). Resume: the same command on the same ``OUT`` restores the
+experiment (``Tuner.restore``): finished trials are kept, unfinished and errored ones
+rerun, and a rerun trial continues its own run directory from its last checkpoint.
+``OUT/trials.json`` and ``OUT/summary.md`` list every trial's settings and last metrics.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from agents.train import ENV_IDS, has_checkpoint, load_raw_hyperparams, train
+from gear_env.support.validation import InputError, integer
+
+__all__ = ["KINDS", "METRIC", "SEARCH_SPACES", "run_trials"]
+
+KINDS = ("seeds", "search")
+#: The reported metric each mode is judged on, and its direction.
+METRIC = {"torque": ("reduction_db", "max"), "contact_ratio": ("mean_regret", "min")}
+#: The search spaces (Tune's distributions by name: kind and arguments). Modest ranges
+#: around the shipped settings, the shapes rl-zoo3's samplers use.
+SEARCH_SPACES: dict[str, dict[str, tuple[str, Any]]] = {
+    "ppo": {
+        "learning_rate": ("loguniform", (1e-5, 1e-3)),
+        "n_steps": ("choice", ([128, 256, 512, 1024],)),
+        "n_epochs": ("choice", ([5, 10, 20],)),
+        "gamma": ("choice", ([0.9, 0.95, 0.99, 0.995],)),
+        "gae_lambda": ("choice", ([0.9, 0.95, 0.98],)),
+        "clip_range": ("choice", ([0.1, 0.2, 0.3],)),
+        "ent_coef": ("loguniform", (1e-8, 1e-2)),
+    },
+    "sac": {
+        "learning_rate": ("loguniform", (1e-5, 1e-3)),
+        "batch_size": ("choice", ([64, 128, 256, 512],)),
+        "tau": ("choice", ([0.005, 0.01, 0.02, 0.05],)),
+        "gamma": ("choice", ([0.9, 0.95, 0.99],)),
+        "train_freq": ("choice", ([1, 4, 8],)),
+    },
+}
+_RUNS = "runs"
+_EXPERIMENT = "tune"
+
+
+def _space(algo: str) -> dict[str, Any]:
+    from ray import tune
+
+    return {key: getattr(tune, kind)(*args) for key, (kind, args) in SEARCH_SPACES[algo].items()}
+
+
+def _trial(config: dict[str, Any]) -> None:
+    """One trial: a ``train`` run in ``root/runs/NAME``, reporting after each evaluation."""
+    import torch
+    from ray import tune
+
+    torch.set_num_threads(1)
+    root = Path(config["root"])
+    name = config.get("name") or f"trial_{tune.get_context().get_trial_id()}"
+    run = root / _RUNS / name
+    overrides = {k: config[k] for k in SEARCH_SPACES[config["algo"]] if k in config}
+    path = None
+    if overrides:
+        raw = load_raw_hyperparams(config["algo"], config["action_mode"], config["config"])
+        path = root / "configs" / f"{name}.yml"
+        path.parent.mkdir(exist_ok=True)
+        env_id = ENV_IDS[config["action_mode"]]
+        path.write_text(yaml.safe_dump({env_id: {**raw, **overrides}}, sort_keys=False))
+    elif config["config"] is not None:
+        path = Path(config["config"])
+    resume = has_checkpoint(run)
+    last: dict[str, Any] = {}
+
+    def report(timesteps: int, metrics: dict[str, float]) -> None:
+        last.update(timesteps=timesteps, **metrics)
+        tune.report({"timesteps": timesteps, **metrics})
+
+    train(
+        algo=config["algo"],
+        action_mode=config["action_mode"],
+        timesteps=config["timesteps"],
+        n_envs=config["n_envs"],
+        seed=int(config["seed"]),
+        out=run,
+        config=None if resume else path,
+        resume=resume,
+        eval_freq=config["eval_freq"],
+        on_evaluation=report,
+    )
+    if not last:  # resumed a finished run: report its last evaluation once more
+        lines = (run / "eval" / "protocol.jsonl").read_text().splitlines()
+        if lines:
+            tune.report(json.loads(lines[-1]))
+
+
+def _seed_list(seeds: Sequence[int]) -> list[int]:
+    out = [integer("seed", s, low=0) for s in seeds]
+    if not out or len(set(out)) != len(out):
+        raise InputError(f"seeds must be distinct integers >= 0, got {list(seeds)}")
+    return out
+
+
+def run_trials(
+    kind: str,
+    out: str | os.PathLike[str],
+    algo: str = "ppo",
+    action_mode: str = "torque",
+    seeds: Sequence[int] = (0,),
+    trials: int = 8,
+    timesteps: int | None = None,
+    n_envs: int | None = None,
+    config: str | os.PathLike[str] | None = None,
+    eval_freq: int | None = None,
+    grace_period: int | None = None,
+    jobs: int | None = None,
+    address: str | None = None,
+    search_seed: int = 0,
+) -> list[dict[str, Any]]:
+    """Run (or resume) the trials into ``out``; returns one row per trial.
+
+    Parameters
+    ----------
+    kind : {"seeds", "search"}
+    out : path
+        The experiment directory (Tune's state in ``out/tune``, the runs in
+        ``out/runs``). Resumed if it holds this experiment; refused if it holds
+        anything else.
+    algo, action_mode, timesteps, n_envs, config, eval_freq
+        As :func:`agents.train.train`, for every trial.
+    seeds : sequence of int
+        ``seeds``: one trial each. ``search``: the first is every trial's seed.
+    trials : int
+        ``search``: trials Optuna proposes (>= 1).
+    grace_period : int, optional
+        ``search``: environment steps before ASHA may stop a trial (default a quarter
+        of ``timesteps``).
+    jobs : int, optional
+        CPUs of the Ray instance started here (default all cores).
+    address : str, optional
+        A Ray cluster (default ``RAY_ADDRESS``, else a new in-process instance).
+    search_seed : int
+        Seed of Optuna's sampler.
+    """
+    if kind not in KINDS:
+        raise InputError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    if algo not in SEARCH_SPACES:
+        raise InputError(f"algo must be one of {', '.join(SEARCH_SPACES)}, got {algo!r}")
+    if action_mode not in METRIC:
+        raise InputError(f"action_mode must be one of {', '.join(METRIC)}, got {action_mode!r}")
+    seeds = _seed_list(seeds)
+    trials = integer("trials", trials, low=1)
+    if timesteps is not None:
+        timesteps = integer("timesteps", timesteps, low=1)
+    out = Path(out).resolve()
+    state = out / _EXPERIMENT
+    marker = out / "experiment.json"
+    settings = {
+        "program": "gear_env",
+        "command": "tune",
+        "kind": kind,
+        "algo": algo,
+        "action_mode": action_mode,
+        "seeds": seeds,
+        "trials": trials,
+        "timesteps": timesteps,
+        "n_envs": n_envs,
+        "config": None if config is None else str(Path(config).resolve()),
+        "eval_freq": eval_freq,
+        "search_seed": search_seed,
+    }
+    if out.exists():
+        try:
+            old = json.loads(marker.read_text())
+        except (OSError, ValueError):
+            raise InputError(f"{out} exists and is not a spurgear tune experiment") from None
+        if old != settings:
+            changed = sorted(k for k in settings if old.get(k) != settings[k])
+            raise InputError(f"{out} holds another experiment (differs in {', '.join(changed)})")
+    else:
+        out.mkdir(parents=True)
+        tmp = marker.with_suffix(".tmp")
+        tmp.write_text(json.dumps(settings, indent=2) + "\n")
+        os.replace(tmp, marker)
+
+    import ray
+
+    owned = not ray.is_initialized()
+    if owned:
+        address = address or os.environ.get("RAY_ADDRESS") or None
+        ray.init(
+            address=address,
+            num_cpus=None if address else (jobs or os.cpu_count() or 1),
+            include_dashboard=False,
+            logging_level="warning",
+            log_to_driver=False,
+        )
+    try:
+        rows = _fit(kind, out, state, settings, grace_period)
+    finally:
+        if owned:
+            ray.shutdown()
+    _write_summary(out, kind, settings, rows)
+    return rows
+
+
+def _fit(
+    kind: str, out: Path, state: Path, settings: dict[str, Any], grace: int | None
+) -> list[dict[str, Any]]:
+    from ray import tune
+    from ray.tune.schedulers import ASHAScheduler
+    from ray.tune.search.optuna import OptunaSearch
+
+    metric, mode = METRIC[settings["action_mode"]]
+    base = {
+        "root": str(out),
+        "algo": settings["algo"],
+        "action_mode": settings["action_mode"],
+        "timesteps": settings["timesteps"],
+        "n_envs": settings["n_envs"],
+        "config": settings["config"],
+        "eval_freq": settings["eval_freq"],
+    }
+    trainable = tune.with_resources(_trial, {"cpu": 1})
+    if Path(state).exists() and tune.Tuner.can_restore(str(state)):
+        tuner = tune.Tuner.restore(str(state), trainable, resume_errored=True)
+    elif kind == "seeds":
+        space = {
+            **base,
+            "seed": tune.grid_search(settings["seeds"]),
+            "name": tune.sample_from(lambda config: f"seed_{config['seed']:03d}"),
+        }
+        tuner = tune.Tuner(
+            trainable,
+            param_space=space,
+            run_config=tune.RunConfig(storage_path=str(out), name=_EXPERIMENT, verbose=0),
+        )
+    else:
+        total = settings["timesteps"] or 100_000
+        space = {**base, "seed": settings["seeds"][0], "name": None, **_space(settings["algo"])}
+        tuner = tune.Tuner(
+            trainable,
+            param_space=space,
+            tune_config=tune.TuneConfig(
+                metric=metric,
+                mode=mode,
+                num_samples=settings["trials"],
+                search_alg=OptunaSearch(seed=settings["search_seed"]),
+                scheduler=ASHAScheduler(
+                    time_attr="timesteps",
+                    max_t=total,
+                    grace_period=grace or max(1, total // 4),
+                    reduction_factor=2,
+                ),
+            ),
+            run_config=tune.RunConfig(storage_path=str(out), name=_EXPERIMENT, verbose=0),
+        )
+    grid = tuner.fit()
+    rows = []
+    for result in grid:
+        cfg = result.config or {}
+        name = cfg.get("name") or (
+            f"trial_{result.metrics.get('trial_id')}" if result.metrics else ""
+        )
+        row: dict[str, Any] = {"trial": name, "seed": cfg.get("seed")}
+        for key in SEARCH_SPACES[settings["algo"]]:
+            if key in cfg:
+                row[key] = cfg[key]
+        metrics = result.metrics or {}
+        row["timesteps"] = metrics.get("timesteps")
+        row[metric] = metrics.get(metric)
+        row["error"] = "" if result.error is None else str(result.error).splitlines()[0]
+        rows.append(row)
+    return sorted(rows, key=lambda r: str(r["trial"]))
+
+
+def _write_summary(
+    out: Path, kind: str, settings: dict[str, Any], rows: list[dict[str, Any]]
+) -> None:
+    from baselines.scores import interquartile_mean, iqm_confidence_interval
+
+    metric, mode = METRIC[settings["action_mode"]]
+    values = [r[metric] for r in rows if isinstance(r.get(metric), (int, float))]
+    lines = [
+        f"# spurgear tune {kind}: {settings['algo']}, {settings['action_mode']} mode",
+        "",
+        f"{len(rows)} trials; {metric} at each trial's last evaluation "
+        f"({'higher' if mode == 'max' else 'lower'} is better).",
+        "",
+    ]
+    if values and kind == "seeds":
+        ci = iqm_confidence_interval(values)
+        ci_text = "" if ci is None else f", 95 % bootstrap CI [{ci[0]:.2f}, {ci[1]:.2f}]"
+        lines += [f"IQM {interquartile_mean(values):.2f}{ci_text}.", ""]
+    keys = list(rows[0]) if rows else []
+    lines.append("| " + " | ".join(keys) + " |")
+    lines.append("|" + "---|" * len(keys))
+    for r in rows:
+        cells = [
+            f"{v:.4g}" if isinstance(v, float) and math.isfinite(v) else str(v) for v in r.values()
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    if kind == "search" and values:
+        best = (max if mode == "max" else min)(
+            (r for r in rows if isinstance(r.get(metric), (int, float))), key=lambda r: r[metric]
+        )
+        lines += ["", f"Best: {best['trial']} ({metric} {best[metric]:.4g})."]
+    for name, text in (
+        ("trials.json", json.dumps(rows, indent=2) + "\n"),
+        ("summary.md", "\n".join(lines) + "\n"),
+    ):
+        tmp = out / f".{name}.tmp"
+        tmp.write_text(text)
+        os.replace(tmp, out / name)

@@ -1,0 +1,56 @@
+"""`spurgear tune`: train runs as Ray Tune trials (a seed grid; an Optuna search with ASHA
+early stopping), each in its own run directory, and the experiment resumed by a rerun."""
+
+import json
+
+import pytest
+
+pytest.importorskip("ray.tune")
+pytest.importorskip("optuna")
+
+from agents.tune import run_trials
+from gear_env.support.validation import InputError
+
+SHORT = {"timesteps": 2048, "n_envs": 2, "eval_freq": 1024}
+
+
+@pytest.mark.xdist_group("ray")
+def test_seeds_run_as_trials_and_a_rerun_resumes(ray_instance, tmp_path):
+    out = tmp_path / "seeds"
+    rows = run_trials("seeds", out, seeds=[0, 1], **SHORT)
+    assert [r["trial"] for r in rows] == ["seed_000", "seed_001"]
+    assert all(r["error"] == "" and r["timesteps"] == 2048 for r in rows)
+    for r in rows:
+        run = out / "runs" / r["trial"]
+        config = (run / "config.yml").read_text()
+        assert f"seed: {r['seed']}" in config and (run / "model.zip").exists()
+        last = json.loads((run / "eval" / "protocol.jsonl").read_text().splitlines()[-1])
+        assert last["reduction_db"] == r["reduction_db"]  # Tune got the protocol's number
+    assert rows[0]["reduction_db"] != rows[1]["reduction_db"]  # seeds differ
+    models = {p: p.stat().st_mtime_ns for p in (out / "runs").glob("*/model.zip")}
+    again = run_trials("seeds", out, seeds=[0, 1], **SHORT)
+    assert again == rows
+    assert {p: p.stat().st_mtime_ns for p in models} == models  # nothing retrained
+    assert "IQM" in (out / "summary.md").read_text()
+    with pytest.raises(InputError, match="another experiment"):
+        run_trials("seeds", out, seeds=[0, 1, 2], **SHORT)
+    stranger = tmp_path / "stranger"
+    stranger.mkdir()
+    with pytest.raises(InputError, match="not a spurgear tune experiment"):
+        run_trials("seeds", stranger, **SHORT)
+
+
+@pytest.mark.xdist_group("ray")
+def test_optuna_search_with_early_stopping_runs_end_to_end(ray_instance, tmp_path):
+    out = tmp_path / "search"
+    rows = run_trials(
+        "search", out, trials=2, timesteps=4096, n_envs=2, eval_freq=1024, grace_period=1024
+    )
+    assert len(rows) == 2 and all(r["error"] == "" for r in rows)
+    for r in rows:
+        assert 1e-5 <= r["learning_rate"] <= 1e-3 and r["n_steps"] in (128, 256, 512, 1024)
+        written = (out / "configs" / f"{r['trial']}.yml").read_text()
+        assert f"n_steps: {r['n_steps']}" in written  # the trial trained with its settings
+        assert 1024 <= r["timesteps"] <= 4096
+    assert rows[0]["learning_rate"] != rows[1]["learning_rate"]
+    assert "Best:" in (out / "summary.md").read_text()
