@@ -54,3 +54,69 @@ def test_optuna_search_with_early_stopping_runs_end_to_end(ray_instance, tmp_pat
         assert 1024 <= r["timesteps"] <= 4096
     assert rows[0]["learning_rate"] != rows[1]["learning_rate"]
     assert "Best:" in (out / "summary.md").read_text()
+
+
+def _kill_session_of(pid):
+    """SIGKILL what a killed driver's Ray instance left: the processes with a file open in
+    its session directory (``/tmp/ray/session_..._PID``; their titles hide the path)."""
+    import os
+    import signal
+
+    tag = f"_{pid}"
+    for other in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            targets = [
+                os.readlink(f"/proc/{other}/fd/{fd}") for fd in os.listdir(f"/proc/{other}/fd")
+            ]
+        except OSError:
+            continue
+        if any(
+            part.startswith("session_") and part.endswith(tag)
+            for t in targets
+            for part in t.split("/")
+        ):
+            os.kill(int(other), signal.SIGKILL)
+
+
+@pytest.mark.slow  # two Ray start-ups in subprocesses and a 8192-step run
+def test_a_trial_killed_with_its_driver_continues_from_its_checkpoint(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "killed"
+    cmd = [
+        sys.executable,
+        "-m",
+        "gear_env.cli",
+        "tune",
+        "seeds",
+        "--seeds",
+        "0",
+        "--timesteps",
+        "8192",
+        "--n-envs",
+        "2",
+        "--eval-freq",
+        "1024",
+        "--jobs",
+        "1",
+        "--out",
+        str(out),
+    ]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    checkpoints = out / "runs" / "seed_000" / "checkpoints"
+    deadline = time.monotonic() + 300
+    while len(list(checkpoints.glob("model_*_steps.zip"))) < 2:
+        assert proc.poll() is None and time.monotonic() < deadline, "no checkpoint to resume"
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    _kill_session_of(proc.pid)
+    assert not (out / "runs" / "seed_000" / "model.zip").exists()
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    history = json.loads((out / "runs" / "seed_000" / "train.json").read_text())
+    assert history[-1]["timesteps"] == 8192 and history[-1]["resumed_from"] >= 2048
+    assert json.loads((out / "trials.json").read_text())[0]["timesteps"] == 8192
