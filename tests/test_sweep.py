@@ -70,6 +70,12 @@ def test_axis_parsing_and_refusals():
 def test_grid_order_random_streams_and_spec_file_round_trip(tmp_path):
     spec = small_spec()
     assert spec.size == 8 and spec.n_batches == 3
+    import pickle
+
+    # A task is small whatever the axes' lengths (the cached grid is not sent).
+    long = SweepSpec(axes=(Axis("contact_ratio", low=1.6, high=2.1, num=100_000),))
+    assert len(pickle.dumps(Batch(long, 7))) < 2000
+    assert pickle.loads(pickle.dumps(long)).point(77_777) == long.point(77_777)
     # Row-major over the axes as given: the last axis varies fastest.
     assert [spec.point(i) for i in (0, 1, 2)] == [
         {"contact_ratio": 1.6, "mesh_frequency": 570.0},

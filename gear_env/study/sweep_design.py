@@ -168,6 +168,11 @@ class Axis:
             grid = ()
         object.__setattr__(self, "_values", grid)
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        # Pickled without the cached grid (a task sent to a worker stays small whatever
+        # the axis's length); the grid is rebuilt on arrival.
+        return (Axis, (self.name, self.values, self.low, self.high, self.num))
+
     def grid(self) -> tuple[Any, ...]:
         """The axis's values in a grid design."""
         if not self._values:
