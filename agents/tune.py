@@ -177,6 +177,9 @@ def run_trials(
     trials = integer("trials", trials, low=1)
     if timesteps is not None:
         timesteps = integer("timesteps", timesteps, low=1)
+    import optuna  # noqa: F401  (the [distributed] extra: refused before anything is written)
+    import ray
+
     out = Path(out).resolve()
     state = out / _EXPERIMENT
     marker = out / "experiment.json"
@@ -207,8 +210,6 @@ def run_trials(
         tmp = marker.with_suffix(".tmp")
         tmp.write_text(json.dumps(settings, indent=2) + "\n")
         os.replace(tmp, marker)
-
-    import ray
 
     owned = not ray.is_initialized()
     if owned:

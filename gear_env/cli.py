@@ -38,6 +38,8 @@ EXTRAS = {
     "yaml": "agents",
     "tensorboard": "agents",
     "rich": "agents",
+    "ray": "distributed",
+    "optuna": "distributed",
 }
 
 

@@ -169,9 +169,10 @@ class ProcessExecutor(Executor):
         chunk = max(1, len(tasks) // (self.workers * 16))
         out = []
         with single_thread():
+            pool = self._get_pool()
             try:
                 with _signals_deferred():
-                    results = self._get_pool().map(func, tasks, chunksize=chunk)
+                    results = pool.map(func, tasks, chunksize=chunk)
                 for r in results:
                     out.append(r)
                     if progress is not None:
@@ -185,23 +186,19 @@ class ProcessExecutor(Executor):
         self, func: Callable[[T], R], tasks: Sequence[T]
     ) -> Iterator[tuple[int, R]]:
         with single_thread():
+            pool = self._get_pool()
             try:
-                with _signals_deferred():
-                    pool = self._get_pool()
-                pending: dict[Future[R], int] = {}
-                todo = iter(range(len(tasks)))
-                for i in todo:
-                    pending[pool.submit(func, tasks[i])] = i
-                    if len(pending) >= self.window:
-                        break
-                while pending:
-                    done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                    for future in done:
-                        i = pending.pop(future)
-                        yield i, future.result()
-                        nxt = next(todo, None)
-                        if nxt is not None:
-                            pending[pool.submit(func, tasks[nxt])] = nxt
+
+                def first_done(pending: Sequence[Future[R]]) -> tuple[Future[R], R]:
+                    future = next(iter(wait(pending, return_when=FIRST_COMPLETED)[0]))
+                    return future, future.result()
+
+                def submit(i: int) -> Future[R]:
+                    # A submit may spawn a worker: hold Ctrl-C and SIGTERM meanwhile.
+                    with _signals_deferred():
+                        return pool.submit(func, tasks[i])
+
+                yield from _windowed(len(tasks), self.window, submit, first_done)
             except BaseException:
                 self._abort()
                 raise
@@ -217,6 +214,39 @@ class ProcessExecutor(Executor):
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
+
+
+def _windowed(
+    n: int,
+    window: int,
+    submit: Callable[[int], Any],
+    first_done: Callable[[Sequence[Any]], tuple[Any, Any]],
+    cancel: Callable[[Any], object] | None = None,
+) -> Iterator[tuple[int, Any]]:
+    """Tasks 0..n-1 with at most ``window`` in flight: ``(i, result)`` as they finish.
+
+    ``submit(i)`` starts task i and returns its handle; ``first_done(handles)`` waits for
+    one and returns it with its result. Handles still pending when the caller stops (an
+    error, Ctrl-C, a closed generator) are passed to ``cancel``.
+    """
+    pending: dict[Any, int] = {}
+    todo = iter(range(n))
+    try:
+        for i in todo:
+            pending[submit(i)] = i
+            if len(pending) >= window:
+                break
+        while pending:
+            handle, result = first_done(list(pending))
+            i = pending.pop(handle)
+            yield i, result
+            nxt = next(todo, None)
+            if nxt is not None:
+                pending[submit(nxt)] = nxt
+    finally:
+        if cancel is not None:
+            for handle in pending:
+                cancel(handle)
 
 
 def ray_available() -> bool:
@@ -286,24 +316,18 @@ class RayExecutor(Executor):
     ) -> Iterator[tuple[int, R]]:
         ray = self._ray
         func_ref = ray.put(func)
-        pending: dict[Any, int] = {}
-        todo = iter(range(len(tasks)))
-        try:
-            for i in todo:
-                pending[self._remote.remote(func_ref, tasks[i])] = i
-                if len(pending) >= self.window:
-                    break
-            while pending:
-                done, _ = ray.wait(list(pending), num_returns=1)
-                for ref in done:
-                    i = pending.pop(ref)
-                    yield i, ray.get(ref)
-                    nxt = next(todo, None)
-                    if nxt is not None:
-                        pending[self._remote.remote(func_ref, tasks[nxt])] = nxt
-        finally:
-            for ref in pending:
-                ray.cancel(ref, force=True)
+
+        def first_done(pending: Sequence[Any]) -> tuple[Any, Any]:
+            ref = ray.wait(list(pending), num_returns=1)[0][0]
+            return ref, ray.get(ref)
+
+        yield from _windowed(
+            len(tasks),
+            self.window,
+            lambda i: self._remote.remote(func_ref, tasks[i]),
+            first_done,
+            cancel=lambda ref: ray.cancel(ref, force=True),
+        )
 
     def close(self) -> None:
         if self._owned and self._ray.is_initialized():
@@ -352,9 +376,13 @@ def progress_bar(total: int, desc: str, unit: str, quiet: bool) -> Any:
 def _signals_deferred() -> Iterator[None]:
     """Hold Ctrl-C and SIGTERM for the block, then deliver them (main thread only).
 
-    Both are blocked in this thread, so the processes it spawns start with them blocked
-    (the mask survives exec); one that another thread takes meanwhile is recorded. After
-    the block the recorded signals are raised again, to the handlers they had before.
+    Both are blocked in this thread and one that arrives meanwhile is recorded; after the
+    block the recorded signals are raised again, to the handlers they had before. (The
+    spawned workers do not inherit the mask: a spawned interpreter starts with none
+    blocked, measured here. They ignore Ctrl-C from their initialiser on; the pool is
+    built before the block, which the reliability tests need: built inside it, a Ctrl-C
+    to the process group while the second worker started killed that worker about one
+    time in three and hung the pool's shutdown on Python 3.11.)
     """
     import signal
     import threading
