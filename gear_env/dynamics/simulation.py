@@ -16,6 +16,15 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 from scipy.signal import welch
 
+from gear_env.dynamics.contact import (
+    GAP,
+    ContactLaw,
+    contact_force,
+    contact_periodic_state,
+    piece_te,
+    propagate_contact,
+    solve_contact_scipy,
+)
 from gear_env.dynamics.propagation import period_maps, periodic_state, propagate
 from gear_env.model.gearbox import N_DOF, N_STATE, STATE_NAMES, GearboxModel
 from gear_env.model.geometry import contact_ratio as geometric_contact_ratio
@@ -27,6 +36,8 @@ from gear_env.stiffness.registry import (
     FourierMeshStiffness,
     mesh_stiffness_model,
 )
+from gear_env.stiffness.transmission_error import TransmissionError
+from gear_env.stiffness.transmission_error import transmission_error as as_transmission_error
 from gear_env.support.atomic import atomic_directory
 from gear_env.support.blas import single_thread
 from gear_env.support.memory import check_memory
@@ -73,6 +84,13 @@ class Simulation:
         rigid rotation would bring.
     settle_time : float
         Start of the window :meth:`metrics` and :meth:`psd` treat as steady state, s.
+    contact : ContactLaw, optional
+        Backlash and static transmission error (:mod:`gear_env.dynamics.contact`); None
+        for the linear mesh.
+    regimes : ndarray of int8, shape (n,), optional
+        Contact regime at each sample (0 drive, 1 gap, 2 back), with ``contact``.
+    event_times, event_regimes : ndarray, optional
+        Instants (s) and (from, to) regimes of the contact switches, with ``contact``.
     """
 
     params: GearboxParams
@@ -84,6 +102,10 @@ class Simulation:
     elastic_states: NDArray[np.float64]
     settle_time: float
     solver_options: dict[str, Any] = field(default_factory=dict)
+    contact: ContactLaw | None = None
+    regimes: NDArray[np.int8] | None = None
+    event_times: NDArray[np.float64] | None = None
+    event_regimes: NDArray[np.int8] | None = None
 
     # ------------------------------------------------------------------ signals
     @cached_property
@@ -128,9 +150,56 @@ class Simulation:
         return self.model.mesh_deflection(self.elastic_states)
 
     @cached_property
+    def transmission_error(self) -> NDArray[np.float64]:
+        """Static transmission error e(t) at the samples, m (zeros without one)."""
+        if self.contact is None:
+            return np.zeros(self.t.size)
+        return self.contact.te(self.t * self.mesh_frequency)
+
+    @cached_property
     def mesh_force(self) -> NDArray[np.float64]:
-        """Dynamic mesh force k delta + mu k delta', N."""
-        return self.model.mesh_force(self.elastic_states, self.mesh_stiffness)
+        """Dynamic mesh force, N: k delta + mu k delta' for the linear mesh, else the
+        contact law (zero in the gap; :mod:`gear_env.dynamics.contact`)."""
+        if self.contact is None:
+            return self.model.mesh_force(self.elastic_states, self.mesh_stiffness)
+        te, te_rate = piece_te(self.contact, self.t * self.mesh_frequency, self.mesh_frequency)
+        force = contact_force(
+            self.contact,
+            self.dte,
+            self.model.mesh_deflection_rate(self.elastic_states),
+            te,
+            te_rate,
+            self.mesh_stiffness,
+            self.params.mesh_damping_factor,
+        )
+        return np.where(self.regimes == GAP, 0.0, force)
+
+    def contact_summary(self) -> dict[str, float]:
+        """Over the steady-state window: ``impacts`` (entries from the gap into contact,
+        per mesh period), ``gap_fraction`` and ``back_fraction`` (share of time in the gap
+        and in back-side contact), from the exact event instants. All zero for a run
+        that never separates; needs ``contact``."""
+        if self.contact is None:
+            raise ValueError("a linear-mesh run has no contact events")
+        mask = self.steady
+        t0, t1 = float(self.t[mask][0]), float(self.t[mask][-1])
+        times = np.concatenate(
+            [[t0], self.event_times[(self.event_times > t0) & (self.event_times < t1)], [t1]]
+        )
+        # The regime on each stretch: the one at t0, then after each event.
+        start = int(self.regimes[np.flatnonzero(mask)[0]])
+        inside = (self.event_times > t0) & (self.event_times < t1)
+        after = self.event_regimes[inside, 1].astype(int)
+        regimes = np.concatenate([[start], after])
+        spans = np.diff(times)
+        total = t1 - t0
+        periods = total * self.mesh_frequency
+        entries = np.count_nonzero(self.event_regimes[inside, 0] == GAP)
+        return {
+            "impacts_per_mesh": float(entries / periods),
+            "gap_fraction": float(spans[regimes == GAP].sum() / total),
+            "back_fraction": float(spans[regimes == 2].sum() / total),
+        }
 
     @cached_property
     def static_mesh_force(self) -> float:
@@ -352,6 +421,8 @@ def simulate(
     substeps: int | None = None,
     rtol: float = 1e-10,
     atol: float | ArrayLike | None = None,
+    backlash: float = 0.0,
+    transmission_error: TransmissionError | ArrayLike | None = None,
 ) -> Simulation:
     """Simulate the gearbox under constant nominal torques.
 
@@ -398,6 +469,15 @@ def simulate(
         scipy methods only. ``atol`` defaults to :func:`default_atol`: 1e-3 rtol times
         the largest static deflection of each kind (lateral, angular), and that times
         2 pi 10 kHz for the rates (see docs/model.md).
+    backlash : float
+        Total backlash B = 2b along the line of action, m (default 0: the linear mesh,
+        whose force may turn negative). With B > 0 the teeth separate and impact
+        (:mod:`gear_env.dynamics.contact`); the exact method then locates every contact
+        switch, and the scipy methods stop at each with an event.
+    transmission_error : TransmissionError or array_like, optional
+        Static transmission error e(t) (m): a
+        :class:`~gear_env.stiffness.transmission_error.TipRelief`, or samples over one
+        mesh period. The load-carrying deflection is then delta - e.
 
     Returns
     -------
@@ -478,6 +558,26 @@ def simulate(
         raise ValueError("substeps applies to method='exact' only")
     sub = model_k.default_substeps if substeps is None else substeps
     integer("substeps", sub, low=1)
+    law = ContactLaw(backlash, as_transmission_error(transmission_error))
+    if not law.is_linear:
+        return _simulate_contact(
+            params,
+            model,
+            model_k,
+            law,
+            f,
+            spm,
+            int(sub),
+            t,
+            x0,
+            n_steps,
+            u,
+            method,
+            periodic,
+            settle,
+            rtol,
+            atol,
+        )
     with single_thread():
         if method == "exact" or periodic:
             maps = period_maps(model, model_k, f, spm, int(sub))
@@ -505,6 +605,59 @@ def simulate(
         elastic_states=states,
         settle_time=settle,
         solver_options=options,
+    )
+
+
+def _simulate_contact(
+    params: GearboxParams,
+    model: GearboxModel,
+    mesh: MeshStiffness,
+    law: ContactLaw,
+    f: float,
+    spm: int,
+    sub: int,
+    t: NDArray[np.float64],
+    x0: NDArray[np.float64],
+    n_steps: int,
+    u: NDArray[np.float64],
+    method: str,
+    periodic: bool,
+    settle: float,
+    rtol: float,
+    atol: float | ArrayLike | None,
+) -> Simulation:
+    """:func:`simulate` with backlash or a transmission error (the contact law)."""
+    options: dict[str, Any] = {"backlash": law.backlash}
+    with single_thread():
+        if periodic:
+            # The periodic orbit of drive-side contact; if it separates, the run starts
+            # there and its transient settles (the metrics' window starts at settle).
+            x0 = contact_periodic_state(model, mesh, law, f, spm, sub, u)
+        if method == "exact":
+            run = propagate_contact(model, mesh, law, f, spm, sub, x0, n_steps, u)
+            options["substeps"] = sub
+        else:
+            rtol = positive_number("rtol", rtol)
+            if atol is None:
+                atol = default_atol(model, mesh.mean, rtol)
+            run = solve_contact_scipy(
+                model, mesh, law, f, spm, sub, x0, n_steps, u, _SCIPY_METHODS[method], rtol, atol
+            )
+            options.update(rtol=rtol, atol=np.broadcast_to(atol, (N_STATE,)).tolist())
+    return Simulation(
+        params=params,
+        mesh=mesh,
+        mesh_frequency=f,
+        samples_per_mesh=spm,
+        method=method,
+        t=t,
+        elastic_states=run.states,
+        settle_time=settle,
+        solver_options=options,
+        contact=law,
+        regimes=run.regimes,
+        event_times=run.event_times,
+        event_regimes=run.event_regimes,
     )
 
 
