@@ -517,10 +517,12 @@ def _locate(a, g0, g1, z0, rest, hint, guard, slope, g_a, g_b, tol) -> float | N
         step = tau - g / d if d != 0.0 else 0.5 * (lo + hi)
         if not lo < step < hi:
             step = 0.5 * (lo + hi)
-        if abs(step - tau) <= tol or hi - lo <= tol:
-            return hi if (g > 0) == (g_a > 0) else tau
+        if abs(step - tau) <= tol:
+            return step  # Newton has converged: within tol of the root
+        if hi - lo <= tol:
+            return 0.5 * (lo + hi)
         tau = step
-    return hi
+    return 0.5 * (lo + hi)
 
 
 @lru_cache(maxsize=16)

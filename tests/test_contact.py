@@ -1,0 +1,148 @@
+"""The nonlinear mesh: backlash and static transmission error (gear_env.dynamics.contact).
+
+Checked against the linear model (no backlash), scipy's Radau with terminal events (an
+independent solver of the same law), momentum conservation in free flight, and the
+closed form of the static transmission error of a tip relief."""
+
+import math
+
+import numpy as np
+import pytest
+
+from gear_env import GearboxParams, simulate
+from gear_env.dynamics.contact import DRIVE, GAP, ContactLaw
+from gear_env.model.gearbox import TH_1, TH_2, TH_B, TH_M
+from gear_env.stiffness.transmission_error import (
+    SampledTransmissionError,
+    TipRelief,
+    transmission_error,
+)
+from gear_env.support.validation import InputError
+
+F_SEP = 3700.0  # Hz: near the mesh mode, where a light load separates
+
+
+def light(load=5.0):
+    return GearboxParams.paper().balanced().at_load(load)
+
+
+def relief(p, amplitude=0.3e-6, eps=1.6):
+    pb = math.pi * p.module * math.cos(math.radians(p.pressure_angle_deg))
+    return TipRelief.for_params(p, amplitude, 0.8 * pb, eps)
+
+
+def test_no_backlash_and_no_error_is_the_linear_model_bit_for_bit(balanced):
+    kw = dict(contact_ratio=1.6456, mesh_frequency=570.0, duration=0.05)
+    a, b = simulate(balanced, **kw), simulate(balanced, backlash=0.0, **kw)
+    assert np.array_equal(a.elastic_states, b.elastic_states) and b.contact is None
+    # A zero error goes through the contact propagator: it agrees with the linear maps.
+    c = simulate(balanced, transmission_error=np.zeros(8), **kw)
+    scale = np.abs(a.elastic_states).max(axis=0)
+    assert np.abs(c.elastic_states - a.elastic_states).max(axis=0) @ (1 / scale) < 1e-8
+    assert c.event_times.size == 0 and np.all(c.regimes == DRIVE)
+
+
+def test_separating_run_matches_scipy_radau_with_events():
+    p = light()
+    kw = dict(
+        contact_ratio=1.6,
+        mesh_frequency=F_SEP,
+        duration=12 / F_SEP,
+        initial_state="periodic",
+        transmission_error=relief(p),
+        backlash=50e-6,
+    )
+    exact = simulate(p, **kw)
+    ref = simulate(p, method="radau", **kw)
+    assert exact.event_times.size == ref.event_times.size >= 20  # it separates every mesh
+    assert np.array_equal(exact.event_regimes, ref.event_regimes)
+    # Radau's rtol 1e-10 gives 3e-10 of the peak-to-peak on the linear model; measured
+    # here 5e-10 with events, whose instants agree to 1.4e-14 s (3e-9 of a sample).
+    assert np.abs(exact.y1 - ref.y1).max() < 1e-8 * np.ptp(ref.y1)
+    assert np.abs(exact.event_times - ref.event_times).max() < 1e-11
+    a, b = exact.contact_summary(), ref.contact_summary()
+    assert a["impacts_per_mesh"] == b["impacts_per_mesh"] > 0.9
+    assert abs(a["gap_fraction"] - b["gap_fraction"]) < 1e-8 and a["gap_fraction"] > 0.1
+    # The force law: zero in the gap, the linear force of s in contact.
+    gap = exact.regimes == GAP
+    assert gap.any() and np.all(exact.mesh_force[gap] == 0.0)
+    s = exact.dte - exact.transmission_error
+    assert np.all(s[gap] <= 1e-15) and np.all(s[gap] >= -50e-6)
+
+
+def test_free_flight_conserves_each_side_angular_momentum():
+    p = GearboxParams.paper().balanced()
+    assert p.load_damping == 0.0
+    from gear_env.model.gearbox import GearboxModel
+
+    model = GearboxModel(p)
+    x0 = model.static_state(8e8)
+    backlash = 1e-3
+    delta = float(model.mesh_deflection(x0))
+    x0[TH_2] += (delta + backlash / 2) / p.base_radius_gear  # the middle of the gap
+    sim = simulate(
+        p,
+        contact_ratio=1.6456,
+        mesh_frequency=570.0,
+        duration=2e-3,
+        initial_state=x0,
+        backlash=backlash,
+    )
+    assert sim.event_times.size == 0 and np.all(sim.regimes == GAP)
+    w = sim.states[:, 6:]
+    i = np.diag(model.mass_matrix)
+    h_pinion = i[TH_M] * w[:, TH_M] + i[TH_1] * w[:, TH_1]
+    h_gear = i[TH_2] * w[:, TH_2] + i[TH_B] * w[:, TH_B]
+    # Without mesh force the couplings are internal: each side's momentum changes only
+    # by its external torque (motor M1, load -M2).
+    scale = p.motor_torque * sim.t[-1]
+    np.testing.assert_allclose(h_pinion - h_pinion[0], p.motor_torque * sim.t, atol=1e-9 * scale)
+    np.testing.assert_allclose(h_gear - h_gear[0], -p.load_torque * sim.t, atol=1e-9 * scale)
+
+
+def test_tip_relief_closed_form_and_low_load_static_transmission_error():
+    p = light(1.0)
+    te = relief(p, amplitude=1e-6)
+    phase = np.linspace(0, 1, 1001)
+    # Brute force: the least relief over every tooth pair in contact.
+    pairs = [te.pair_relief(phase + i) for i in range(3)]
+    inside = [phase + i <= te.contact_ratio for i in range(3)]
+    brute = np.min([np.where(m, r, np.inf) for r, m in zip(pairs, inside, strict=True)], axis=0)
+    np.testing.assert_array_equal(te.at_phase(phase), brute)
+    assert te.at_phase(0.3) > 0 and te.at_phase(0.8) == 0.0  # double / single contact
+    # Quasi-static (20 Hz, far below the 3.7 kHz mode): the loaded static TE of the lumped
+    # mesh is e + F / k(t), and e itself as the load goes to zero.
+    for load in (1.0, 1e-3):
+        q = light(load)
+        sim = simulate(
+            q,
+            contact_ratio=1.6,
+            mesh_frequency=20.0,
+            duration=1 / 20.0,
+            initial_state="periodic",
+            transmission_error=relief(q, 1e-6),
+        )
+        # Away from the stiffness jumps: each one rings the mesh mode (zeta 0.26,
+        # decayed to 1e-4 within 2 ms).
+        since = sim.t[:, None] - sim.mesh.switching_times(20.0, sim.t[-1])[None, :]
+        calm = ~np.any((since >= 0) & (since < 2e-3), axis=1)
+        closed = sim.transmission_error + sim.static_mesh_force / sim.mesh_stiffness
+        err = np.abs(sim.dte - closed)[calm].max()
+        assert calm.mean() > 0.8 and err < 2e-3 * 1e-6, (load, err)
+    low = np.abs(sim.dte - sim.transmission_error)[calm].max()
+    assert low < 3e-3 * 1e-6  # at low load the loaded static TE is e itself
+
+
+def test_contact_inputs_are_checked():
+    with pytest.raises(ValueError, match="backlash must be >= 0"):
+        ContactLaw(-1e-6)
+    with pytest.raises(ValueError, match="finite"):
+        ContactLaw(float("nan"))
+    with pytest.raises(InputError, match="at least 2"):
+        transmission_error([1e-6])
+    with pytest.raises(InputError, match="1-D"):
+        transmission_error(np.zeros((2, 2)))
+    with pytest.raises(InputError, match="would overlap"):
+        TipRelief(1e-6, 0.02, 1.6, 0.0089)
+    te = SampledTransmissionError((0.0, 1e-6), 1)
+    np.testing.assert_allclose(te.at_phase([0.0, 0.25, 0.5, 1.0]), [0, 0.5e-6, 1e-6, 0])
