@@ -261,6 +261,64 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_speed_sweep(args: argparse.Namespace) -> int:
+    import math
+
+    import numpy as np
+
+    from gear_env.stiffness.transmission_error import TipRelief
+    from gear_env.study.report_io import write_csv
+    from gear_env.study.speed_sweep import plot_speed_sweep, speed_sweep
+    from gear_env.support.atomic import atomic_directory, prepare_output
+
+    prepare_output(args.out, "speed-sweep", replace=args.force)
+    p = params_from_args(args)
+    if args.load is not None:
+        p = p.at_load(args.load)
+    if args.mesh_damping_factor is not None:
+        p = p.replace(mesh_damping_factor=args.mesh_damping_factor)
+    if not 0 < args.low < args.high:
+        raise ValueError(f"--low {args.low} must be below --high {args.high}")
+    freqs = np.linspace(args.low, args.high, args.points)
+    te = None
+    if args.tip_relief > 0:
+        pb = math.pi * p.module * math.cos(math.radians(p.pressure_angle_deg))
+        te = TipRelief.for_params(
+            p, args.tip_relief * 1e-6, args.relief_length * pb, args.contact_ratio
+        )
+    common = dict(settle=args.settle, measure=args.measure)
+    rows = speed_sweep(p, freqs, args.contact_ratio, args.backlash * 1e-6, te, **common)
+    linear = [
+        r
+        for r in speed_sweep(p, freqs, args.contact_ratio, 0.0, te, **common)
+        if r["direction"] == "up"
+    ]
+    title = (
+        f"eps {args.contact_ratio:g}, load {p.load_torque:g} N m, backlash {args.backlash:g} um, "
+        f"tip relief {args.tip_relief:g} um over {args.relief_length:g} p_b, "
+        f"mu {p.mesh_damping_factor:.3g} s"
+    )
+    with atomic_directory(args.out, replace=args.force, command="speed-sweep") as tmp:
+        write_csv(tmp / "speed_sweep.csv", rows)
+        write_csv(tmp / "linear.csv", linear)
+        plot_speed_sweep(rows, linear, tmp / "speed_sweep.png", title)
+        p.save(tmp / "params.toml")
+    jumps = [
+        (u["mesh_frequency"], u["y1_rms"], d["y1_rms"])
+        for u in rows
+        if u["direction"] == "up"
+        for d in rows
+        if d["direction"] == "down" and d["mesh_frequency"] == u["mesh_frequency"]
+    ]
+    worst = max(jumps, key=lambda j: abs(j[1] - j[2]))
+    print(
+        f"largest up/down difference: {worst[0]:.0f} Hz, y1 RMS {worst[1] * 1e9:.2f} nm up, "
+        f"{worst[2] * 1e9:.2f} nm down"
+    )
+    print(f"wrote {args.out}")
+    return 0
+
+
 def _cmd_sweep(args: argparse.Namespace) -> int:
     import os
 
@@ -396,6 +454,7 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     rep.set_defaults(func=_cmd_reproduce)
     _add_sweep_parser(sub)
+    _add_speed_sweep_parser(sub)
     _add_layer_commands(sub)
 
     return parser
@@ -448,6 +507,30 @@ def _add_sweep_parser(sub: Any) -> None:
     sw.add_argument("--force", action="store_true", help="replace a sweep of another spec")
     sw.add_argument("--quiet", action="store_true", help="no progress bar or messages")
     sw.set_defaults(func=_cmd_sweep)
+
+
+def _add_speed_sweep_parser(sub: Any) -> None:
+    ss = sub.add_parser(
+        "speed-sweep",
+        help="frequency response with backlash, swept up and down with the state carried over",
+    )
+    add_params_options(ss)
+    ss.add_argument("--out", type=Path, required=True)
+    ss.add_argument("--force", action="store_true", help="replace an earlier speed-sweep run")
+    ss.add_argument("--contact-ratio", type=number(1.0), default=1.6)
+    ss.add_argument("--load", type=number(0.0, True), help="load torque M2, N m (balanced)")
+    ss.add_argument("--backlash", type=number(0.0), default=50.0, help="total, um (50)")
+    ss.add_argument("--tip-relief", type=number(0.0), default=1.0, help="amplitude, um (1)")
+    ss.add_argument(
+        "--relief-length", type=number(0.0, True), default=0.8, help="base pitches (0.8)"
+    )
+    ss.add_argument("--mesh-damping-factor", type=number(0.0), help="mu of c = mu k, s")
+    ss.add_argument("--low", type=number(0.0, True), default=2000.0, help="Hz")
+    ss.add_argument("--high", type=number(0.0, True), default=5000.0, help="Hz")
+    ss.add_argument("--points", type=count(2), default=61)
+    ss.add_argument("--settle", type=count(1), default=150, help="mesh periods per point")
+    ss.add_argument("--measure", type=count(1), default=50, help="mesh periods measured")
+    ss.set_defaults(func=_cmd_speed_sweep)
 
 
 def _add_layer_commands(sub: Any) -> None:

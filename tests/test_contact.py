@@ -128,9 +128,9 @@ def test_tip_relief_closed_form_and_low_load_static_transmission_error():
         calm = ~np.any((since >= 0) & (since < 2e-3), axis=1)
         closed = sim.transmission_error + sim.static_mesh_force / sim.mesh_stiffness
         err = np.abs(sim.dte - closed)[calm].max()
-        assert calm.mean() > 0.8 and err < 2e-3 * 1e-6, (load, err)
+        assert calm.mean() > 0.8 and err < 5e-4 * 1e-6, (load, err)  # measured 1.1e-4
     low = np.abs(sim.dte - sim.transmission_error)[calm].max()
-    assert low < 3e-3 * 1e-6  # at low load the loaded static TE is e itself
+    assert low < 5e-4 * 1e-6  # at low load the loaded static TE is e itself
 
 
 def test_contact_inputs_are_checked():
@@ -146,3 +146,38 @@ def test_contact_inputs_are_checked():
         TipRelief(1e-6, 0.02, 1.6, 0.0089)
     te = SampledTransmissionError((0.0, 1e-6), 1)
     np.testing.assert_allclose(te.at_phase([0.0, 0.25, 0.5, 1.0]), [0, 0.5e-6, 1e-6, 0])
+
+
+def test_speed_sweep_command_writes_both_directions_and_the_linear_curve(tmp_path):
+    import csv
+
+    from gear_env.cli import main
+
+    out = tmp_path / "ss"
+    args = [
+        "speed-sweep",
+        "--out",
+        str(out),
+        "--load",
+        "5",
+        "--mesh-damping-factor",
+        "4e-7",
+        "--low",
+        "3300",
+        "--high",
+        "3600",
+        "--points",
+        "3",
+        "--settle",
+        "20",
+        "--measure",
+        "10",
+    ]
+    assert main(args) == 0
+    rows = list(csv.DictReader((out / "speed_sweep.csv").open()))
+    assert [r["direction"] for r in rows] == ["up"] * 3 + ["down"] * 3
+    assert [float(r["mesh_frequency"]) for r in rows[3:]] == [3600.0, 3450.0, 3300.0]
+    assert any(float(r["gap_fraction"]) > 0 for r in rows)  # the teeth separate
+    linear = list(csv.DictReader((out / "linear.csv").open()))
+    assert len(linear) == 3 and (out / "speed_sweep.png").stat().st_size > 10_000
+    assert main(args) == 2  # an existing run is refused without --force

@@ -1,0 +1,111 @@
+"""Speed sweeps up and down with the state carried over: the frequency response of the
+nonlinear mesh, where the teeth separate and the response jumps (Kahraman and Singh,
+J. Sound Vib. 1990).
+
+At each mesh frequency of the sweep the run starts from the state the previous one
+ended in (at phase 0: every run is a whole number of mesh periods), settles for
+``settle`` mesh periods and is measured over ``measure`` more. Swept up, then down, the
+nonlinear system can follow different branches over the same frequencies; the linear
+mesh has one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from gear_env.dynamics.simulation import simulate
+from gear_env.model.params import GearboxParams
+from gear_env.stiffness.transmission_error import TransmissionError
+
+__all__ = ["speed_sweep"]
+
+
+def speed_sweep(
+    params: GearboxParams,
+    frequencies: Sequence[float],
+    contact_ratio: float,
+    backlash: float,
+    transmission_error: TransmissionError | None = None,
+    settle: int = 150,
+    measure: int = 50,
+    samples_per_mesh: int = 64,
+) -> list[dict[str, Any]]:
+    """Rows (direction, mesh_frequency, y1_rms, dynamic_factor, impacts_per_mesh,
+    gap_fraction) of a sweep up over ``frequencies`` (sorted) and back down.
+
+    The first run starts on the periodic orbit of drive-side contact at the first
+    frequency; each later run from the end state of the one before.
+    """
+    freqs = sorted(float(f) for f in frequencies)
+    rows = []
+    state: Any = "periodic"
+    for direction, order in (("up", freqs), ("down", freqs[::-1])):
+        for f in order:
+            periods = settle + measure
+            sim = simulate(
+                params,
+                contact_ratio=contact_ratio,
+                mesh_frequency=f,
+                duration=periods / f,
+                samples_per_mesh=samples_per_mesh,
+                initial_state=state,
+                settle_time=settle / f,
+                backlash=backlash,
+                transmission_error=transmission_error,
+            )
+            m = sim.metrics()
+            row = {
+                "direction": direction,
+                "mesh_frequency": f,
+                "y1_rms": m["y1_rms"],
+                "dynamic_factor": m["dynamic_factor"],
+            }
+            if sim.contact is not None:
+                row.update(sim.contact_summary())
+            rows.append(row)
+            state = np.array(sim.elastic_states[-1])
+    return rows
+
+
+def plot_speed_sweep(
+    rows: Sequence[dict[str, Any]], linear: Sequence[dict[str, Any]], path: Any, title: str
+) -> None:
+    """y1 RMS and the dynamic factor against mesh frequency: up, down and linear."""
+    from gear_env.support.plotting import pyplot, save_figure
+
+    plt = pyplot()
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True)
+    styles = {"up": ("tab:red", "-", "swept up"), "down": ("tab:blue", "--", "swept down")}
+    for key, ax, scale in (("y1_rms", ax1, 1e9), ("dynamic_factor", ax2, 1.0)):
+        for direction, (color, ls, label) in styles.items():
+            sel = sorted(
+                (r for r in rows if r["direction"] == direction),
+                key=lambda r: r["mesh_frequency"],
+            )
+            ax.plot(
+                [r["mesh_frequency"] for r in sel],
+                [r[key] * scale for r in sel],
+                color=color,
+                ls=ls,
+                marker=".",
+                ms=3,
+                label=label,
+            )
+        lin = sorted(linear, key=lambda r: r["mesh_frequency"])
+        ax.plot(
+            [r["mesh_frequency"] for r in lin],
+            [r[key] * scale for r in lin],
+            color="grey",
+            lw=1.0,
+            label="linear mesh (no backlash)",
+        )
+    ax1.set_ylabel("y1 RMS [nm]")
+    ax2.set_ylabel("dynamic factor [-]")
+    ax2.set_xlabel("mesh frequency [Hz]")
+    ax1.legend(fontsize=8)
+    ax1.set_title(title, fontsize=9)
+    fig.tight_layout()
+    save_figure(fig, path)
