@@ -181,3 +181,98 @@ def test_speed_sweep_command_writes_both_directions_and_the_linear_curve(tmp_pat
     linear = list(csv.DictReader((out / "linear.csv").open()))
     assert len(linear) == 3 and (out / "speed_sweep.png").stat().st_size > 10_000
     assert main(args) == 2  # an existing run is refused without --force
+
+
+# ------------------------------------------------------------------ the environment
+def test_stepper_is_the_propagator_one_control_period_at_a_time():
+    from gear_env.dynamics.contact import ContactStepper
+    from gear_env.model.gearbox import GearboxModel
+
+    p = light()
+    kw = dict(
+        contact_ratio=1.6,
+        mesh_frequency=F_SEP,
+        duration=10 / F_SEP,
+        initial_state="periodic",
+        transmission_error=relief(p),
+        backlash=50e-6,
+        samples_per_mesh=32,
+    )
+    sim = simulate(p, **kw)
+    model = GearboxModel(p)
+    stepper = ContactStepper(model, sim.mesh, sim.contact, F_SEP, 32)
+    x = sim.elastic_states[0].copy()
+    regime, switches, states = stepper.regime_of(x, 0), 0, [x]
+    for n in range(sim.t.size - 1):
+        x, regime, k, _ = stepper.step(x, regime, n, model.nominal_input)
+        states.append(x)
+        switches += k
+    assert switches == sim.event_times.size > 10
+    scale = np.abs(sim.elastic_states).max()
+    assert np.abs(np.array(states) - sim.elastic_states).max() < 1e-10 * scale
+
+
+def test_env_with_backlash_prices_impacts_instead_of_ending_the_episode():
+    import gymnasium as gym
+    from gymnasium.utils.env_checker import check_env
+
+    import gear_env  # noqa: F401
+
+    env = gym.make("SpurGear-v0", backlash=20e-6, impact_penalty=2.0)
+    check_env(env.unwrapped, skip_render_check=True)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    impacts, steps, seen = 0, 0, set()
+    while True:
+        _, reward, terminated, truncated, info = env.step(rng.uniform(-1, 1, (1,)))
+        steps += 1
+        impacts += info["impacts"]
+        seen.add(info["contact"])
+        # The reward's parts: vibration, action and 2 per impact.
+        parts = -info["vibration"] - 0.01 * info["action_cost"] - 2.0 * info["impacts"]
+        assert reward == pytest.approx(parts, rel=1e-12, abs=1e-12)
+        if info["impacts"]:
+            assert info["cost"] == 1.0
+        if info["contact"] == "gap":
+            assert info["mesh_force"] == 0.0 and info["tooth_separation"]
+        if terminated or truncated:
+            break
+    assert truncated and not terminated and steps == 2048  # to its length
+    assert impacts > 0 and "gap" in seen
+    # v0 itself ends such an episode within tens of steps.
+    v0 = gym.make("SpurGear-v0")
+    v0.reset(seed=0)
+    rng = np.random.default_rng(0)
+    ended = next(n for n in range(2048) if v0.step(rng.uniform(-1, 1, (1,)))[2])
+    assert ended < 100
+
+
+def test_env_with_backlash_is_v0_while_the_teeth_touch(balanced):
+    import gymnasium as gym
+
+    import gear_env  # noqa: F401
+
+    a, b = gym.make("SpurGear-v0"), gym.make("SpurGear-v0", backlash=20e-6)
+    oa, _ = a.reset(seed=3)
+    ob, _ = b.reset(seed=3)
+    assert np.array_equal(oa, ob)
+    for n in range(300):
+        act = np.array([0.05 * np.sin(n / 7)], dtype=np.float32)
+        ra, rb = a.step(act), b.step(act)
+        assert np.array_equal(ra[0], rb[0]) and ra[1] == rb[1]
+        assert rb[4]["impacts"] == 0 and rb[4]["contact"] == "drive"
+
+
+def test_backlash_refusals_name_what_is_missing():
+    import gymnasium as gym
+
+    import gear_env  # noqa: F401
+
+    with pytest.raises(InputError, match="ideal actuator"):
+        gym.make("SpurGearBenchmark-v0", backlash=1e-5)
+    with pytest.raises(InputError, match="SyncVectorEnv"):
+        gym.make_vec(
+            "SpurGear-v0", num_envs=2, vectorization_mode="vector_entry_point", backlash=1e-5
+        )
+    with pytest.raises(ValueError, match="backlash"):
+        gym.make("SpurGear-v0", backlash=-1.0)

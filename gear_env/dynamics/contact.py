@@ -54,6 +54,7 @@ __all__ = [
     "REGIME_NAMES",
     "ContactLaw",
     "ContactRun",
+    "ContactStepper",
     "contact_force",
     "propagate_contact",
 ]
@@ -62,6 +63,11 @@ DRIVE, GAP, BACK = 0, 1, 2
 REGIME_NAMES = ("drive", "gap", "back")
 #: Event instants are located to this fraction of a sample interval.
 EVENT_TOLERANCE = 1e-10
+#: A return across the level just crossed sooner than this fraction of a sample interval
+#: is taken for a graze and not switched (it would take the regime there and back).
+MIN_STAY = 1e-9
+#: Switches in one sample interval beyond which the contact is refused as chattering.
+MAX_SWITCHES = 64
 
 
 @dataclass(frozen=True)
@@ -165,6 +171,10 @@ class _Pieces:
     drift: NDArray[np.float64] = field(repr=False)  # (3, n_pieces, 12)
     step_phi: NDArray[np.float64] = field(repr=False)  # (3, n_samples, 12, 12)
     step_drift: NDArray[np.float64] = field(repr=False)  # (3, n_samples, 12)
+    # With an input matrix b_in: the maps of inputs u added to the baked ones.
+    b_in: NDArray[np.float64] | None = field(default=None, repr=False)  # (12, m)
+    piece_in: NDArray[np.float64] | None = field(default=None, repr=False)  # (3, n, 12, m)
+    step_in: NDArray[np.float64] | None = field(default=None, repr=False)  # (3, ns, 12, m)
 
 
 def _maps_3(a: NDArray[np.float64], h: float) -> tuple[NDArray[np.float64], ...]:
@@ -207,6 +217,7 @@ def _build(
     spm: int,
     substeps: int,
     u: NDArray[np.float64],
+    b_in: NDArray[np.float64] | None = None,
 ) -> _Pieces:
     te_period = 1 if law.transmission_error is None else law.transmission_error.period
     period = math.lcm(int(mesh.period), int(te_period))
@@ -239,6 +250,8 @@ def _build(
     g1[GAP] = 0.0
     phi = np.empty((3, n, N_STATE, N_STATE))
     drift = np.empty((3, n, N_STATE))
+    m_in = 0 if b_in is None else b_in.shape[1]
+    piece_in = np.empty((3, n, N_STATE, m_in))
     lengths = np.round(np.diff(breaks) * 1e12).astype(np.int64)
     cache: dict[tuple[int, float, int], tuple[NDArray[np.float64], ...]] = {}
     for r in (DRIVE, GAP, BACK):
@@ -250,16 +263,23 @@ def _build(
             p, w1, w2 = cache[key]
             phi[r, i] = p
             drift[r, i] = w1 @ g0[r, i] + w2 @ g1[r, i]
+            if b_in is not None:
+                piece_in[r, i] = w1 @ b_in
     step_phi = np.empty((3, n_samples, N_STATE, N_STATE))
     step_drift = np.empty((3, n_samples, N_STATE))
+    step_in = np.empty((3, n_samples, N_STATE, m_in))
     for r in (DRIVE, GAP, BACK):
         for j in range(n_samples):
             lo = first[j]
             hi = first[j + 1] if j + 1 < n_samples else n
-            p, d = phi[r, lo], drift[r, lo]
+            p, d, c = phi[r, lo], drift[r, lo], piece_in[r, lo]
             for i in range(lo + 1, hi):
-                p, d = phi[r, i] @ p, phi[r, i] @ d + drift[r, i]
-            step_phi[r, j], step_drift[r, j] = p, d
+                p, d, c = (
+                    phi[r, i] @ p,
+                    phi[r, i] @ d + drift[r, i],
+                    phi[r, i] @ c + piece_in[r, i],
+                )
+            step_phi[r, j], step_drift[r, j], step_in[r, j] = p, d, c
     return _Pieces(
         durations,
         levels,
@@ -274,6 +294,9 @@ def _build(
         drift,
         step_phi,
         step_drift,
+        b_in,
+        piece_in if b_in is not None else None,
+        step_in if b_in is not None else None,
     )
 
 
@@ -415,10 +438,16 @@ def _piecewise(
     h_sample: float,
     events_t: list[float],
     events_r: list[tuple[int, int]],
+    u: NDArray[np.float64] | None = None,
 ) -> tuple[NDArray[np.float64], int]:
-    """One sample interval piece by piece, switching regime at every crossing."""
+    """One sample interval piece by piece, switching regime at every crossing.
+
+    ``u``: inputs through the pieces' ``b_in`` on top of the baked forcing (the
+    environment's torques), or None.
+    """
     t = t_start
     tol = EVENT_TOLERANCE * h_sample
+    n_before = len(events_r)
     for i in range(lo, hi):
         h = float(pieces.durations[i])
         te0, rho = float(pieces.te0[i]), float(pieces.te_rate[i])
@@ -429,12 +458,16 @@ def _piecewise(
             k = 0.0 if regime == GAP else float(pieces.levels[i])
             a = a0 + k * a1
             g0, g1 = _forcing(pieces, i, regime, done)
+            if u is not None:
+                g0 = g0 + pieces.b_in @ u
             if done == 0.0:
                 z_end = pieces.phi[regime, i] @ z + pieces.drift[regime, i]
+                if u is not None:
+                    z_end = z_end + pieces.piece_in[regime, i] @ u
             else:
                 z_end, _ = _evaluate(a, g0, g1, z, rest)
             found = None
-            for level, _direction, nxt in _thresholds(regime, backlash):
+            for level, direction, nxt in _thresholds(regime, backlash):
 
                 def guard(
                     zz: NDArray[np.float64],
@@ -451,8 +484,9 @@ def _piecewise(
 
                 g_a, d_a = guard(z, 0.0), slope(z)
                 if crossed == level:
-                    # On the level: take the side the motion leaves it to.
-                    g_a = d_a * 1e-30 if d_a != 0.0 else 0.0
+                    # On the level just crossed: on this regime's side of it (a crossing
+                    # leaves in ``direction``), whatever the rounding says.
+                    g_a = -direction * 1e-300
                 g_b, d_b = guard(z_end, rest), slope(z_end)
                 if g_a == 0.0:
                     continue
@@ -460,12 +494,19 @@ def _piecewise(
                 if hint is None:
                     continue
                 tau = _locate(a, g0, g1, z, rest, hint, guard, slope, g_a, g_b, tol)
+                if tau is not None and crossed == level and tau <= MIN_STAY * h_sample:
+                    continue  # back across at once: a graze, shorter than we resolve
                 if tau is not None and (found is None or tau < found[0]):
                     found = (tau, nxt)
             if found is None:
                 z = z_end
                 break
             tau, nxt = found
+            if len(events_r) - n_before >= MAX_SWITCHES:
+                raise RuntimeError(
+                    f"more than {MAX_SWITCHES} contact switches in one sample interval at "
+                    f"t = {t + done:.9g} s (chattering contact): lower the sample interval"
+                )
             z, _ = _evaluate(a, g0, g1, z, tau)
             events_t.append(t + done + tau)
             events_r.append((regime, nxt))
@@ -683,3 +724,113 @@ def solve_contact_scipy(
         np.asarray(events_t, dtype=float),
         np.asarray(events_r, dtype=np.int8).reshape(-1, 2),
     )
+
+
+class ContactStepper:
+    """One control period at a time under the contact law, with inputs chosen per step.
+
+    For the environments: the full state (no rigid-motion offset) on the control grid of
+    ``samples_per_mesh`` periods per mesh period, the torques u = (M1, M2) given at each
+    step. A step that stays in drive-side contact costs one 12 x 12 product and the
+    guard's screening; one that may cross is propagated piece by piece with its events
+    located, as in :func:`propagate_contact`.
+    """
+
+    def __init__(
+        self,
+        model: GearboxModel,
+        mesh: MeshStiffness,
+        law: ContactLaw,
+        mesh_frequency: float,
+        samples_per_mesh: int,
+        substeps: int = 1,
+    ):
+        self.law = law
+        self.model = model
+        self.mesh_frequency = float(mesh_frequency)
+        self.h = 1.0 / (self.mesh_frequency * int(samples_per_mesh))
+        self.pieces = _build(
+            model,
+            mesh,
+            law,
+            self.mesh_frequency,
+            int(samples_per_mesh),
+            int(substeps),
+            np.zeros(2),
+            b_in=model.input_matrix,
+        )
+        self._e = np.concatenate([model.mesh_vector, np.zeros(N_DOF)])
+        self._e_rate = np.concatenate([np.zeros(N_DOF), model.mesh_vector])
+        self._a0, self._a1 = model.state_matrix_parts
+        p = self.pieces
+        last = np.r_[p.first[1:] - 1, p.levels.size - 1]
+        self._te_start = p.te0[p.first]
+        self._rate_start = p.te_rate[p.first]
+        self._te_end = p.te0[last] + p.te_rate[last] * p.durations[last]
+        self._rate_end = p.te_rate[last]
+
+    @property
+    def n_phases(self) -> int:
+        """Control periods in one period of the maps."""
+        return self.pieces.n_samples
+
+    def deflection(self, x: NDArray[np.float64], j: int) -> float:
+        """s = delta - e at the start of control period j, m."""
+        return float(self._e @ x) - float(self._te_start[j % self.n_phases])
+
+    def regime_of(self, x: NDArray[np.float64], j: int) -> int:
+        """The regime the deflection of state ``x`` at phase j is in."""
+        s = self.deflection(x, j)
+        b = self.law.backlash
+        return DRIVE if s >= 0 or b == 0.0 else (BACK if s <= -b else GAP)
+
+    def force(self, x: NDArray[np.float64], regime: int, k: float, j: int) -> float:
+        """The mesh force of state ``x`` at the start of phase j in ``regime``, N."""
+        if regime == GAP:
+            return 0.0
+        j = j % self.n_phases
+        s = float(self._e @ x) - float(self._te_start[j])
+        ds = float(self._e_rate @ x) - float(self._rate_start[j])
+        shift = self.law.backlash if regime == BACK else 0.0
+        mu = self.model.params.mesh_damping_factor
+        return k * (s + shift) + mu * k * ds
+
+    def step(
+        self, x: NDArray[np.float64], regime: int, j: int, u: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], int, int, int]:
+        """(state, regime, switches, impacts) after control period j under torques u."""
+        p = self.pieces
+        j = j % p.n_samples
+        x1 = p.step_phi[regime, j] @ x + p.step_drift[regime, j] + p.step_in[regime, j] @ u
+        guards = _thresholds(regime, self.law.backlash)
+        if not guards:
+            return x1, regime, 0, 0
+        s_a = float(self._e @ x) - self._te_start[j]
+        d_a = float(self._e_rate @ x) - self._rate_start[j]
+        s_b = float(self._e @ x1) - self._te_end[j]
+        d_b = float(self._e_rate @ x1) - self._rate_end[j]
+        if all(_may_cross(s_a - lv, d_a, s_b - lv, d_b, self.h) is None for lv, _, _ in guards):
+            return x1, regime, 0, 0
+        lo = p.first[j]
+        hi = p.first[j + 1] if j + 1 < p.n_samples else p.levels.size
+        events_t: list[float] = []
+        events_r: list[tuple[int, int]] = []
+        x1, regime = _piecewise(
+            p,
+            lo,
+            hi,
+            np.array(x, dtype=float),
+            regime,
+            0.0,
+            self._a0,
+            self._a1,
+            self._e,
+            self._e_rate,
+            self.law.backlash,
+            self.h,
+            events_t,
+            events_r,
+            u=np.asarray(u, float),
+        )
+        impacts = sum(1 for a, _ in events_r if a == GAP)
+        return x1, regime, len(events_r), impacts

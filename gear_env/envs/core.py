@@ -19,6 +19,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from gear_env.dynamics.contact import DRIVE, ContactLaw, ContactStepper
 from gear_env.envs.actuator import Actuator, AugmentedSystem, augment
 from gear_env.envs.plant import (
     N_LINEAR,
@@ -83,6 +84,8 @@ _RESET_STATE = (
     "_history",
     "_sensor_state",
     "_sensing",
+    "_stepper",
+    "_regime",
 )
 
 
@@ -141,6 +144,8 @@ class SpurGearTask(gym.Env):
         cost_fraction: float = DEFAULT_COST_FRACTION,
         design_space: str = "grid",
         design_bounds: tuple[float, float] | None = None,
+        backlash: float = 0.0,
+        impact_penalty: float = 1.0,
         render_mode: str | None = None,
     ) -> None:
         if action_mode != self.action_mode:
@@ -236,6 +241,20 @@ class SpurGearTask(gym.Env):
             raise InputError("design_space and design_bounds apply to action_mode='contact_ratio'")
         self.design_space = design_space
         self._design_bounds = design_bounds
+        self.contact = ContactLaw(real_number("backlash", backlash, low=0.0))
+        self.impact_penalty = real_number("impact_penalty", impact_penalty, low=0.0)
+        if self.contact.backlash > 0.0:
+            why = None
+            if self.action_mode != "torque":
+                why = "action_mode='torque'"
+            elif not self.actuator.ideal:
+                why = "the ideal actuator (actuator=None)"
+            elif observation != "state":
+                why = "observation='state'"
+            if why is not None:
+                raise InputError(f"backlash > 0 needs {why} in this version")
+        self._stepper: ContactStepper | None = None
+        self._regime = DRIVE
         self._init_task(contact_ratios=contact_ratios, phase_encoding=phase_encoding)
         if mesh == "potential_energy":
             self._check_reachable()
@@ -485,6 +504,23 @@ class SpurGearTask(gym.Env):
         _, self._rows, self._offset, self._w, self._system, self._force_floor, sensing = cached
         self._sensing = sensing
         self._y1_static = p.static[Y1]
+        if self.contact.backlash > 0.0:
+            # The contact law's maps for this point (cached with the fused ones).
+            key = ("contact", p.point)
+            stepper = self._fused.get(key)
+            if stepper is None or stepper.model is not p.model:
+                stepper = ContactStepper(
+                    p.model,
+                    p.mesh,
+                    self.contact,
+                    p.point.mesh_frequency,
+                    self.samples_per_mesh,
+                    p.mesh.default_substeps,
+                )
+                self._fused[key] = stepper
+                if len(self._fused) > 2 * FUSED_CACHE_SIZE:
+                    self._fused.popitem(last=False)
+            self._stepper = stepper
 
     def _draw_point(self, options: dict[str, Any]) -> OperatingPoint:
         """The operating point: the (checked) options, else drawn from the ranges, else nominal."""

@@ -16,6 +16,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from gear_env.dynamics.contact import DRIVE, REGIME_NAMES
 from gear_env.envs.core import OBSERVATION_BOUND, SpurGearTask
 from gear_env.envs.plant import N_LINEAR
 from gear_env.envs.sensors import N_RAW, N_SENSORS
@@ -108,6 +109,8 @@ class TorqueControlEnv(SpurGearTask):
         self._phase = int(phase)
         self._z[: self.layout.n_state] = 0.0  # the actuator at rest, nothing pending
         self._z[:N_STATE] = self.plant.orbit[self._phase]
+        if self._stepper is not None:
+            self._regime = self._stepper.regime_of(self._z[:N_STATE], self._phase)
         self._context_obs = self.context_features(self._point)
         h = 1.0 / (self._point.mesh_frequency * self.samples_per_mesh)  # control period
         if self.observation == "sensors":
@@ -184,16 +187,24 @@ class TorqueControlEnv(SpurGearTask):
         z_action, z_state, y_state, y_force, y_vibration, y_obs, n_obs = self._slots
         z[z_action] = value
         y = z @ self._w[j]
+        impacts = 0
+        if self._stepper is not None:
+            impacts = self._contact_step(y, j, value)
         z[z_state] = y[y_state]
         self._phase = j = (j + 1) % self.n_phases
         force = float(y[y_force])
         vibration = float(y[y_vibration]) ** 2
         action_cost = value * value
         reward = -self.vibration_weight * vibration - self.action_weight * action_cost
-        # A non-finite state makes the force and y1 non-finite too.
-        terminated = not (force >= 0.0 and math.isfinite(vibration))
-        if terminated:
-            reward -= self.separation_penalty
+        if self._stepper is None:
+            # A non-finite state makes the force and y1 non-finite too.
+            terminated = not (force >= 0.0 and math.isfinite(vibration))
+            if terminated:
+                reward -= self.separation_penalty
+        else:
+            # With backlash the teeth separate and impact: priced, not an end.
+            reward -= self.impact_penalty * impacts
+            terminated = not math.isfinite(vibration)
         if self._history is not None:
             self._history.append((j, float(z[Y1]) - self._y1_static, value * self.max_torque))
             self._steps += 1
@@ -214,12 +225,37 @@ class TorqueControlEnv(SpurGearTask):
             action_cost=action_cost,
             mesh_force=force,
             clipped=clipped,
-            tooth_separation=force < 0.0,
-            cost=float(not force >= self._force_floor),
+            tooth_separation=force < 0.0 if self._stepper is None else self._regime != DRIVE,
+            cost=float(not force >= self._force_floor or impacts > 0),
         )
+        if self._stepper is not None:
+            info["impacts"] = impacts
+            info["contact"] = REGIME_NAMES[self._regime]
         if self._max_change != math.inf:
             info["rate_limited"] = rate_limited
         return obs, float(reward), terminated, False, info
+
+    def _contact_step(self, y: NDArray[np.float64], j: int, value: float) -> int:
+        """Redo the step ``y`` under the contact law when it may leave drive contact.
+
+        ``y`` (the fused linear step) is kept when the step stays in drive-side contact;
+        otherwise its state, observation, force and vibration entries are replaced by
+        the exact contact step. Returns the impacts of the step.
+        """
+        p = self.plant
+        x = self._z[:N_STATE]
+        u = p.model.nominal_input + np.array([value * self.max_torque, 0.0])
+        x1, regime, switches, impacts = self._stepper.step(x, self._regime, j, u)
+        if switches == 0 and regime == DRIVE:
+            return 0
+        self._regime = regime
+        _, _, y_state, y_force, y_vibration, y_obs, _ = self._slots
+        nxt = (j + 1) % self.n_phases
+        y[y_state] = x1
+        y[y_obs] = self._rows @ x1 - self._offset
+        y[y_force] = self._stepper.force(x1, regime, float(p.stiffness[nxt]), nxt)
+        y[y_vibration] = (x1[Y1] - self._y1_static) / self.y1_rms_ref
+        return impacts
 
     def _frame(self) -> NDArray[np.uint8]:
         from gear_env.envs.rendering import TorqueFrame

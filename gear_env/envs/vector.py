@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 from gear_env.envs.sensors import N_RAW, N_SENSORS, SensorState
 from gear_env.envs.spur_gear import DEFAULT_MAX_EPISODE_STEPS, SpurGearEnv
 from gear_env.support.memory import check_memory
-from gear_env.support.validation import integer
+from gear_env.support.validation import InputError, integer
 
 __all__ = ["SpurGearVectorEnv"]
 
@@ -78,6 +78,11 @@ class SpurGearVectorEnv(VectorEnv):
         self.num_envs = num_envs
         self.max_episode_steps = max_episode_steps
         first = SpurGearEnv(**kwargs)
+        if first.contact.backlash > 0.0:
+            raise InputError(
+                "the native vector env does not step the contact law yet: with backlash > 0 "
+                "use gymnasium.vector.SyncVectorEnv (vectorization_mode='sync')"
+            )
         # Refuse a batch that cannot fit before building it (each env holds its maps).
         check_memory(
             num_envs * (ENV_BYTES + first.fused.nbytes),
