@@ -166,12 +166,22 @@ class SpurGearEnv:
       (context names shown at the end of the observation, in [-1, 1] over their ranges),
       ``cost_fraction`` (``info["cost"]`` is 1 when the mesh force falls below this
       fraction of the static force; 0.25).
+    - Backlash (docs/environment.md, "Backlash"): ``backlash`` (the total backlash, m,
+      default 0) and ``impact_penalty`` (1.0). With backlash > 0 the teeth may separate
+      and impact (the contact law of docs/model.md) instead of ending the episode: each
+      impact (a return from the gap into contact) costs ``impact_penalty`` and sets
+      ``info["cost"]`` to 1; ``info["impacts"]`` counts them per step and
+      ``info["contact"]`` names the regime after the step (drive, gap, back);
+      ``terminated`` is only for a non-finite state. Torque mode with the ideal actuator
+      and the full state only, in this version; the native vector env refuses it.
 
     ## Version History
 
     - v0: initial version. Later additions that change none of its behaviour:
       ``info["cost"]``, the benchmark arguments above, and the ids
-      ``SpurGearBenchmark-v0`` and ``SpurGearSensors-v0`` that preset them.
+      ``SpurGearBenchmark-v0`` and ``SpurGearSensors-v0`` that preset them; ``backlash``
+      and ``impact_penalty`` (with the default backlash 0 the episode is v0's, bit for
+      bit; with backlash > 0 it is v0's as long as the teeth touch).
 
     ## Example
 
