@@ -276,3 +276,40 @@ def test_backlash_refusals_name_what_is_missing():
         )
     with pytest.raises(ValueError, match="backlash"):
         gym.make("SpurGear-v0", backlash=-1.0)
+
+
+def test_env_with_a_transmission_error_follows_the_simulator():
+    import gymnasium as gym
+
+    import gear_env  # noqa: F401
+
+    p0 = GearboxParams.paper().balanced()
+    pb = math.pi * p0.module * math.cos(math.radians(p0.pressure_angle_deg))
+    spec = {"kind": "tip_relief", "amplitude": 0.5e-6, "length": 0.8 * pb}
+    env = gym.make("SpurGear-v0", transmission_error=spec).unwrapped
+    _, info = env.reset(seed=0)
+    x0 = info["state"].copy()
+    states = [x0]
+    for _ in range(96):
+        _, _, terminated, _, info = env.step(np.zeros(1, np.float32))
+        assert not terminated
+        states.append(info["state"])
+    plant = env.plant
+    te = TipRelief.for_params(p0, 0.5e-6, 0.8 * pb, plant.point.contact_ratio)
+    sim = simulate(
+        plant.model.params,
+        contact_ratio=plant.point.contact_ratio,
+        mesh_frequency=plant.point.mesh_frequency,
+        duration=96 / (570.0 * 32),
+        samples_per_mesh=32,
+        initial_state=x0,
+        transmission_error=te,
+    )
+    scale = np.abs(sim.elastic_states).max(axis=0)
+    assert (np.abs(np.array(states) - sim.elastic_states).max(axis=0) / scale).max() < 1e-9
+    # The reset state is the error's periodic orbit: two mesh periods return to it.
+    assert np.abs(states[64] - x0).max() < 1e-7 * np.abs(x0).max()
+    # The relief excites the mesh: the open-loop vibration differs from v0's.
+    v0 = gym.make("SpurGear-v0").unwrapped
+    v0.reset(seed=0)
+    assert not np.allclose(v0.plant.orbit, plant.orbit)

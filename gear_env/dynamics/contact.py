@@ -764,8 +764,8 @@ class ContactStepper:
         self._a0, self._a1 = model.state_matrix_parts
         p = self.pieces
         last = np.r_[p.first[1:] - 1, p.levels.size - 1]
-        self._te_start = p.te0[p.first]
-        self._rate_start = p.te_rate[p.first]
+        self.te_start = p.te0[p.first]
+        self.rate_start = p.te_rate[p.first]
         self._te_end = p.te0[last] + p.te_rate[last] * p.durations[last]
         self._rate_end = p.te_rate[last]
 
@@ -776,7 +776,7 @@ class ContactStepper:
 
     def deflection(self, x: NDArray[np.float64], j: int) -> float:
         """s = delta - e at the start of control period j, m."""
-        return float(self._e @ x) - float(self._te_start[j % self.n_phases])
+        return float(self._e @ x) - float(self.te_start[j % self.n_phases])
 
     def regime_of(self, x: NDArray[np.float64], j: int) -> int:
         """The regime the deflection of state ``x`` at phase j is in."""
@@ -789,8 +789,8 @@ class ContactStepper:
         if regime == GAP:
             return 0.0
         j = j % self.n_phases
-        s = float(self._e @ x) - float(self._te_start[j])
-        ds = float(self._e_rate @ x) - float(self._rate_start[j])
+        s = float(self._e @ x) - float(self.te_start[j])
+        ds = float(self._e_rate @ x) - float(self.rate_start[j])
         shift = self.law.backlash if regime == BACK else 0.0
         mu = self.model.params.mesh_damping_factor
         return k * (s + shift) + mu * k * ds
@@ -805,8 +805,8 @@ class ContactStepper:
         guards = _thresholds(regime, self.law.backlash)
         if not guards:
             return x1, regime, 0, 0
-        s_a = float(self._e @ x) - self._te_start[j]
-        d_a = float(self._e_rate @ x) - self._rate_start[j]
+        s_a = float(self._e @ x) - self.te_start[j]
+        d_a = float(self._e_rate @ x) - self.rate_start[j]
         s_b = float(self._e @ x1) - self._te_end[j]
         d_b = float(self._e_rate @ x1) - self._rate_end[j]
         if all(_may_cross(s_a - lv, d_a, s_b - lv, d_b, self.h) is None for lv, _, _ in guards):

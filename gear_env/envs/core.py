@@ -37,6 +37,8 @@ from gear_env.model.geometry import check_contact_ratio
 from gear_env.model.params import GearboxParams
 from gear_env.model.seed import CONTACT_RATIOS
 from gear_env.stiffness.registry import ToothFault, fault_from_dict, mesh_names
+from gear_env.stiffness.transmission_error import TipRelief, TransmissionError
+from gear_env.stiffness.transmission_error import transmission_error as as_transmission_error
 from gear_env.support.validation import InputError, integer, mapping, positive_number, real_number
 
 __all__ = ["CONTEXTS", "OBSERVATION_BOUND", "RESET_OPTIONS", "UNCERTAINTIES", "SpurGearTask"]
@@ -87,6 +89,25 @@ _RESET_STATE = (
     "_stepper",
     "_regime",
 )
+
+
+def _te_spec(value: Any) -> Any:
+    """A transmission error argument: None, a TransmissionError, samples (m), or
+    ``{"kind": "tip_relief", "amplitude": m, "length": m}`` (built at each point's
+    contact ratio)."""
+    if value is None or isinstance(value, TransmissionError):
+        return value
+    if isinstance(value, Mapping):
+        data = dict(value)
+        if data.get("kind") != "tip_relief" or set(data) != {"kind", "amplitude", "length"}:
+            raise InputError(
+                "transmission_error as a mapping is {'kind': 'tip_relief', 'amplitude': m, "
+                f"'length': m}}, got {value!r}"
+            )
+        for key in ("amplitude", "length"):
+            real_number(f"transmission_error {key}", data[key], low=0.0)
+        return data
+    return as_transmission_error(value)
 
 
 def _range(name: str, value: Any, lower: float) -> tuple[float, float] | None:
@@ -146,6 +167,7 @@ class SpurGearTask(gym.Env):
         design_bounds: tuple[float, float] | None = None,
         backlash: float = 0.0,
         impact_penalty: float = 1.0,
+        transmission_error: Any = None,
         render_mode: str | None = None,
     ) -> None:
         if action_mode != self.action_mode:
@@ -243,7 +265,9 @@ class SpurGearTask(gym.Env):
         self._design_bounds = design_bounds
         self.contact = ContactLaw(real_number("backlash", backlash, low=0.0))
         self.impact_penalty = real_number("impact_penalty", impact_penalty, low=0.0)
-        if self.contact.backlash > 0.0:
+        self.transmission_error = _te_spec(transmission_error)
+        self._te_plants: dict[OperatingPoint, tuple[Plant, ContactStepper]] = {}
+        if self.contact.backlash > 0.0 or self.transmission_error is not None:
             why = None
             if self.action_mode != "torque":
                 why = "action_mode='torque'"
@@ -252,7 +276,9 @@ class SpurGearTask(gym.Env):
             elif observation != "state":
                 why = "observation='state'"
             if why is not None:
-                raise InputError(f"backlash > 0 needs {why} in this version")
+                raise InputError(
+                    f"backlash > 0 or a transmission_error needs {why} in this version"
+                )
         self._stepper: ContactStepper | None = None
         self._regime = DRIVE
         self._init_task(contact_ratios=contact_ratios, phase_encoding=phase_encoding)
@@ -262,7 +288,8 @@ class SpurGearTask(gym.Env):
         reference = self._plant(
             OperatingPoint(
                 self.nominal.mesh_frequency, self.nominal.load_torque, REFERENCE_CONTACT_RATIO
-            )
+            ),
+            transmission_error=False,  # the scales are v0's, with or without an error
         )
         self.scale = reference_scales(reference)
         self.y1_rms_ref = reference.y1_rms()
@@ -432,8 +459,8 @@ class SpurGearTask(gym.Env):
         return self._system
 
     # ------------------------------------------------------------------ helpers
-    def _plant(self, point: OperatingPoint) -> Plant:
-        return plant(
+    def _plant(self, point: OperatingPoint, transmission_error: bool = True) -> Plant:
+        p = plant(
             self.base_params,
             point,
             self.samples_per_mesh,
@@ -441,6 +468,69 @@ class SpurGearTask(gym.Env):
             self.mesh,
             self.fault,
         )
+        if not transmission_error or self.transmission_error is None:
+            return p
+        hit = self._te_plants.get(point)
+        if hit is None or hit[0].model is not p.model:
+            hit = self._te_plant(p)
+            self._te_plants[point] = hit
+            if len(self._te_plants) > FUSED_CACHE_SIZE:
+                self._te_plants.pop(next(iter(self._te_plants)))
+        return hit[0]
+
+    def _te_stepper(self, p: Plant) -> ContactStepper | None:
+        """The transmission error's maps of a plant made by :meth:`_te_plant`, or None."""
+        hit = self._te_plants.get(p.point)
+        return hit[1] if hit is not None and hit[0] is p else None
+
+    def _law(self, p: Plant) -> ContactLaw:
+        """The contact law at a plant's point (a tip relief follows its contact ratio)."""
+        spec = self.transmission_error
+        if isinstance(spec, Mapping):  # {"kind": "tip_relief", "amplitude": m, "length": m}
+            te = TipRelief.for_params(
+                self.base_params, spec["amplitude"], spec["length"], p.point.contact_ratio
+            )
+        else:
+            te = spec
+        return ContactLaw(self.contact.backlash, te)
+
+    def _te_plant(self, p: Plant) -> tuple[Plant, ContactStepper]:
+        """``p`` with the transmission error's forcing in its drift and its orbit.
+
+        The drive-side maps of the contact law with u = 0 are the error's own drift
+        (:class:`ContactStepper`); the orbit is the periodic one under the nominal
+        torques and the error.
+        """
+        from gear_env.dynamics.propagation import periodic_fixed_point
+
+        stepper = ContactStepper(
+            p.model,
+            p.mesh,
+            self._law(p),
+            p.point.mesh_frequency,
+            self.samples_per_mesh,
+            p.mesh.default_substeps,
+        )
+        n = p.n_phases
+        if stepper.n_phases != n:
+            raise InputError(
+                f"the transmission error's period ({stepper.n_phases // self.samples_per_mesh} "
+                f"mesh periods) must divide the mesh model's ({n // self.samples_per_mesh})"
+            )
+        drift = p.step_drift + stepper.pieces.step_drift[DRIVE]
+        period, offset = np.eye(N_STATE), np.zeros(N_STATE)
+        for j in range(n):
+            period = p.step_state[j] @ period
+            offset = p.step_state[j] @ offset + drift[j]
+        rigid = p.model.rigid_body_motion(
+            n / (self.samples_per_mesh * p.point.mesh_frequency), p.model.nominal_input
+        )
+        x = periodic_fixed_point(period, offset, p.model, rigid)
+        orbit = np.empty_like(p.orbit)
+        for j in range(n):
+            orbit[j] = x
+            x = p.step_state[j] @ x + drift[j]
+        return dataclasses.replace(p, step_drift=drift, orbit=orbit), stepper
 
     def _check_reachable(self) -> None:
         """Refuse contact ratios the geometry cannot reach (potential-energy mesh)."""
@@ -481,7 +571,18 @@ class SpurGearTask(gym.Env):
                 w = fused_maps(p, full, zero, p.static[Y1], self.y1_rms_ref, system, before=past)
                 sensing = (full[:N_RAW], past[:N_RAW], zero[:N_RAW])
             elif self.actuator.ideal:
-                w = fused_maps(p, rows, offset, p.static[Y1], self.y1_rms_ref)
+                w = fused_maps(p, rows, offset, self._y1_reference(p), self.y1_rms_ref)
+                te_stepper = self._te_stepper(p)
+                if te_stepper is not None:
+                    # The force of drive contact is k (s + mu s'), s = delta - e.
+                    lay = self.layout
+                    nxt = (np.arange(p.n_phases) + 1) % p.n_phases
+                    k = p.stiffness[nxt]
+                    mu = p.model.params.mesh_damping_factor
+                    w = w.copy()
+                    w[:, lay.z_one, lay.y_force] -= k * (
+                        te_stepper.te_start[nxt] + mu * te_stepper.rate_start[nxt]
+                    )
             else:
                 # The actuator's states are observed as they are: the lag's torque over
                 # max_torque, the pending commands in action units; their static value is 0.
@@ -503,7 +604,7 @@ class SpurGearTask(gym.Env):
             self._fused.move_to_end(p.point)
         _, self._rows, self._offset, self._w, self._system, self._force_floor, sensing = cached
         self._sensing = sensing
-        self._y1_static = p.static[Y1]
+        self._y1_static = self._y1_reference(p)
         if self.contact.backlash > 0.0:
             # The contact law's maps for this point (cached with the fused ones).
             key = ("contact", p.point)
@@ -512,7 +613,7 @@ class SpurGearTask(gym.Env):
                 stepper = ContactStepper(
                     p.model,
                     p.mesh,
-                    self.contact,
+                    self._law(p),
                     p.point.mesh_frequency,
                     self.samples_per_mesh,
                     p.mesh.default_substeps,
@@ -521,6 +622,14 @@ class SpurGearTask(gym.Env):
                 if len(self._fused) > 2 * FUSED_CACHE_SIZE:
                     self._fused.popitem(last=False)
             self._stepper = stepper
+
+    def _y1_reference(self, p: Plant) -> float:
+        """The y1 the vibration is measured from: the static preload's, or with a
+        transmission error the mean of the open-loop orbit (the error's mean deflection
+        is not vibration)."""
+        if self._te_stepper(p) is None:
+            return float(p.static[Y1])
+        return float(p.orbit[:, Y1].mean())
 
     def _draw_point(self, options: dict[str, Any]) -> OperatingPoint:
         """The operating point: the (checked) options, else drawn from the ranges, else nominal."""

@@ -172,15 +172,20 @@ class SpurGearEnv:
       impact (a return from the gap into contact) costs ``impact_penalty`` and sets
       ``info["cost"]`` to 1; ``info["impacts"]`` counts them per step and
       ``info["contact"]`` names the regime after the step (drive, gap, back);
-      ``terminated`` is only for a non-finite state. Torque mode with the ideal actuator
-      and the full state only, in this version; the native vector env refuses it.
+      ``terminated`` is only for a non-finite state. ``transmission_error``: the static
+      transmission error e of the mesh (a ``TransmissionError``, samples in m over a mesh
+      period, or ``{"kind": "tip_relief", "amplitude": m, "length": m}`` built at each
+      episode's contact ratio); the drive-side force is then k (s + mu s'), s = delta - e,
+      the reset state is the error's open-loop orbit and the vibration is measured from
+      that orbit's mean y1. Torque mode with the ideal actuator and the full state only,
+      in this version; the native vector env refuses backlash.
 
     ## Version History
 
     - v0: initial version. Later additions that change none of its behaviour:
       ``info["cost"]``, the benchmark arguments above, and the ids
       ``SpurGearBenchmark-v0`` and ``SpurGearSensors-v0`` that preset them; ``backlash``
-      and ``impact_penalty`` (with the default backlash 0 the episode is v0's, bit for
+      ``impact_penalty`` and ``transmission_error`` (with the default backlash 0 and no error the episode is v0's, bit for
       bit; with backlash > 0 it is v0's as long as the teeth touch).
 
     ## Example
