@@ -346,3 +346,20 @@ def test_command_line_errors_are_one_line(tmp_path):
     )
     assert run.returncode == 2 and "unknown sweep axis 'speed'" in run.stderr
     assert not (tmp_path / "x").exists()
+
+
+def test_backlash_and_tip_relief_are_axes_and_their_contact_metrics_columns():
+    spec = SweepSpec(
+        axes=(
+            parse_axis("tip_relief=0,5e-7"),
+            parse_axis("backlash=50e-6"),
+            parse_axis("load_torque=5"),
+            parse_axis("mesh_damping_factor=4e-7"),
+            parse_axis("mesh_frequency=3400"),
+        ),
+    )
+    cols = evaluate_batch(Batch(spec, 0))
+    assert cols["error"] == ["", ""]
+    assert cols["gap_fraction"][0] == 0.0 and cols["impacts_per_mesh"][0] == 0.0
+    assert cols["gap_fraction"][1] > 0.3 and cols["impacts_per_mesh"][1] == pytest.approx(1.0)
+    assert spec.to_dict()["tip_relief_length"] == 0.8

@@ -17,6 +17,7 @@ from scipy.integrate import solve_ivp
 from scipy.signal import welch
 
 from gear_env.dynamics.contact import (
+    BACK,
     GAP,
     ContactLaw,
     contact_force,
@@ -175,20 +176,21 @@ class Simulation:
         return np.where(self.regimes == GAP, 0.0, force)
 
     def contact_summary(self) -> dict[str, float]:
-        """Over the steady-state window: ``impacts`` (entries from the gap into contact,
-        per mesh period), ``gap_fraction`` and ``back_fraction`` (share of time in the gap
+        """Over the steady-state window: ``impacts_per_mesh`` (entries from the gap into
+        contact per mesh period), ``gap_fraction`` and ``back_fraction`` (share of time in the gap
         and in back-side contact), from the exact event instants. All zero for a run
         that never separates; needs ``contact``."""
         if self.contact is None:
             raise ValueError("a linear-mesh run has no contact events")
         mask = self.steady
-        t0, t1 = float(self.t[mask][0]), float(self.t[mask][-1])
-        times = np.concatenate(
-            [[t0], self.event_times[(self.event_times > t0) & (self.event_times < t1)], [t1]]
-        )
+        first = int(np.flatnonzero(mask)[0])
+        # The window: its samples' intervals, a whole number of periods of the mesh model.
+        t0 = float(self.t[first])
+        t1 = t0 + int(mask.sum()) / (self.mesh_frequency * self.samples_per_mesh)
+        inside = (self.event_times >= t0) & (self.event_times < t1)
+        times = np.concatenate([[t0], self.event_times[inside], [t1]])
         # The regime on each stretch: the one at t0, then after each event.
-        start = int(self.regimes[np.flatnonzero(mask)[0]])
-        inside = (self.event_times > t0) & (self.event_times < t1)
+        start = int(self.regimes[first])
         after = self.event_regimes[inside, 1].astype(int)
         regimes = np.concatenate([[start], after])
         spans = np.diff(times)
@@ -198,7 +200,7 @@ class Simulation:
         return {
             "impacts_per_mesh": float(entries / periods),
             "gap_fraction": float(spans[regimes == GAP].sum() / total),
-            "back_fraction": float(spans[regimes == 2].sum() / total),
+            "back_fraction": float(spans[regimes == BACK].sum() / total),
         }
 
     @cached_property

@@ -184,9 +184,10 @@ class SpurGearEnv:
 
     - v0: initial version. Later additions that change none of its behaviour:
       ``info["cost"]``, the benchmark arguments above, and the ids
-      ``SpurGearBenchmark-v0`` and ``SpurGearSensors-v0`` that preset them; ``backlash``
-      ``impact_penalty`` and ``transmission_error`` (with the default backlash 0 and no error the episode is v0's, bit for
-      bit; with backlash > 0 it is v0's as long as the teeth touch).
+      ``SpurGearBenchmark-v0`` and ``SpurGearSensors-v0`` that preset them; ``backlash``,
+      ``impact_penalty`` and ``transmission_error`` (with the default backlash 0 and no
+      error the episode is v0's, bit for bit; with backlash > 0 it is v0's as long as the
+      teeth touch).
 
     ## Example
 

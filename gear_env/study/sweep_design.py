@@ -28,6 +28,13 @@ Axes (:data:`AXES` and every float field of
     The fault's size, m (crack depth, spall length; :attr:`ToothFault.size_field`).
 ``mesh``
     ``rectangular``, ``fourier`` or ``potential_energy``.
+``backlash``
+    Total backlash along the line of action, m (:mod:`gear_env.dynamics.contact`).
+``tip_relief``
+    Amplitude of a linear tip relief on both gears, m, over ``tip_relief_length`` base
+    pitches (the spec's, default 0.8): the static transmission error of
+    :class:`~gear_env.stiffness.transmission_error.TipRelief` at the point's contact
+    ratio.
 any GearboxParams float field
     ``face_width``, ``mesh_damping_factor``, ``pinion_addendum_coefficient``, ... (SI,
     as the field's docstring says), replaced as given.
@@ -50,6 +57,7 @@ import numpy as np
 from gear_env.dynamics.simulation import simulate
 from gear_env.model.params import GearboxParams
 from gear_env.stiffness.registry import FAULTS, fault_from_dict, mesh_names
+from gear_env.stiffness.transmission_error import TipRelief
 from gear_env.study.geometric import geometry_for_contact_ratio
 from gear_env.study.sweeps import PRESETS, preset
 from gear_env.support.validation import InputError
@@ -69,7 +77,16 @@ __all__ = [
 ]
 
 #: Axes that are not GearboxParams fields (see the module docstring).
-AXES = ("contact_ratio", "mesh_frequency", "load_torque", "fault_kind", "fault_size", "mesh")
+AXES = (
+    "contact_ratio",
+    "mesh_frequency",
+    "load_torque",
+    "fault_kind",
+    "fault_size",
+    "mesh",
+    "backlash",
+    "tip_relief",
+)
 #: Axes whose values are names, not numbers.
 CATEGORICAL = ("fault_kind", "mesh")
 DESIGNS = ("grid", "random")
@@ -83,7 +100,14 @@ METRICS = (
     "static_mesh_force",
     "dynamic_factor",
     *(f"y1_h{i}" for i in range(1, 6)),
+    "impacts_per_mesh",
+    "gap_fraction",
+    "back_fraction",
 )
+#: Contact metrics of a run without backlash (the linear mesh never leaves contact).
+NO_CONTACT = {"impacts_per_mesh": 0.0, "gap_fraction": 0.0, "back_fraction": 0.0}
+#: Mesh periods a steady point with backlash or a relief settles, then is measured.
+NONLINEAR_SETTLE, NONLINEAR_MEASURE = 150, 50
 #: Largest number of points a sweep may have (the point number is an int64).
 MAX_POINTS = 2**53
 #: Largest number of values of one axis.
@@ -272,6 +296,7 @@ class SweepSpec:
     samples_per_mesh: int = 64
     fault: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     batch_size: int | None = None
+    tip_relief_length: float = 0.8
 
     def __post_init__(self) -> None:
         axes = tuple(self.axes)
@@ -302,6 +327,9 @@ class SweepSpec:
             raise InputError(f"duration must be a number, got {self.duration!r}")
         if not self.duration > 0:
             raise InputError(f"duration must be positive, got {self.duration!r}")
+        length = self.tip_relief_length
+        if not (isinstance(length, (int, float)) and math.isfinite(length) and length > 0):
+            raise InputError(f"tip_relief_length must be a positive number, got {length!r}")
         if self.batch_size is not None and not _whole(self.batch_size, 1):
             raise InputError(f"batch_size must be an integer >= 1, got {self.batch_size!r}")
         fault = {}
@@ -384,6 +412,8 @@ class SweepSpec:
             out["duration"] = float(self.duration)
         if self.fault:
             out["fault"] = {k: dict(v) for k, v in self.fault.items()}
+        if "tip_relief" in self.names:
+            out["tip_relief_length"] = float(self.tip_relief_length)
         # An array of tables: TOML writers put plain values before sub-tables, which
         # would reorder a mapping's axes (and so the grid's point numbers).
         out["axes"] = [_axis_table(a) for a in self.axes]
@@ -488,7 +518,20 @@ def evaluate_point(spec: SweepSpec, values: Mapping[str, Any]) -> dict[str, floa
         eps = None
     f = float(values.get("mesh_frequency", base.mesh_frequency))
     periods = base.pinion_teeth if fault is not None else 1
-    if spec.mode == "steady":
+    backlash = float(values.get("backlash", 0.0))
+    relief = float(values.get("tip_relief", 0.0))
+    te = None
+    if relief > 0.0:
+        pb = math.pi * base.module * math.cos(math.radians(base.pressure_angle_deg))
+        te = TipRelief.for_params(base, relief, spec.tip_relief_length * pb, eps)
+    nonlinear = backlash > 0.0 or te is not None
+    settle = None
+    if spec.mode == "steady" and nonlinear:
+        # The drive-side orbit may separate: settle, then measure whole periods.
+        n_settle = NONLINEAR_SETTLE * periods
+        duration = (n_settle + NONLINEAR_MEASURE * periods) / f
+        start, settle = "periodic", n_settle / f
+    elif spec.mode == "steady":
         duration, start = 2.0 * periods / f, "periodic"
     else:
         duration, start = spec.duration, "static"
@@ -501,8 +544,12 @@ def evaluate_point(spec: SweepSpec, values: Mapping[str, Any]) -> dict[str, floa
         mesh=mesh,
         fault=fault,
         initial_state=start,
+        settle_time=settle,
+        backlash=backlash,
+        transmission_error=te,
     )
     m = sim.metrics()
+    m.update(sim.contact_summary() if sim.contact is not None else NO_CONTACT)
     return {k: m[k] for k in METRICS}
 
 

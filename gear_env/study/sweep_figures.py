@@ -29,6 +29,8 @@ AXIS_UNITS = {
     "mesh_frequency": "Hz",
     "load_torque": "N m",
     "fault_size": "m",
+    "backlash": "m",
+    "tip_relief": "m",
 }
 
 
