@@ -313,3 +313,58 @@ def test_env_with_a_transmission_error_follows_the_simulator():
     v0 = gym.make("SpurGear-v0").unwrapped
     v0.reset(seed=0)
     assert not np.allclose(v0.plant.orbit, plant.orbit)
+
+
+def test_back_side_contact_matches_scipy_radau_with_events():
+    # A backlash smaller than the relief's swing: the teeth cross the gap and strike
+    # the back flanks twice a mesh period (all four switches occur).
+    p = light().replace(mesh_damping_factor=4e-7)
+    kw = dict(
+        contact_ratio=1.6,
+        mesh_frequency=3500.0,
+        duration=12 / 3500.0,
+        initial_state="periodic",
+        transmission_error=relief(p, 1e-6),
+        backlash=0.1e-6,
+    )
+    exact = simulate(p, **kw)
+    ref = simulate(p, method="radau", **kw)
+    kinds = {tuple(r) for r in exact.event_regimes.tolist()}
+    assert kinds == {(0, 1), (1, 0), (1, 2), (2, 1)}
+    assert np.array_equal(exact.event_regimes, ref.event_regimes)
+    assert np.abs(exact.event_times - ref.event_times).max() < 1e-11  # measured 7e-16 s
+    assert np.abs(exact.y1 - ref.y1).max() < 1e-8 * np.ptp(ref.y1)  # measured 2e-10
+    back = exact.contact_summary()["back_fraction"]
+    assert back > 0.3 and abs(back - ref.contact_summary()["back_fraction"]) < 1e-8
+
+
+def test_a_sinusoidal_error_on_constant_stiffness_gives_the_transfer_function(balanced):
+    from gear_env.model.gearbox import GearboxModel
+
+    # eps = 2: k is constant, the model is LTI and e's harmonic enters as a forcing
+    # m_e (k e + c e'); the steady DTE at f is |H(j w)| times e's amplitude on the grid.
+    f, n, amp = 900.0, 64, 1e-7
+    te = SampledTransmissionError(tuple(amp * np.sin(2 * np.pi * np.arange(512) / 512)))
+    sim = simulate(
+        balanced,
+        contact_ratio=2.0,
+        mesh_frequency=f,
+        duration=4 / f,
+        samples_per_mesh=n,
+        initial_state="periodic",
+        transmission_error=te,
+    )
+    dte = sim.dte[:-1]
+    measured = 2 * np.abs(np.fft.rfft(dte)[4]) / dte.size  # 4 periods: bin 4 is f
+    model = GearboxModel(balanced)
+    k = float(sim.mesh.mean)
+    c = balanced.mesh_damping_factor * k
+    w = 2 * np.pi * f
+    m_e = np.concatenate([np.zeros(6), model.mesh_vector / np.diag(model.mass_matrix)])
+    h = np.linalg.solve(1j * w * np.eye(12) - model.state_matrix(k), m_e * (k + 1j * w * c))
+    dte_per_e = abs(np.concatenate([model.mesh_vector, np.zeros(6)]) @ h)
+    # e enters as its linear interpolant on the 64-point grid: its fundamental is
+    # sinc^2(pi / 64) of the sine's (and the grid's harmonics alias only above f).
+    grid = (np.sin(np.pi / n) / (np.pi / n)) ** 2
+    # Measured 4e-6: the interpolant's harmonics near 64 f are all that is left out.
+    assert measured == pytest.approx(dte_per_e * amp * grid, rel=2e-5)
