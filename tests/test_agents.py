@@ -214,3 +214,17 @@ def test_schedules_and_rl_zoo_env_kwargs(tmp_path):
     assert hp["env_kwargs"] == {"phase_encoding": "one_hot"}
     shipped = load_hyperparams("ppo", "torque", HYPERPARAMS / "ppo_phase_one_hot.yml")
     assert shipped["env_kwargs"] == {"phase_encoding": "one_hot"}
+
+
+@pytest.mark.slow  # 100k steps of PPO, about 70 s on one core
+def test_ppo_defaults_beat_the_open_loop_on_the_backlash_id():
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import bench_defaults
+
+    assert bench_defaults.random_lengths(3) == [2048] * 3  # nothing ends an episode
+    open_loop = bench_defaults.mean_vibration(lambda o: np.zeros(1, np.float32))
+    vibration, _ = bench_defaults.sb3("ppo", 100_000)
+    assert 10 * np.log10(open_loop / vibration) > 3.0  # measured 7.9 dB

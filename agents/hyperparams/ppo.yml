@@ -30,3 +30,8 @@ SpurGearContactRatio-v0:
   learning_rate: !!float 1e-3
   ent_coef: 0.01
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+
+# SpurGearBacklash-v0: SB3's own defaults (issue 18; docs/agents.md, "Library defaults").
+SpurGearBacklash-v0:
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'

@@ -13,3 +13,13 @@ SpurGear-v0:
   train_freq: 4
   gradient_steps: 1
   policy_kwargs: "dict(log_std_init=-2.0, net_arch=[256, 256])"
+
+# SpurGearBacklash-v0: SB3's own defaults (issue 18): its 2.5 N m action scale and its
+# backlash make the random warm-up harmless (no episode ends early), and the defaults
+# learn (docs/agents.md, "Library defaults"). On SpurGear-v0 the warm-up separates the
+# teeth whatever it is set to (measured: docs/agents.md), so that entry is unchanged.
+#   python -m rl_zoo3.train --algo sac --env SpurGearBacklash-v0 --gym-packages gear_env \
+#       --conf-file agents/hyperparams/sac.yml
+SpurGearBacklash-v0:
+  n_timesteps: !!float 2e4
+  policy: 'MlpPolicy'

@@ -5,6 +5,7 @@ from __future__ import annotations
 from gymnasium.envs.registration import register, registry
 
 __all__ = [
+    "BACKLASH",
     "BENCHMARK",
     "CONTACT_RATIO_EPISODE_STEPS",
     "DEFAULT_MAX_EPISODE_STEPS",
@@ -66,6 +67,18 @@ FAULT = {
 #: 15-45 N m; the regret is taken against an 86-point brute force (steps of 0.01).
 DESIGN = {"action_mode": "contact_ratio", "design_space": "continuous", "mesh": "potential_energy"}
 
+#: ``SpurGearBacklash-v0``: the torque task on which the libraries' default settings learn
+#: (issue 18; docs/agents.md, "Library defaults"). Two changes from v0. The action scale
+#: is 2.5 N m (v0: 25): a uniform random action at full scale then shakes y1 about 4.5x
+#: the open loop's RMS (mean reward -21 a step against -1) instead of 400x, so a default
+#: Gaussian policy's first rollouts carry a learnable signal; the periodic optimum's
+#: 19 N m peak is out of reach, so the bound is active (the table gives the optimum's
+#: unbounded score beside the agents'). And the teeth have 0.1 mm of backlash with the
+#: default impact penalty: no action can end an episode early (v0 ends a separation), so
+#: every episode runs its 2048 steps; with this action scale the teeth in fact never
+#: leave contact under random actions (measured on 5 seeds).
+BACKLASH = {"max_torque": 2.5, "backlash": 1.0e-4}
+
 #: Every registered id: (id, episode length, preset arguments). The contact-ratio id is
 #: the same environment in contact-ratio mode, under its own id so that tools keyed by id
 #: (rl-zoo3's hyperparameter files) can name it.
@@ -76,6 +89,7 @@ IDS: tuple[tuple[str, int, dict], ...] = (
     ("SpurGearSensors-v0", DEFAULT_MAX_EPISODE_STEPS, SENSORS),
     ("SpurGearFault-v0", DEFAULT_MAX_EPISODE_STEPS, FAULT),
     ("SpurGearDesign-v0", CONTACT_RATIO_EPISODE_STEPS, DESIGN),
+    ("SpurGearBacklash-v0", DEFAULT_MAX_EPISODE_STEPS, BACKLASH),
 )
 
 
