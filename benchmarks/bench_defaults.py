@@ -10,7 +10,7 @@ policy (all 2048: nothing ends an episode early). Not a test of times; the slow 
 the PPO case.
 
     .venv/bin/python benchmarks/bench_defaults.py [--algos ppo,sac,td3,rllib-ppo]
-        [--ppo-steps 100000] [--off-policy-steps 20000] [--rllib-iterations 25]
+        [--ppo-steps 100000] [--sac-steps 20000] [--td3-steps 40000] [--rllib-iterations 10]
 """
 
 from __future__ import annotations
@@ -99,8 +99,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--algos", default="ppo,sac,td3,rllib-ppo")
     ap.add_argument("--ppo-steps", type=int, default=100_000)
-    ap.add_argument("--off-policy-steps", type=int, default=20_000)
-    ap.add_argument("--rllib-iterations", type=int, default=25)
+    ap.add_argument("--sac-steps", type=int, default=20_000)
+    ap.add_argument("--td3-steps", type=int, default=40_000)
+    ap.add_argument("--rllib-iterations", type=int, default=10)
     args = ap.parse_args()
     print(f"{ENV_ID}: uniform random policy, episode lengths {random_lengths()}")
     open_loop = mean_vibration(lambda o: np.zeros(1, np.float32))
@@ -111,7 +112,7 @@ def main() -> None:
             vib, wall = rllib_ppo(args.rllib_iterations)
             steps = f"{args.rllib_iterations} it"
         else:
-            n = args.ppo_steps if name == "ppo" else args.off_policy_steps
+            n = {"ppo": args.ppo_steps, "sac": args.sac_steps, "td3": args.td3_steps}[name]
             vib, wall = sb3(name, n)
             steps = str(n)
         db = 10 * np.log10(open_loop / vib)

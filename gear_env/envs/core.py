@@ -503,14 +503,7 @@ class SpurGearTask(gym.Env):
         """
         from gear_env.dynamics.propagation import periodic_fixed_point
 
-        stepper = ContactStepper(
-            p.model,
-            p.mesh,
-            self._law(p),
-            p.point.mesh_frequency,
-            self.samples_per_mesh,
-            p.mesh.default_substeps,
-        )
+        stepper = self._contact_stepper(p)
         n = p.n_phases
         if stepper.n_phases != n:
             raise InputError(
@@ -606,22 +599,26 @@ class SpurGearTask(gym.Env):
         self._sensing = sensing
         self._y1_static = self._y1_reference(p)
         if self.contact.backlash > 0.0:
-            # The contact law's maps for this point (cached with the fused ones).
-            key = ("contact", p.point)
-            stepper = self._fused.get(key)
-            if stepper is None or stepper.model is not p.model:
-                stepper = ContactStepper(
-                    p.model,
-                    p.mesh,
-                    self._law(p),
-                    p.point.mesh_frequency,
-                    self.samples_per_mesh,
-                    p.mesh.default_substeps,
-                )
-                self._fused[key] = stepper
-                if len(self._fused) > 2 * FUSED_CACHE_SIZE:
-                    self._fused.popitem(last=False)
+            stepper = self._contact_stepper(p)
             self._stepper = stepper
+
+    def _contact_stepper(self, p: Plant) -> ContactStepper:
+        """The contact law's maps at a plant's point (cached with the fused maps)."""
+        key = ("contact", p.point)
+        stepper = self._fused.get(key)
+        if stepper is None or stepper.model is not p.model:
+            stepper = ContactStepper(
+                p.model,
+                p.mesh,
+                self._law(p),
+                p.point.mesh_frequency,
+                self.samples_per_mesh,
+                p.mesh.default_substeps,
+            )
+            self._fused[key] = stepper
+            if len(self._fused) > 2 * FUSED_CACHE_SIZE:
+                self._fused.popitem(last=False)
+        return stepper
 
     def _y1_reference(self, p: Plant) -> float:
         """The y1 the vibration is measured from: the static preload's, or with a

@@ -69,14 +69,15 @@ DESIGN = {"action_mode": "contact_ratio", "design_space": "continuous", "mesh": 
 
 #: ``SpurGearBacklash-v0``: the torque task on which the libraries' default settings learn
 #: (issue 18; docs/agents.md, "Library defaults"). Two changes from v0. The action scale
-#: is 2.5 N m (v0: 25): a uniform random action at full scale then shakes y1 about 4.5x
-#: the open loop's RMS (mean reward -21 a step against -1) instead of 400x, so a default
-#: Gaussian policy's first rollouts carry a learnable signal; the periodic optimum's
-#: 19 N m peak is out of reach, so the bound is active (the table gives the optimum's
-#: unbounded score beside the agents'). And the teeth have 0.1 mm of backlash with the
-#: default impact penalty: no action can end an episode early (v0 ends a separation), so
-#: every episode runs its 2048 steps; with this action scale the teeth in fact never
-#: leave contact under random actions (measured on 5 seeds).
+#: is 2.5 N m (v0: 25): uniform random actions at full scale then shake y1 3.3-4.4x the
+#: open loop's RMS (mean reward -11 to -19 a step over 5 seeds, against -1) instead of
+#: about 400x, so a default Gaussian policy's first rollouts carry a learnable signal.
+#: The periodic optimum's 19 N m peak is then out of reach: the bound is active, and the
+#: project's periodic LQR, clipped, is no longer the optimum (docs/agents.md). And the
+#: teeth have 0.1 mm of backlash with the default impact penalty: no action can end an
+#: episode early (v0 ends it at a separation), so every episode runs its 2048 steps; at
+#: this action scale the teeth in fact never leave contact under random actions
+#: (measured on 5 seeds).
 BACKLASH = {"max_torque": 2.5, "backlash": 1.0e-4}
 
 #: Every registered id: (id, episode length, preset arguments). The contact-ratio id is
