@@ -323,7 +323,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     import os
 
     from gear_env.study.executors import make_executor, ray_available
-    from gear_env.study.sweep_design import DESIGNS, MODES, SweepSpec, parse_axis
+    from gear_env.study.sweep_design import CATEGORICAL, DESIGNS, MODES, SweepSpec, parse_axis
     from gear_env.study.sweep_figures import plot_heatmap
     from gear_env.study.sweep_run import SPEC_FILE, load_spec, read_sweep, run_sweep
 
@@ -380,7 +380,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if result.computed:
         say(f"{result.computed} points in {result.seconds:.1f} s: {result.rate:.0f} points/s")
     maps = args.heatmap or []
-    numeric = [n for n in spec.names if n not in ("fault_kind", "mesh")]
+    numeric = [n for n in spec.names if n not in CATEGORICAL]
     if not maps and len(numeric) >= 2:
         maps = [f"{numeric[0]},{numeric[1]}"]
     table = read_sweep(args.out) if maps else None
