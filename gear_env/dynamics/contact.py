@@ -42,6 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import expm, matrix_balance
 
+from gear_env.dynamics.propagation import compose_pieces, periodic_fixed_point
 from gear_env.model.gearbox import N_DOF, N_STATE, GearboxModel
 from gear_env.stiffness.base import MeshStiffness
 from gear_env.stiffness.transmission_error import TransmissionError
@@ -56,6 +57,7 @@ __all__ = [
     "ContactRun",
     "ContactStepper",
     "contact_force",
+    "period_map",
     "propagate_contact",
 ]
 
@@ -269,17 +271,10 @@ def _build(
     step_drift = np.empty((3, n_samples, N_STATE))
     step_in = np.empty((3, n_samples, N_STATE, m_in))
     for r in (DRIVE, GAP, BACK):
-        for j in range(n_samples):
-            lo = first[j]
-            hi = first[j + 1] if j + 1 < n_samples else n
-            p, d, c = phi[r, lo], drift[r, lo], piece_in[r, lo]
-            for i in range(lo + 1, hi):
-                p, d, c = (
-                    phi[r, i] @ p,
-                    phi[r, i] @ d + drift[r, i],
-                    phi[r, i] @ c + piece_in[r, i],
-                )
-            step_phi[r, j], step_drift[r, j], step_in[r, j] = p, d, c
+        # The drift and the input maps compose alike: one input block [drift, piece_in].
+        inputs = np.concatenate([drift[r][:, :, None], piece_in[r]], axis=2)
+        step_phi[r], composed = compose_pieces(phi[r], inputs, sample, n_samples)
+        step_drift[r], step_in[r] = composed[:, :, 0], composed[:, :, 1:]
     return _Pieces(
         durations,
         levels,
@@ -298,6 +293,29 @@ def _build(
         piece_in if b_in is not None else None,
         step_in if b_in is not None else None,
     )
+
+
+def _regime_of(s: float, backlash: float) -> int:
+    """The regime of a load-carrying deflection s (drive at s = 0 and without backlash)."""
+    return DRIVE if s >= 0 or backlash == 0.0 else (BACK if s <= -backlash else GAP)
+
+
+def _guard_rows(model: GearboxModel) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Rows giving delta and delta' of a state (the guards' deflection and its rate)."""
+    zero = np.zeros(N_DOF)
+    return (
+        np.concatenate([model.mesh_vector, zero]),
+        np.concatenate([zero, model.mesh_vector]),
+    )
+
+
+def period_map(
+    step_phi: NDArray[np.float64], step_drift: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(P, p) of x(T) = P x(0) + p over all the steps of a period, in order."""
+    n = step_phi.shape[0]
+    p, d = compose_pieces(step_phi, step_drift[:, :, None], np.zeros(n, dtype=np.int64), 1)
+    return p[0], d[0, :, 0]
 
 
 def _thresholds(regime: int, backlash: float) -> tuple[tuple[float, int, int], ...]:
@@ -361,8 +379,7 @@ def propagate_contact(
     f = float(mesh_frequency)
     spm = int(samples_per_mesh)
     pieces = _pieces(model, mesh, law, f, spm, int(substeps), tuple(np.asarray(u, float)))
-    e_vec = np.concatenate([model.mesh_vector, np.zeros(N_DOF)])
-    e_rate = np.concatenate([np.zeros(N_DOF), model.mesh_vector])
+    e_vec, e_rate = _guard_rows(model)
     a0, a1 = model.state_matrix_parts
     backlash = law.backlash
     n_per = pieces.n_samples
@@ -374,7 +391,7 @@ def propagate_contact(
     events_r: list[tuple[int, int]] = []
     z = np.array(x0, dtype=float)
     s0 = float(e_vec @ z - pieces.te0[0])
-    regime = DRIVE if s0 >= 0 or backlash == 0.0 else (BACK if s0 <= -backlash else GAP)
+    regime = _regime_of(s0, backlash)
     states[0], regimes[0] = z, regime
     te0, te_rate = pieces.te0, pieces.te_rate
     for n in range(n_steps):
@@ -605,8 +622,6 @@ def contact_periodic_state(
     The orbit of the linear mesh with the transmission error's forcing: the orbit of
     the contact law too if it never leaves drive-side contact.
     """
-    from gear_env.dynamics.propagation import periodic_fixed_point
-
     pieces = _pieces(
         model,
         mesh,
@@ -616,10 +631,7 @@ def contact_periodic_state(
         int(substeps),
         tuple(np.asarray(u, float)),
     )
-    p, d = np.eye(N_STATE), np.zeros(N_STATE)
-    for j in range(pieces.n_samples):
-        p = pieces.step_phi[DRIVE, j] @ p
-        d = pieces.step_phi[DRIVE, j] @ d + pieces.step_drift[DRIVE, j]
+    p, d = period_map(pieces.step_phi[DRIVE], pieces.step_drift[DRIVE])
     return periodic_fixed_point(p, d, model, np.zeros(N_STATE))
 
 
@@ -648,7 +660,7 @@ def solve_contact_scipy(
     f = float(mesh_frequency)
     spm = int(samples_per_mesh)
     pieces = _pieces(model, mesh, law, f, spm, int(substeps), tuple(np.asarray(u, float)))
-    e_vec = np.concatenate([model.mesh_vector, np.zeros(N_DOF)])
+    e_vec, _ = _guard_rows(model)
     a0, a1 = model.state_matrix_parts
     backlash = law.backlash
     h_sample = 1.0 / (f * spm)
@@ -658,7 +670,7 @@ def solve_contact_scipy(
     events_r: list[tuple[int, int]] = []
     z = np.array(x0, dtype=float)
     s0 = float(e_vec @ z - pieces.te0[0])
-    regime = DRIVE if s0 >= 0 or backlash == 0.0 else (BACK if s0 <= -backlash else GAP)
+    regime = _regime_of(s0, backlash)
     states[0], regimes[0] = z, regime
     n_pieces = pieces.levels.size
     period_time = pieces.n_samples * h_sample
@@ -759,8 +771,7 @@ class ContactStepper:
             np.zeros(2),
             b_in=model.input_matrix,
         )
-        self._e = np.concatenate([model.mesh_vector, np.zeros(N_DOF)])
-        self._e_rate = np.concatenate([np.zeros(N_DOF), model.mesh_vector])
+        self._e, self._e_rate = _guard_rows(model)
         self._a0, self._a1 = model.state_matrix_parts
         p = self.pieces
         last = np.r_[p.first[1:] - 1, p.levels.size - 1]
@@ -780,9 +791,7 @@ class ContactStepper:
 
     def regime_of(self, x: NDArray[np.float64], j: int) -> int:
         """The regime the deflection of state ``x`` at phase j is in."""
-        s = self.deflection(x, j)
-        b = self.law.backlash
-        return DRIVE if s >= 0 or b == 0.0 else (BACK if s <= -b else GAP)
+        return _regime_of(self.deflection(x, j), self.law.backlash)
 
     def force(self, x: NDArray[np.float64], regime: int, k: float, j: int) -> float:
         """The mesh force of state ``x`` at the start of phase j in ``regime``, N."""

@@ -19,7 +19,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from gear_env.dynamics.contact import DRIVE, ContactLaw, ContactStepper
+from gear_env.dynamics.contact import DRIVE, ContactLaw, ContactStepper, period_map
 from gear_env.envs.actuator import Actuator, AugmentedSystem, augment
 from gear_env.envs.plant import (
     N_LINEAR,
@@ -511,10 +511,7 @@ class SpurGearTask(gym.Env):
                 f"mesh periods) must divide the mesh model's ({n // self.samples_per_mesh})"
             )
         drift = p.step_drift + stepper.pieces.step_drift[DRIVE]
-        period, offset = np.eye(N_STATE), np.zeros(N_STATE)
-        for j in range(n):
-            period = p.step_state[j] @ period
-            offset = p.step_state[j] @ offset + drift[j]
+        period, offset = period_map(p.step_state, drift)
         rigid = p.model.rigid_body_motion(
             n / (self.samples_per_mesh * p.point.mesh_frequency), p.model.nominal_input
         )
