@@ -47,7 +47,7 @@ from stable_baselines3.common.vec_env import (
 from agents.config import parse_expression, read_config, resolve_entry
 from agents.vec_env import SpurGearVecEnv
 from gear_env.envs.registration import CONTACT_RATIO_EPISODE_STEPS, DEFAULT_MAX_EPISODE_STEPS
-from gear_env.support.atomic import MARKER, OutputExistsError, TargetLock, read_marker
+from gear_env.support.atomic import OutputExistsError, TargetLock, read_marker, write_marker
 from gear_env.support.validation import InputError, integer
 
 __all__ = [
@@ -361,15 +361,6 @@ def _load_evaluations(callback: EvalCallback, path: Path) -> None:
         callback.best_mean_reward = float(max(np.mean(r) for r in callback.evaluations_results))
 
 
-def _write_marker(run: Path, status: str) -> None:
-    from gear_env.support.version import __version__
-
-    data = {"program": "gear_env", "command": "train", "version": __version__, "status": status}
-    tmp = run / f"{MARKER}.tmp"
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
-    tmp.replace(run / MARKER)
-
-
 def _is_train_run(run: Path) -> bool:
     marker = read_marker(run)
     return (run / "config.yml").exists() and (marker is None or marker.get("command") == "train")
@@ -500,7 +491,7 @@ def train(
                     "hyperparams": raw,
                 }
                 (run / "config.yml").write_text(yaml.safe_dump(settings, sort_keys=False))
-            _write_marker(run, "running")
+            write_marker(run, "train", "running")
             _learn(
                 run,
                 algo,
@@ -589,4 +580,4 @@ def _learn(
     if (run / "train.json").exists():
         history = json.loads((run / "train.json").read_text())
     (run / "train.json").write_text(json.dumps([*history, record], indent=2) + "\n")
-    _write_marker(run, "complete")
+    write_marker(run, "train", "complete")

@@ -22,7 +22,6 @@ did not write is never touched. One run at a time per directory (a lock beside i
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import shutil
@@ -41,14 +40,13 @@ from gear_env.study.sweep_design import (
     evaluate_batch,
 )
 from gear_env.support.atomic import (
-    MARKER,
     OutputExistsError,
     TargetLock,
     atomic_directory,
     read_marker,
+    write_marker,
 )
 from gear_env.support.validation import InputError
-from gear_env.support.version import __version__
 
 __all__ = [
     "SPEC_FILE",
@@ -147,20 +145,13 @@ def _is_sweep(directory: Path) -> bool:
     )
 
 
-def _write_marker(directory: Path, status: str) -> None:
-    data = {"program": "gear_env", "command": _COMMAND, "version": __version__, "status": status}
-    tmp = directory / f"{MARKER}.tmp"
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
-    tmp.replace(directory / MARKER)
-
-
 def _create(out: Path, spec: SweepSpec, replace: bool) -> None:
     import tomli_w
 
     with atomic_directory(out, replace=replace, command=_COMMAND) as tmp:
         (tmp / SPEC_FILE).write_text(tomli_w.dumps(spec.to_dict()))
         (tmp / PARTS).mkdir()
-    _write_marker(out, "running")
+    write_marker(out, _COMMAND, "running")
 
 
 def _check_disk(out: Path, spec: SweepSpec) -> None:
@@ -316,6 +307,6 @@ def run_sweep(
                 bar.update(n)
         seconds = time.perf_counter() - t0
         failed = _merge(out, spec)
-        _write_marker(out, "complete")
+        write_marker(out, _COMMAND, "complete")
         say(f"{out / RESULT_FILE}: {spec.size} points, {failed} refused by the model")
     return SweepResult(out, spec.size, computed, failed, seconds, executor.describe())

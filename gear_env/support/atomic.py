@@ -43,6 +43,7 @@ __all__ = [
     "prepare_output",
     "read_marker",
     "results_directory",
+    "write_marker",
 ]
 
 #: File in every completed output directory (JSON).
@@ -262,7 +263,7 @@ def atomic_directory(
         try:
             yield tmp
             # No time stamp: reruns stay byte-identical, marker included.
-            _write_marker(tmp, command)
+            write_marker(tmp, command)
             (tmp / TMP_MARKER).unlink()
             _commit(tmp, target, command, replace)
         except BaseException:
@@ -328,7 +329,7 @@ def results_directory(
                 directory.mkdir()
             except OSError as exc:
                 raise OutputError(f"cannot create {directory}: {exc.strerror}") from None
-            _write_marker(directory, command)
+            write_marker(directory, command)
         marker = read_marker(directory)
         ours = marker is not None and marker.get("command") in accept
 
@@ -356,7 +357,16 @@ def results_directory(
         yield write
 
 
-def _write_marker(directory: Path, command: str) -> None:
+def write_marker(directory: Path, command: str, status: str | None = None) -> None:
+    """Write the marker of ``command`` into ``directory`` (replaced in one rename).
 
+    ``status`` (``running``/``complete``) is for outputs written as they go (a training
+    run, a sweep); a whole-or-nothing output has none. No time stamp: reruns stay
+    byte-identical.
+    """
     marker = {"program": _PROGRAM, "command": command, "version": __version__}
-    (directory / MARKER).write_text(json.dumps(marker, indent=2) + "\n")
+    if status is not None:
+        marker["status"] = status
+    tmp = directory / f"{MARKER}.tmp"
+    tmp.write_text(json.dumps(marker, indent=2) + "\n")
+    tmp.replace(directory / MARKER)
