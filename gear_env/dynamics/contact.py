@@ -804,6 +804,23 @@ class ContactStepper:
         mu = self.model.params.mesh_damping_factor
         return k * (s + shift) + mu * k * ds
 
+    def may_leave(
+        self, x: NDArray[np.float64], x1: NDArray[np.float64], regime: int, j: int
+    ) -> bool:
+        """Whether the guards of ``regime`` may cross over control period j, from x to
+        x1 (the regime's own step): their exact ends and the cubic Hermite between."""
+        guards = _thresholds(regime, self.law.backlash)
+        if not guards:
+            return False
+        j = j % self.pieces.n_samples
+        s_a = float(self._e @ x) - self.te_start[j]
+        d_a = float(self._e_rate @ x) - self.rate_start[j]
+        s_b = float(self._e @ x1) - self._te_end[j]
+        d_b = float(self._e_rate @ x1) - self._rate_end[j]
+        return any(
+            _may_cross(s_a - lv, d_a, s_b - lv, d_b, self.h) is not None for lv, _, _ in guards
+        )
+
     def step(
         self, x: NDArray[np.float64], regime: int, j: int, u: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], int, int, int]:
@@ -811,14 +828,7 @@ class ContactStepper:
         p = self.pieces
         j = j % p.n_samples
         x1 = p.step_phi[regime, j] @ x + p.step_drift[regime, j] + p.step_in[regime, j] @ u
-        guards = _thresholds(regime, self.law.backlash)
-        if not guards:
-            return x1, regime, 0, 0
-        s_a = float(self._e @ x) - self.te_start[j]
-        d_a = float(self._e_rate @ x) - self.rate_start[j]
-        s_b = float(self._e @ x1) - self._te_end[j]
-        d_b = float(self._e_rate @ x1) - self._rate_end[j]
-        if all(_may_cross(s_a - lv, d_a, s_b - lv, d_b, self.h) is None for lv, _, _ in guards):
+        if not self.may_leave(x, x1, regime, j):
             return x1, regime, 0, 0
         lo = p.first[j]
         hi = p.first[j + 1] if j + 1 < p.n_samples else p.levels.size

@@ -238,18 +238,22 @@ class TorqueControlEnv(SpurGearTask):
     def _contact_step(self, y: NDArray[np.float64], j: int, value: float) -> int:
         """Redo the step ``y`` under the contact law when it may leave drive contact.
 
-        ``y`` (the fused linear step) is kept when the step stays in drive-side contact;
-        otherwise its state, observation, force and vibration entries are replaced by
-        the exact contact step. Returns the impacts of the step.
+        ``y`` (the fused linear step, drive-side contact's own) is kept when the step
+        stays in drive-side contact (screened on it, without a second step); otherwise
+        its state, observation, force and vibration entries are replaced by the exact
+        contact step. Returns the impacts of the step.
         """
         p = self.plant
         x = self._z[:N_STATE]
+        _, _, y_state, y_force, y_vibration, y_obs, _ = self._slots
+        # In drive contact the fused step is the regime's own: screen it, no second step.
+        if self._regime == DRIVE and not self._stepper.may_leave(x, y[y_state], DRIVE, j):
+            return 0
         u = p.model.nominal_input + np.array([value * self.max_torque, 0.0])
         x1, regime, switches, impacts = self._stepper.step(x, self._regime, j, u)
         if switches == 0 and regime == DRIVE:
             return 0
         self._regime = regime
-        _, _, y_state, y_force, y_vibration, y_obs, _ = self._slots
         nxt = (j + 1) % self.n_phases
         y[y_state] = x1
         y[y_obs] = self._rows @ x1 - self._offset
