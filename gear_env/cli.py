@@ -383,12 +383,16 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     numeric = [n for n in spec.names if n not in CATEGORICAL]
     if not maps and len(numeric) >= 2:
         maps = [f"{numeric[0]},{numeric[1]}"]
-    table = read_sweep(args.out) if maps else None
+    figures = []
     for text in maps:
         parts = [t.strip() for t in text.split(",")]
         if len(parts) not in (2, 3):
             raise ValueError(f"--heatmap is X,Y or X,Y,METRIC, got {text!r}")
-        x, y, metric = (*parts, "y1_rms")[:3]
+        figures.append((*parts, "y1_rms")[:3])
+    # Only the columns the figures draw (a large sweep's every metric would not fit).
+    needed = {name for figure in figures for name in figure}
+    table = read_sweep(args.out, columns=needed) if figures else None
+    for x, y, metric in figures:
         path = args.out / f"heatmap_{metric}_{x}_{y}.png"
         plot_heatmap(spec, table, x, y, metric, path, reduce=args.reduce)
         say(f"wrote {path}")

@@ -148,6 +148,7 @@ def test_sweep_directory_resumes_and_refuses_what_is_not_its_own(tmp_path):
     resumed = run_sweep(spec, out)
     assert resumed.computed == 2
     assert read_sweep(out).equals(reference)
+    assert read_sweep(out, columns=["error", "y1_rms"]).column_names == ["y1_rms", "error"]
     assert not (out / "parts").exists()
     assert run_sweep(spec, out).computed == 0  # complete: nothing to do
 

@@ -26,7 +26,7 @@ import math
 import os
 import shutil
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -204,17 +204,19 @@ def _merge(out: Path, spec: SweepSpec) -> int:
     with pa.parquet.ParquetWriter(tmp, schema) as writer:
         for index in range(spec.n_batches):
             table = pa.parquet.read_table(_part(out, index), schema=schema)
-            failed += sum(1 for e in table.column("error").to_pylist() if e)
+            failed += _refused(table)
             writer.write_table(table)
     os.replace(tmp, out / RESULT_FILE)
     shutil.rmtree(out / PARTS)
     return failed
 
 
-def read_sweep(path: str | os.PathLike[str]) -> Any:
+def read_sweep(path: str | os.PathLike[str], columns: Sequence[str] | None = None) -> Any:
     """The results of a sweep directory as a pyarrow Table, in point order.
 
-    A sweep still running or interrupted gives the points written so far.
+    A sweep still running or interrupted gives the points written so far. ``columns``
+    reads only those (names not in the sweep are left out), so a summary or a figure of
+    a large sweep does not load every metric.
     """
     pa = _pyarrow()
     path = Path(path)
@@ -222,12 +224,22 @@ def read_sweep(path: str | os.PathLike[str]) -> Any:
         raise InputError(f"{path} is not a spurgear sweep directory")
     spec = load_spec(path / SPEC_FILE)
     schema = sweep_schema(spec)
+    if columns is not None:
+        schema = pa.schema([f for f in schema if f.name in set(columns)])
+    names = schema.names
     if (path / RESULT_FILE).is_file():
-        return pa.parquet.read_table(path / RESULT_FILE, schema=schema)
+        return pa.parquet.read_table(path / RESULT_FILE, columns=names, schema=schema)
     parts = sorted((path / PARTS).glob("part-*.parquet"))
     if not parts:
         return schema.empty_table()
-    return pa.concat_tables(pa.parquet.read_table(p, schema=schema) for p in parts)
+    return pa.concat_tables(pa.parquet.read_table(p, columns=names, schema=schema) for p in parts)
+
+
+def _refused(table: Any) -> int:
+    """Points of a table the model refused (a non-empty ``error``)."""
+    import pyarrow.compute as pc
+
+    return int(pc.sum(pc.not_equal(table.column("error"), "")).as_py() or 0)
 
 
 def run_sweep(
@@ -286,8 +298,7 @@ def run_sweep(
     with TargetLock(out):
         marker = read_marker(out) or {}
         if marker.get("status") == "complete" and (out / RESULT_FILE).is_file():
-            table = read_sweep(out)
-            failed = sum(1 for e in table.column("error").to_pylist() if e)
+            failed = _refused(read_sweep(out, columns=["error"]))
             say(f"{out}: complete, {spec.size} points; nothing to compute")
             return SweepResult(out, spec.size, 0, failed, 0.0, executor.describe())
         done = _done_batches(out)
