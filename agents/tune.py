@@ -38,6 +38,7 @@ from typing import Any
 import yaml
 
 from agents.train import ENV_IDS, has_checkpoint, load_raw_hyperparams, train
+from gear_env.study.executors import RayExecutor
 from gear_env.support.validation import InputError, integer
 
 __all__ = ["KINDS", "METRIC", "SEARCH_SPACES", "run_trials"]
@@ -178,7 +179,7 @@ def run_trials(
     if timesteps is not None:
         timesteps = integer("timesteps", timesteps, low=1)
     import optuna  # noqa: F401  (the [distributed] extra: refused before anything is written)
-    import ray
+    import ray  # noqa: F401
 
     out = Path(out).resolve()
     state = out / _EXPERIMENT
@@ -211,21 +212,10 @@ def run_trials(
         tmp.write_text(json.dumps(settings, indent=2) + "\n")
         os.replace(tmp, marker)
 
-    owned = not ray.is_initialized()
-    if owned:
-        address = address or os.environ.get("RAY_ADDRESS") or None
-        ray.init(
-            address=address,
-            num_cpus=None if address else (jobs or os.cpu_count() or 1),
-            include_dashboard=False,
-            logging_level="warning",
-            log_to_driver=False,
-        )
-    try:
+    # The sweeps' Ray executor starts (and stops) an in-process instance or joins the
+    # cluster of ``address`` / RAY_ADDRESS; Tune then runs on it.
+    with RayExecutor(jobs, address):
         rows = _fit(kind, out, state, settings, grace_period)
-    finally:
-        if owned:
-            ray.shutdown()
     _write_summary(out, kind, settings, rows)
     return rows
 
