@@ -1,5 +1,6 @@
-"""The ``spurgear`` subcommands of the agents layer: ``train``, ``tune``; and run directories
-for ``spurgear evaluate``. Found by ``spurgear`` through the ``spurgear.commands`` entry point.
+"""The ``spurgear`` subcommands of the agents layer: ``train``, ``tune``, ``benchmark``; and
+run directories for ``spurgear evaluate``. Found by ``spurgear`` through the
+``spurgear.commands`` entry point.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     run = train(
         algo=args.algo,
         action_mode=args.action_mode,
+        env_id=args.env,
         timesteps=args.timesteps,
         n_envs=args.n_envs,
         seed=args.seed,
@@ -28,6 +30,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         config=args.config,
         resume=args.resume,
         progress_bar=not args.quiet and sys.stderr.isatty(),
+        threads=args.threads,
     )
     print(f"wrote {run}")
     return 0
@@ -54,6 +57,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         args.out,
         algo=args.algo,
         action_mode=args.action_mode,
+        env_id=args.env,
         seeds=args.seeds,
         trials=args.trials,
         timesteps=args.timesteps,
@@ -69,6 +73,23 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+def _cmd_benchmark(args: argparse.Namespace) -> int:
+    from agents.benchmark import run_benchmark
+
+    path = run_benchmark(
+        args.out,
+        work=args.work,
+        entries=args.entries.split(",") if args.entries else None,
+        quick=args.quick,
+        jobs=args.jobs,
+        address=args.address,
+        spec=args.spec,
+    )
+    print(path.read_text())
+    print(f"wrote {path}")
+    return 0
+
+
 def _evaluate_run(run: Path, episodes: int, seed: int) -> Path:
     from agents.evaluate import evaluate_run
 
@@ -76,17 +97,24 @@ def _evaluate_run(run: Path, episodes: int, seed: int) -> Path:
 
 
 def add_commands(sub: Any) -> None:
-    """Add ``train`` to the ``spurgear`` subparsers ``sub``; teach ``evaluate`` runs."""
+    """Add ``train``, ``tune`` and ``benchmark`` to the ``spurgear`` subparsers ``sub``;
+    teach ``evaluate`` runs."""
     RUN_EVALUATORS.append(_evaluate_run)
     tr = sub.add_parser("train", help="train a Stable-Baselines3 agent (agents)")
     tr.add_argument("--algo", choices=("ppo", "sac"), default="ppo")
-    tr.add_argument("--action-mode", choices=("torque", "contact_ratio"), default="torque")
+    tr.add_argument(
+        "--action-mode",
+        choices=("torque", "contact_ratio"),
+        help="without --env: SpurGear-v0 (torque, the default) or SpurGearContactRatio-v0",
+    )
+    tr.add_argument("--env", help="a registered gear_env id (e.g. SpurGearBenchmark-v0)")
     tr.add_argument("--timesteps", type=count(1), help="default: the hyperparameter file's")
     tr.add_argument("--n-envs", type=count(1), help="default: the hyperparameter file's")
     tr.add_argument("--seed", type=count(0), default=0)
     tr.add_argument("--out", type=Path, default=Path("runs/agent"))
     tr.add_argument("--config", type=Path, help="rl-zoo3-format YAML (default: shipped)")
     tr.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
+    tr.add_argument("--threads", type=count(1), default=1, help="torch threads (default 1)")
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
     tr.set_defaults(func=_cmd_train)
 
@@ -99,7 +127,8 @@ def add_commands(sub: Any) -> None:
     )
     tu.add_argument("kind", choices=("seeds", "search"))
     tu.add_argument("--algo", choices=("ppo", "sac"), default="ppo")
-    tu.add_argument("--action-mode", choices=("torque", "contact_ratio"), default="torque")
+    tu.add_argument("--action-mode", choices=("torque", "contact_ratio"))
+    tu.add_argument("--env", help="a registered gear_env id (default: the mode's)")
     tu.add_argument("--seeds", type=_seeds, default=[0], help="A,B,C or LOW:HIGH (default 0)")
     tu.add_argument("--trials", type=count(1), default=8, help="search: trials (8)")
     tu.add_argument("--timesteps", type=count(1), help="per trial; default the file's")
@@ -111,3 +140,24 @@ def add_commands(sub: Any) -> None:
     tu.add_argument("--address", help="Ray cluster (default RAY_ADDRESS, else in-process)")
     tu.add_argument("--out", type=Path, required=True, help="the experiment directory")
     tu.set_defaults(func=_cmd_tune)
+
+    be = sub.add_parser(
+        "benchmark",
+        help="the agents' results table: train all seeds, select on train, score on "
+        "heldout, aggregate, publish (agents)",
+        description="Rerun the agents' table of agents/benchmark.toml: every seed of "
+        "every entry trained (checkpoint selected on the frozen train set), scored on "
+        "the report sets beside the optimum and the baselines, IQM with stratified-"
+        "bootstrap intervals, learning curves; OUT/agents.md, the selected models "
+        "under OUT/models. A rerun continues. See docs/agents.md.",
+    )
+    be.add_argument("--out", type=Path, default=Path("runs/results"), help="table, figure, models")
+    be.add_argument("--work", type=Path, default=Path("runs/benchmark"), help="the training runs")
+    be.add_argument("--entries", help="comma-separated entry names (default all)")
+    be.add_argument(
+        "--quick", action="store_true", help="2 seeds, one rollout each: the pipeline only"
+    )
+    be.add_argument("--jobs", type=count(1), default=1, help="seeds at once, on Ray (1: here)")
+    be.add_argument("--address", help="a Ray cluster for the seeds")
+    be.add_argument("--spec", type=Path, help="another benchmark file (TOML)")
+    be.set_defaults(func=_cmd_benchmark)

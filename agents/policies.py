@@ -29,7 +29,7 @@ __all__ = ["PhaseLinearExtractor"]
 
 
 class PhaseLinearExtractor(BaseFeaturesExtractor):
-    """Features onehot_phase (x) [linear observation, 1], flattened.
+    """Features onehot_phase (x) [linear observation, 1] (x) [1, contexts], flattened.
 
     Parameters
     ----------
@@ -39,21 +39,40 @@ class PhaseLinearExtractor(BaseFeaturesExtractor):
         full-state torque task; ``env.phase_slice.start``).
     n_phases : int
         The one-hot phase entries that follow them (``control_periods_per_mesh``).
+    n_context : int
+        The observed contexts that follow the phase (``len(env.observed_contexts)``) to
+        schedule the gains with: with them the law is w_j(c) . obs + b_j(c), each weight
+        affine in the contexts c (gain scheduling, linear in the speed and the load).
+        0 (the default): the contexts are not used.
     """
 
-    def __init__(self, observation_space: gym.spaces.Box, n_linear: int, n_phases: int):
-        super().__init__(observation_space, features_dim=n_phases * (n_linear + 1))
-        if observation_space.shape[0] < n_linear + n_phases:
+    def __init__(
+        self,
+        observation_space: gym.spaces.Box,
+        n_linear: int,
+        n_phases: int,
+        n_context: int = 0,
+    ):
+        super().__init__(
+            observation_space, features_dim=n_phases * (n_linear + 1) * (n_context + 1)
+        )
+        need = n_linear + n_phases + n_context
+        if observation_space.shape[0] < need:
             raise ValueError(
                 f"the observation has {observation_space.shape[0]} entries, fewer than "
-                f"n_linear + n_phases = {n_linear + n_phases}"
+                f"n_linear + n_phases + n_context = {need}"
             )
         self.n_linear = n_linear
         self.n_phases = n_phases
+        self.n_context = n_context
 
     def forward(self, observations: th.Tensor) -> th.Tensor:
         x = observations[:, : self.n_linear]
-        onehot = observations[:, self.n_linear : self.n_linear + self.n_phases]
+        start = self.n_linear + self.n_phases
+        onehot = observations[:, self.n_linear : start]
         ones = th.ones_like(x[:, :1])
         xa = th.cat([x, ones], dim=1)
+        if self.n_context:
+            c = th.cat([ones, observations[:, start : start + self.n_context]], dim=1)
+            xa = (xa[:, :, None] * c[:, None, :]).flatten(1)
         return (onehot[:, :, None] * xa[:, None, :]).flatten(1)

@@ -25,9 +25,11 @@ import time
 import warnings
 import zipfile
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import yaml
 from stable_baselines3 import PPO, SAC
@@ -38,6 +40,7 @@ from stable_baselines3.common.callbacks import (
     EvalCallback,
 )
 from stable_baselines3.common.vec_env import (
+    DummyVecEnv,
     VecEnv,
     VecMonitor,
     VecNormalize,
@@ -46,7 +49,7 @@ from stable_baselines3.common.vec_env import (
 
 from agents.config import parse_expression, read_config, resolve_entry
 from agents.vec_env import SpurGearVecEnv
-from gear_env.envs.registration import CONTACT_RATIO_EPISODE_STEPS, DEFAULT_MAX_EPISODE_STEPS
+from gear_env.envs.registration import IDS
 from gear_env.support.atomic import OutputExistsError, TargetLock, read_marker, write_marker
 from gear_env.support.validation import InputError, integer
 
@@ -54,18 +57,21 @@ __all__ = [
     "ALGOS",
     "ENV_IDS",
     "AgentPolicy",
+    "Task",
     "has_checkpoint",
     "load_agent",
     "load_hyperparams",
     "load_raw_hyperparams",
     "make_env",
+    "resolve_task",
+    "run_task",
     "train",
 ]
 
 ALGOS = {"ppo": PPO, "sac": SAC}
-#: Environment id per action mode (the keys of the hyperparameter files).
+#: Environment id per action mode (the keys of the hyperparameter files), when no
+#: ``env_id`` is given.
 ENV_IDS = {"torque": "SpurGear-v0", "contact_ratio": "SpurGearContactRatio-v0"}
-EPISODE_STEPS = {"torque": DEFAULT_MAX_EPISODE_STEPS, "contact_ratio": CONTACT_RATIO_EPISODE_STEPS}
 HYPERPARAMS = Path(__file__).parent / "hyperparams"
 #: Keys of an rl-zoo3 entry that are not arguments of the algorithm.
 _NOT_ALGO_KEYS = (
@@ -79,26 +85,78 @@ _NOT_ALGO_KEYS = (
 )
 
 
+@dataclass(frozen=True)
+class Task:
+    """A registered environment an agent trains on.
+
+    Attributes
+    ----------
+    env_id : str
+        The registered id (the key of the hyperparameter files).
+    action_mode : {"torque", "contact_ratio"}
+    kwargs : dict
+        The id's registered arguments (``gymnasium.spec(env_id).kwargs``).
+    episode_steps : int
+        The id's registered episode length.
+    """
+
+    env_id: str
+    action_mode: str
+    kwargs: dict[str, Any]
+    episode_steps: int
+
+
+def resolve_task(action_mode: str | None = None, env_id: str | None = None) -> Task:
+    """The task of ``env_id`` (any registered gear_env id), else of the action mode's id.
+
+    Raises
+    ------
+    InputError
+        An unknown id or mode, or a mode that contradicts the id's.
+    """
+    if env_id is None:
+        mode = "torque" if action_mode is None else action_mode
+        if mode not in ENV_IDS:
+            raise InputError(f"action_mode must be one of {', '.join(ENV_IDS)}, got {mode!r}")
+        env_id = ENV_IDS[mode]
+    ids = [name for name, _, _ in IDS]
+    if env_id not in ids:
+        raise InputError(f"env {env_id!r} is not a gear_env id; known: {', '.join(ids)}")
+    spec = gym.spec(env_id)
+    mode = spec.kwargs.get("action_mode", "torque")
+    if action_mode is not None and action_mode != mode:
+        raise InputError(f"{env_id} is a {mode} task, not {action_mode}")
+    return Task(env_id, mode, dict(spec.kwargs), int(spec.max_episode_steps))
+
+
+def _task(task: Task | str) -> Task:
+    """A task from a Task, an env id or an action mode."""
+    if isinstance(task, Task):
+        return task
+    return resolve_task(action_mode=task) if task in ENV_IDS else resolve_task(env_id=task)
+
+
 def _algo_parameters(algo: str) -> set[str]:
     params = set(inspect.signature(ALGOS[algo].__init__).parameters)
     return params - {"self", "policy", "env", "seed", "device", "tensorboard_log", "verbose"}
 
 
-def _check_modes(algo: str, action_mode: str) -> None:
+def _check_modes(algo: str, task: Task) -> None:
     if algo not in ALGOS:
         raise InputError(f"algo must be one of {', '.join(ALGOS)}, got {algo!r}")
-    if action_mode not in ENV_IDS:
-        raise InputError(f"action_mode must be one of {', '.join(ENV_IDS)}, got {action_mode!r}")
-    if algo == "sac" and action_mode != "torque":
-        raise InputError("SAC needs a continuous action: use it in torque mode")
+    if algo == "sac" and task.action_mode != "torque":
+        design = task.kwargs.get("design_space") == "continuous"
+        if not design:
+            raise InputError("SAC needs a continuous action: use it in torque mode")
 
 
-def _raw_entry(algo: str, action_mode: str, path: str | Path | None) -> tuple[dict, str]:
-    """The entry for the mode's environment id as written in the file, and where it is."""
-    _check_modes(algo, action_mode)
+def _raw_entry(algo: str, task: Task | str, path: str | Path | None) -> tuple[dict, str]:
+    """The entry for the task's environment id as written in the file, and where it is."""
+    task = _task(task)
+    _check_modes(algo, task)
     path = HYPERPARAMS / f"{algo}.yml" if path is None else Path(path)
     data = read_config(path)
-    env_id = ENV_IDS[action_mode]
+    env_id = task.env_id
     if env_id not in data:
         raise InputError(f"{path}: no entry for {env_id}")
     if not isinstance(data[env_id], dict):
@@ -109,14 +167,16 @@ def _raw_entry(algo: str, action_mode: str, path: str | Path | None) -> tuple[di
 def load_raw_hyperparams(
     algo: str, action_mode: str, path: str | Path | None = None
 ) -> dict[str, Any]:
-    """The mode's entry of ``path`` (default the shipped file) as written, unresolved."""
+    """The entry of ``path`` (default the shipped file) for ``action_mode``'s id, or for
+    the registered id ``action_mode`` names, as written, unresolved."""
     return _raw_entry(algo, action_mode, path)[0]
 
 
 def load_hyperparams(
     algo: str, action_mode: str, path: str | Path | None = None
 ) -> dict[str, Any]:
-    """The rl-zoo3 entry for the mode's environment id from ``path`` (default shipped file).
+    """The rl-zoo3 entry for the mode's environment id (or for the registered id
+    ``action_mode`` names) from ``path`` (default the shipped file).
 
     The file is data: ``policy_kwargs``, ``normalize`` and ``env_kwargs`` strings such as
     ``"dict(net_arch=[64])"`` are read by :mod:`agents.config`'s grammar (no ``eval``),
@@ -132,22 +192,32 @@ def load_hyperparams(
 
 
 def make_env(
-    action_mode: str,
+    task: Task | str,
     n_envs: int,
     seed: int,
     normalize: dict[str, Any] | bool | None,
     training: bool = True,
     env_kwargs: dict[str, Any] | None = None,
 ) -> VecEnv:
-    """The batched environment (VecNormalize on top when the settings ask for it).
+    """The batched environment of ``task`` (VecNormalize on top when the settings ask).
 
-    ``env_kwargs`` (a gear_env extension of the rl-zoo3 format: an ``env_kwargs`` entry
-    in the hyperparameter file) are passed to :class:`SpurGearEnv`.
+    ``task``: a :class:`Task`, a registered id or an action mode. ``env_kwargs`` (the
+    ``env_kwargs`` entry of the hyperparameter file, as rl-zoo3 reads it) are passed to
+    :class:`SpurGearEnv` on top of the id's registered arguments. The native batch
+    (:class:`SpurGearVecEnv`) steps every id but those with backlash, which its contact
+    law is not batched for: they run as SB3's ``DummyVecEnv`` of single environments
+    (the same trajectories, slower).
     """
-    kwargs: dict[str, Any] = {**(env_kwargs or {}), "action_mode": action_mode}
-    venv: VecEnv = VecMonitor(
-        SpurGearVecEnv(n_envs, max_episode_steps=EPISODE_STEPS[action_mode], **kwargs)
-    )
+    task = _task(task)
+    kwargs: dict[str, Any] = {**task.kwargs, **(env_kwargs or {})}
+    if float(kwargs.get("backlash", 0.0)) > 0.0:
+        steps = task.episode_steps
+        inner: VecEnv = DummyVecEnv(
+            [lambda: gym.make(task.env_id, max_episode_steps=steps, **(env_kwargs or {}))] * n_envs
+        )
+    else:
+        inner = SpurGearVecEnv(n_envs, max_episode_steps=task.episode_steps, **kwargs)
+    venv: VecEnv = VecMonitor(inner)
     venv.seed(seed)
     if normalize:
         options = normalize if isinstance(normalize, dict) else {}
@@ -160,51 +230,54 @@ def make_env(
 class ProtocolMetrics(BaseCallback):
     """After each evaluation: the protocol's metrics for the current model, logged.
 
-    Torque mode: y1 reduction against open loop (dB), mean |action| and saturated
-    fraction (``baselines.evaluate``); contact-ratio mode: mean regret against the
-    brute-force best design. Written to TensorBoard and ``eval/protocol.jsonl``.
+    Torque mode: the model on the frozen ``train`` set on the run's own task
+    (:class:`agents.selection.SetJudge`): the normalised score's and the dB reduction's
+    IQM over the set, the optimum's dB, the saturated fraction. The model with the best
+    score so far is kept in ``best/`` (with its statistics and ``best/selection.json``):
+    the checkpoint is selected on ``train``, never on ``heldout``. Contact-ratio mode:
+    mean regret against the brute-force best design on 16 operating points (EvalCallback
+    keeps ``best/`` there). Written to TensorBoard and ``eval/protocol.jsonl``.
     """
 
     def __init__(
         self,
-        action_mode: str,
+        task: Task,
         path: Path,
-        episodes: int = 2,
-        steps: int = 512,
         env_kwargs: dict[str, Any] | None = None,
         on_evaluation: Callable[[int, dict[str, float]], object] | None = None,
+        best: Path | None = None,
     ):
         super().__init__()
         self.on_evaluation = on_evaluation
         self.env_kwargs = dict(env_kwargs or {})
-        self.action_mode = action_mode
+        self.task = task
         self.path = path
-        self.episodes = episodes
-        self.steps = steps
+        self.best = best
+        self._judge: Any = None
+        self.best_score = -np.inf
+        if best is not None and (best / "selection.json").exists():
+            self.best_score = float(json.loads((best / "selection.json").read_text())["score"])
 
     def _on_step(self) -> bool:
-        from baselines.evaluate import contact_ratio_regret
-
         policy = AgentPolicy(
-            self.model, unwrap_vec_normalize(self.training_env), env_kwargs=self.env_kwargs
+            self.model,
+            unwrap_vec_normalize(self.training_env),
+            env_kwargs=self.env_kwargs,
+            env_id=self.task.env_id,
         )
-        if self.action_mode == "torque":
-            from baselines.evaluate import evaluate
+        if self.task.action_mode == "torque":
+            from agents.selection import SetJudge
 
-            r = evaluate(
-                policy,
-                episodes=self.episodes,
-                seed=10_000,
-                env_kwargs=self.env_kwargs,
-                max_episode_steps=self.steps,
-            )
-            metrics = {
-                "reduction_db": r.reduction_db,
-                "mean_abs_action": r.mean_abs_action,
-                "saturated_fraction": r.saturated_fraction,
-            }
+            if self._judge is None:
+                self._judge = SetJudge("train", self.task.env_id, self.env_kwargs)
+            metrics = self._judge.metrics(policy)
+            if self.best is not None and metrics["score"] > self.best_score:
+                self.best_score = metrics["score"]
+                self._save_best(metrics)
         else:
-            metrics = contact_ratio_regret(policy, points=16, seed=10_000)
+            from baselines.evaluate import contact_ratio_regret
+
+            metrics = contact_ratio_regret(policy, points=16, seed=10_000, env_id=self.task.env_id)
         for key, value in metrics.items():
             self.logger.record(f"protocol/{key}", value)
         with self.path.open("a") as fh:
@@ -212,6 +285,15 @@ class ProtocolMetrics(BaseCallback):
         if self.on_evaluation is not None:
             self.on_evaluation(int(self.num_timesteps), metrics)
         return True
+
+    def _save_best(self, metrics: dict[str, float]) -> None:
+        assert self.best is not None
+        self.model.save(self.best / "best_model.zip")
+        vecnorm = unwrap_vec_normalize(self.training_env)
+        if vecnorm is not None:
+            vecnorm.save(str(self.best / "vecnormalize.pkl"))
+        record = {"timesteps": int(self.num_timesteps), "set": "train", **metrics}
+        (self.best / "selection.json").write_text(json.dumps(record, indent=2) + "\n")
 
 
 class AgentPolicy:
@@ -223,12 +305,16 @@ class AgentPolicy:
         vecnormalize: VecNormalize | None,
         name: str = "agent",
         env_kwargs: dict[str, Any] | None = None,
+        env_id: str = "SpurGear-v0",
     ):
         self.model = model
         self.vecnormalize = vecnormalize
         self.name = name
-        #: Environment arguments the agent was trained with (its observation encoding).
+        #: Environment arguments the agent was trained with beyond its id's registered
+        #: ones (its hyperparameter file's ``env_kwargs``: the observation encoding).
         self.env_kwargs = dict(env_kwargs or {})
+        #: The registered id it was trained on.
+        self.env_id = env_id
 
     def reset(self, env: Any) -> None:
         pass
@@ -242,10 +328,14 @@ class AgentPolicy:
 
 
 def load_agent(run: str | Path, which: str = "model") -> AgentPolicy:
-    """The agent of a run directory: ``which`` = ``"model"`` (final) or ``"best"``."""
+    """The agent of a run directory: ``which`` = ``"model"`` (final) or ``"best"`` (in
+    torque mode the checkpoint with the best score on the ``train`` set)."""
     run = Path(run)
+    if which not in ("model", "best"):
+        raise InputError(f"which must be 'model' or 'best', got {which!r}")
     config = yaml.safe_load((run / "config.yml").read_text())
     cls = ALGOS[config["algo"]]
+    task = run_task(config)
     if which == "best":
         model_path, stats = run / "best" / "best_model.zip", run / "best" / "vecnormalize.pkl"
     else:
@@ -253,16 +343,21 @@ def load_agent(run: str | Path, which: str = "model") -> AgentPolicy:
     if not model_path.exists():
         raise FileNotFoundError(f"{model_path} not found: is {run} a spurgear train run?")
     model = cls.load(model_path, device="cpu")
+    env_kwargs = _env_kwargs(config)
     vecnorm = None
     if stats.exists():
-        env_kwargs = _env_kwargs(config)
-        dummy = make_env(config["action_mode"], 1, 0, None, env_kwargs=env_kwargs)
+        dummy = make_env(task, 1, 0, None, env_kwargs=env_kwargs)
         vecnorm = VecNormalize.load(str(stats), dummy)
         vecnorm.training = False
         vecnorm.norm_reward = False
     return AgentPolicy(
-        model, vecnorm, name=f"{config['algo']} agent", env_kwargs=_env_kwargs(config)
+        model, vecnorm, name=f"{config['algo']} agent", env_kwargs=env_kwargs, env_id=task.env_id
     )
+
+
+def run_task(config: dict[str, Any]) -> Task:
+    """The task of a run from its ``config.yml`` (runs before 0.4 name only the mode)."""
+    return resolve_task(config.get("action_mode"), config.get("env_id"))
 
 
 def _env_kwargs(config: dict[str, Any]) -> dict[str, Any]:
@@ -368,7 +463,7 @@ def _is_train_run(run: Path) -> bool:
 
 def train(
     algo: str = "ppo",
-    action_mode: str = "torque",
+    action_mode: str | None = None,
     timesteps: int | None = None,
     n_envs: int | None = None,
     seed: int = 0,
@@ -379,13 +474,17 @@ def train(
     eval_freq: int | None = None,
     verbose: int = 0,
     on_evaluation: Callable[[int, dict[str, float]], object] | None = None,
+    env_id: str | None = None,
+    threads: int | None = 1,
 ) -> Path:
     """Train an agent and write its run directory (see the module docstring).
 
     Parameters
     ----------
     algo : {"ppo", "sac"}
-    action_mode : {"torque", "contact_ratio"}
+    action_mode : {"torque", "contact_ratio"}, optional
+        Without ``env_id``: its id (``SpurGear-v0``, ``SpurGearContactRatio-v0``; torque
+        by default). With it: must be the id's mode if given.
     timesteps, n_envs : int, optional
         Override the hyperparameter file's ``n_timesteps`` and ``n_envs`` (each >= 1).
     seed : int
@@ -403,6 +502,13 @@ def train(
     on_evaluation : callable, optional
         Called after each evaluation with the timesteps so far and the protocol's metrics
         (what ``eval/protocol.jsonl`` gets); a Ray Tune trial reports them through it.
+    env_id : str, optional
+        Any registered gear_env id (``SpurGearBenchmark-v0``, ``SpurGearSensors-v0``,
+        ...): its registered arguments, episode length and hyperparameter entry.
+    threads : int or None
+        torch's intra-op threads for this process (default 1: the networks are small and
+        a second thread is slower on these 2-core machines when runs share the cores;
+        None leaves torch's setting).
 
     Notes
     -----
@@ -412,7 +518,8 @@ def train(
     (a lock beside it). The marker file says ``running`` or ``complete``.
     """
     run = Path(out)
-    _check_modes(algo, action_mode)
+    task = resolve_task(action_mode, env_id)
+    _check_modes(algo, task)
     if timesteps is not None:
         timesteps = integer("timesteps", timesteps, low=1)
     if n_envs is not None:
@@ -422,10 +529,10 @@ def train(
         if not _is_train_run(run):
             raise InputError(f"{run} is not a spurgear train run: nothing to resume")
         settings = yaml.safe_load((run / "config.yml").read_text())
-        if (settings.get("algo"), settings.get("action_mode")) != (algo, action_mode):
+        if (settings.get("algo"), run_task(settings).env_id) != (algo, task.env_id):
             raise InputError(
-                f"{run} was trained with --algo {settings.get('algo')} --action-mode "
-                f"{settings.get('action_mode')}; resume it with the same"
+                f"{run} was trained with --algo {settings.get('algo')} --env "
+                f"{run_task(settings).env_id}; resume it with the same"
             )
         if config is not None:
             raise InputError("--resume uses the run's own config.yml; do not pass --config")
@@ -442,7 +549,7 @@ def train(
                 else ("exists and is not empty; choose another --out")
             )
             raise OutputExistsError(f"{run} {what}")
-        raw, where = _raw_entry(algo, action_mode, config)
+        raw, where = _raw_entry(algo, task, config)
     hp = resolve_entry(raw, where, _algo_parameters(algo))
     if n_envs is None:
         n_envs = int(hp.get("n_envs", 1))
@@ -453,14 +560,18 @@ def train(
     env_kwargs = dict(hp.get("env_kwargs") or {})
     freq = _eval_interval(algo, hp, total, n_envs, eval_freq)
 
+    if threads is not None:
+        import torch
+
+        torch.set_num_threads(integer("threads", threads, low=1))
     created = not run.exists()
     run.parent.mkdir(parents=True, exist_ok=True)
     with TargetLock(run):
         env = eval_env = None
         try:
-            env = make_env(action_mode, n_envs, seed, normalize, env_kwargs=env_kwargs)
+            env = make_env(task, n_envs, seed, normalize, env_kwargs=env_kwargs)
             eval_env = make_env(
-                action_mode, 1, seed + 1000, normalize, training=False, env_kwargs=env_kwargs
+                task, 1, seed + 1000, normalize, training=False, env_kwargs=env_kwargs
             )
             cls = ALGOS[algo]
             tb = str(run / "tb")
@@ -483,8 +594,8 @@ def train(
                 run.mkdir(exist_ok=True)
                 settings = {
                     "algo": algo,
-                    "action_mode": action_mode,
-                    "env_id": ENV_IDS[action_mode],
+                    "action_mode": task.action_mode,
+                    "env_id": task.env_id,
                     "timesteps": total,
                     "n_envs": n_envs,
                     "seed": seed,
@@ -495,7 +606,7 @@ def train(
             _learn(
                 run,
                 algo,
-                action_mode,
+                task,
                 model,
                 env,
                 eval_env,
@@ -521,7 +632,7 @@ def train(
 def _learn(
     run: Path,
     algo: str,
-    action_mode: str,
+    task: Task,
     model: Any,
     env: VecEnv,
     eval_env: VecEnv,
@@ -535,20 +646,26 @@ def _learn(
 ) -> None:
     (run / "eval").mkdir(exist_ok=True)
     (run / "best").mkdir(exist_ok=True)
+    # Torque mode: best/ is the protocol's choice on the train set; contact-ratio mode:
+    # EvalCallback's on its own evaluation episode.
+    torque = task.action_mode == "torque"
     evaluation = EvalCallback(
         eval_env,
         n_eval_episodes=1,
         eval_freq=freq,
         log_path=str(run / "eval"),
-        best_model_save_path=str(run / "best"),
+        best_model_save_path=None if torque else str(run / "best"),
         deterministic=True,
         callback_after_eval=ProtocolMetrics(
-            action_mode,
+            task,
             run / "eval" / "protocol.jsonl",
             env_kwargs=env_kwargs,
             on_evaluation=on_evaluation,
+            best=run / "best" if torque else None,
         ),
-        callback_on_new_best=_SaveNormalizeWithBest(run / "best" / "vecnormalize.pkl"),
+        callback_on_new_best=None
+        if torque
+        else _SaveNormalizeWithBest(run / "best" / "vecnormalize.pkl"),
         verbose=0,
     )
     _load_evaluations(evaluation, run / "eval" / "evaluations.npz")

@@ -11,12 +11,14 @@ like any other run. Two kinds (``spurgear tune seeds|search``):
     ``trials`` trials whose settings Optuna proposes (Tune's :class:`OptunaSearch`, TPE)
     over :data:`SEARCH_SPACES`, stopped early by the asynchronous successive-halving
     scheduler (:class:`ASHAScheduler`) on the protocol's metric at each evaluation.
-    The search runs on the mode's training environment only (never on ``heldout``).
+    The search runs on the task's training environment and is judged on the frozen
+    ``train`` set (never on ``heldout``).
 
-Each trial reports the protocol's metrics after every evaluation (``reduction_db`` for
-the torque mode, higher is better; ``mean_regret`` for the contact-ratio mode, lower is
-better), through :func:`train`'s ``on_evaluation`` hook. A trial takes one CPU
-(torch on one thread); Tune runs as many at once as the Ray instance has CPUs.
+Each trial reports the protocol's metrics after every evaluation (in torque mode the
+normalised ``score`` on the ``train`` set, higher is better, beside its ``reduction_db``;
+``mean_regret`` for the contact-ratio mode, lower is better), through :func:`train`'s
+``on_evaluation`` hook. A trial takes one CPU (torch on one thread); Tune runs as many
+at once as the Ray instance has CPUs.
 
 Where it runs: a Ray instance started in this process (all cores, or ``jobs``), or the
 cluster of ``address`` / ``RAY_ADDRESS`` (then ``OUT`` must be on storage every node
@@ -37,7 +39,7 @@ from typing import Any
 
 import yaml
 
-from agents.train import ENV_IDS, has_checkpoint, load_raw_hyperparams, train
+from agents.train import has_checkpoint, load_raw_hyperparams, resolve_task, train
 from gear_env.study.executors import RayExecutor
 from gear_env.support.validation import InputError, integer
 
@@ -45,7 +47,7 @@ __all__ = ["KINDS", "METRIC", "SEARCH_SPACES", "run_trials"]
 
 KINDS = ("seeds", "search")
 #: The reported metric each mode is judged on, and its direction.
-METRIC = {"torque": ("reduction_db", "max"), "contact_ratio": ("mean_regret", "min")}
+METRIC = {"torque": ("score", "max"), "contact_ratio": ("mean_regret", "min")}
 #: The search spaces (Tune's distributions by name: kind and arguments). Modest ranges
 #: around the shipped settings, the shapes rl-zoo3's samplers use.
 SEARCH_SPACES: dict[str, dict[str, tuple[str, Any]]] = {
@@ -88,10 +90,10 @@ def _trial(config: dict[str, Any]) -> None:
     overrides = {k: config[k] for k in SEARCH_SPACES[config["algo"]] if k in config}
     path = None
     if overrides:
-        raw = load_raw_hyperparams(config["algo"], config["action_mode"], config["config"])
+        env_id = config["env_id"]
+        raw = load_raw_hyperparams(config["algo"], env_id, config["config"])
         path = root / "configs" / f"{name}.yml"
         path.parent.mkdir(exist_ok=True)
-        env_id = ENV_IDS[config["action_mode"]]
         path.write_text(yaml.safe_dump({env_id: {**raw, **overrides}}, sort_keys=False))
     elif config["config"] is not None:
         path = Path(config["config"])
@@ -104,7 +106,7 @@ def _trial(config: dict[str, Any]) -> None:
 
     train(
         algo=config["algo"],
-        action_mode=config["action_mode"],
+        env_id=config["env_id"],
         timesteps=config["timesteps"],
         n_envs=config["n_envs"],
         seed=int(config["seed"]),
@@ -131,7 +133,7 @@ def run_trials(
     kind: str,
     out: str | os.PathLike[str],
     algo: str = "ppo",
-    action_mode: str = "torque",
+    action_mode: str | None = None,
     seeds: Sequence[int] = (0,),
     trials: int = 8,
     timesteps: int | None = None,
@@ -142,6 +144,7 @@ def run_trials(
     jobs: int | None = None,
     address: str | None = None,
     search_seed: int = 0,
+    env_id: str | None = None,
 ) -> list[dict[str, Any]]:
     """Run (or resume) the trials into ``out``; returns one row per trial.
 
@@ -152,7 +155,7 @@ def run_trials(
         The experiment directory (Tune's state in ``out/tune``, the runs in
         ``out/runs``). Resumed if it holds this experiment; refused if it holds
         anything else.
-    algo, action_mode, timesteps, n_envs, config, eval_freq
+    algo, action_mode, env_id, timesteps, n_envs, config, eval_freq
         As :func:`agents.train.train`, for every trial.
     seeds : sequence of int
         ``seeds``: one trial each. ``search``: the first is every trial's seed.
@@ -172,8 +175,7 @@ def run_trials(
         raise InputError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
     if algo not in SEARCH_SPACES:
         raise InputError(f"algo must be one of {', '.join(SEARCH_SPACES)}, got {algo!r}")
-    if action_mode not in METRIC:
-        raise InputError(f"action_mode must be one of {', '.join(METRIC)}, got {action_mode!r}")
+    task = resolve_task(action_mode, env_id)
     seeds = _seed_list(seeds)
     trials = integer("trials", trials, low=1)
     if timesteps is not None:
@@ -189,7 +191,8 @@ def run_trials(
         "command": "tune",
         "kind": kind,
         "algo": algo,
-        "action_mode": action_mode,
+        "action_mode": task.action_mode,
+        "env_id": task.env_id,
         "seeds": seeds,
         "trials": trials,
         "timesteps": timesteps,
@@ -231,7 +234,7 @@ def _fit(
     base = {
         "root": str(out),
         "algo": settings["algo"],
-        "action_mode": settings["action_mode"],
+        "env_id": settings["env_id"],
         "timesteps": settings["timesteps"],
         "n_envs": settings["n_envs"],
         "config": settings["config"],
@@ -298,7 +301,7 @@ def _write_summary(
     metric, mode = METRIC[settings["action_mode"]]
     values = [r[metric] for r in rows if isinstance(r.get(metric), (int, float))]
     lines = [
-        f"# spurgear tune {kind}: {settings['algo']}, {settings['action_mode']} mode",
+        f"# spurgear tune {kind}: {settings['algo']} on {settings['env_id']}",
         "",
         f"{len(rows)} trials; {metric} at each trial's last evaluation "
         f"({'higher' if mode == 'max' else 'lower'} is better).",

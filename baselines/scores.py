@@ -34,9 +34,11 @@ import gear_env  # noqa: F401  (registers the ids)
 from baselines.controllers import PeriodicLQRPolicy, Policy, ZeroPolicy
 from gear_env.envs.evaluation_sets import EvaluationSet
 from gear_env.model.gearbox import Y1
+from gear_env.support.validation import InputError
 
 __all__ = [
     "BOOTSTRAP_RESAMPLES",
+    "OBSERVATION_ONLY",
     "EpisodeResult",
     "Reference",
     "Score",
@@ -47,6 +49,7 @@ __all__ = [
     "reference_table",
     "run_episode",
     "score_set",
+    "stratified_iqm",
     "write_set_tables",
     "write_summary",
 ]
@@ -106,8 +109,16 @@ class Score:
     terminated: bool
 
 
-def _make(evaluation_set: EvaluationSet, steps: int | None) -> gym.Env:
-    kwargs = dict(evaluation_set.env_kwargs)
+#: Environment arguments that change only what a policy observes, not the task: a policy
+#: trained with them (an agent on the one-hot phase) is scored on the set's own
+#: references with them added to its environment.
+OBSERVATION_ONLY = ("phase_encoding",)
+
+
+def _make(
+    evaluation_set: EvaluationSet, steps: int | None, extra: dict[str, Any] | None = None
+) -> gym.Env:
+    kwargs = {**evaluation_set.env_kwargs, **(extra or {})}
     if steps is not None:
         kwargs["max_episode_steps"] = steps
     return gym.make(evaluation_set.env_id, **kwargs)
@@ -161,11 +172,26 @@ def score_set(
     evaluation_set: EvaluationSet,
     references: list[Reference] | None = None,
     steps: int | None = None,
+    env_kwargs: dict[str, Any] | None = None,
 ) -> list[Score]:
-    """Scores of ``policy`` on every episode of the set (references computed if not given)."""
+    """Scores of ``policy`` on every episode of the set (references computed if not given).
+
+    ``env_kwargs``: arguments added to the policy's environment only, among
+    :data:`OBSERVATION_ONLY` (an argument that changes the task is refused: the
+    references would not be the policy's).
+    """
+    extra = dict(env_kwargs or {})
+    changed = sorted(set(extra) - set(OBSERVATION_ONLY))
+    if changed:
+        raise InputError(
+            f"the policy's environment arguments {', '.join(changed)} change the task, so "
+            f"set {evaluation_set.name!r}'s references are not its own: train on a "
+            "registered id with only observation arguments "
+            f"({', '.join(OBSERVATION_ONLY)})"
+        )
     if references is None:
         references = reference_table(evaluation_set, steps)
-    env = _make(evaluation_set, steps)
+    env = _make(evaluation_set, steps, extra)
     out = []
     for ref, (i, options, seed) in zip(references, evaluation_set.episodes(), strict=True):
         r = run_episode(env, policy, options, seed)
@@ -210,6 +236,39 @@ def iqm_confidence_interval(values: Any, seed: int = 0) -> tuple[float, float] |
         rng=np.random.default_rng(seed),
     )
     return float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def stratified_iqm(matrix: Any, seed: int = 0) -> tuple[float, tuple[float, float] | None]:
+    """IQM of a (runs, tasks) score matrix and its 95 % stratified-bootstrap interval.
+
+    rliable's protocol for several training runs on several evaluation points: the IQM
+    pools every entry; a bootstrap resample draws the runs again, with replacement and
+    independently within each task (column), so each point keeps its share
+    (``scipy.stats.bootstrap`` with one sample per column, unpaired: that is the
+    stratification). Percentile interval, :data:`BOOTSTRAP_RESAMPLES` resamples, a fixed
+    generator. The interval is None for a single run or no spread.
+    """
+    x = np.asarray(matrix, dtype=float)
+    if x.ndim != 2 or x.size == 0:
+        raise InputError(f"a score matrix is (runs, tasks) and not empty, got shape {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise InputError("the score matrix holds NaN or inf")
+    iqm = interquartile_mean(x.ravel())
+    if x.shape[0] < 2 or np.ptp(x) == 0.0:
+        return iqm, None
+
+    def pooled(*columns: Any, axis: int = -1) -> Any:
+        return stats.trim_mean(np.concatenate(columns, axis=axis), 0.25, axis=axis)
+
+    res = stats.bootstrap(
+        tuple(x.T),
+        pooled,
+        confidence_level=0.95,
+        n_resamples=BOOTSTRAP_RESAMPLES,
+        method="percentile",
+        rng=np.random.default_rng(seed),
+    )
+    return iqm, (float(res.confidence_interval.low), float(res.confidence_interval.high))
 
 
 def aggregate(scores: list[Score]) -> dict[str, Any]:

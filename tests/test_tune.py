@@ -25,8 +25,8 @@ def test_seeds_run_as_trials_and_a_rerun_resumes(ray_instance, tmp_path):
         config = (run / "config.yml").read_text()
         assert f"seed: {r['seed']}" in config and (run / "model.zip").exists()
         last = json.loads((run / "eval" / "protocol.jsonl").read_text().splitlines()[-1])
-        assert last["reduction_db"] == r["reduction_db"]  # Tune got the protocol's number
-    assert rows[0]["reduction_db"] != rows[1]["reduction_db"]  # seeds differ
+        assert last["score"] == r["score"]  # Tune got the protocol's number (train set)
+    assert rows[0]["score"] != rows[1]["score"]  # seeds differ
     models = {p: p.stat().st_mtime_ns for p in (out / "runs").glob("*/model.zip")}
     again = run_trials("seeds", out, seeds=[0, 1], **SHORT)
     assert again == rows

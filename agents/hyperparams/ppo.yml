@@ -1,6 +1,7 @@
 # PPO hyperparameters in rl-zoo3's format (one entry per environment id).
 #   spurgear train --algo ppo                     (torque mode, SpurGear-v0)
 #   spurgear train --algo ppo --action-mode contact_ratio   (SpurGearContactRatio-v0)
+#   spurgear train --algo ppo --env SpurGearBenchmark-v0   (any registered id with an entry)
 #   python -m rl_zoo3.train --algo ppo --env SpurGear-v0 --gym-packages gear_env
 SpurGear-v0:
   n_envs: 8
@@ -35,3 +36,27 @@ SpurGearContactRatio-v0:
 SpurGearBacklash-v0:
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
+
+# The benchmark task (full state, contexts per episode, 1 kHz current loop): the one-hot
+# phase MLP of ppo_phase_one_hot.yml. On this task it beat the per-phase linear head
+# (ppo_phase_linear.yml), which cannot form products of the state with the observed
+# speed and load (one seed each, 3.2M steps: 9.5 against 7.5 dB on the training
+# protocol). Results over 10 seeds: docs/agents.md, "Results" (`spurgear benchmark`).
+#   spurgear train --algo ppo --env SpurGearBenchmark-v0
+SpurGearBenchmark-v0:
+  n_envs: 8
+  n_timesteps: !!float 4e6
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  env_kwargs:
+    phase_encoding: one_hot
+  n_steps: 512
+  batch_size: 1024
+  n_epochs: 5
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(log_std_init=-2.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))"

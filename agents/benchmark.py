@@ -1,0 +1,509 @@
+"""``spurgear benchmark``: the agents' results table, rerun end to end.
+
+The table's entries are data (``agents/benchmark.toml``): per entry an algorithm, a
+registered id, a hyperparameter file, the number of training seeds, the timesteps, and
+the frozen sets it is reported on. For each entry the command
+
+1. trains every seed (``WORK/ENTRY/runs/seed_NNN``, a ``spurgear train`` run each; one
+   after the other in this process, or as Ray Tune trials with ``jobs`` > 1 or a
+   cluster address, :func:`agents.tune.run_trials`). Each run keeps the checkpoint
+   with the best normalised score on the frozen ``train`` set (``best/``); a finished
+   run is kept, an interrupted one resumed, so a rerun continues;
+2. scores each seed's selected model on every episode of the ``report`` sets
+   (``heldout``), beside the open loop (0), the periodic optimum (1) and the baselines
+   on the same episodes (:class:`agents.selection.SetJudge`);
+3. aggregates the (seeds, episodes) matrix of the normalised score and of the dB
+   reduction as rliable does: the interquartile mean with a 95 % stratified-bootstrap
+   interval (:func:`baselines.scores.stratified_iqm`); and the agents' dB as a fraction
+   of the optimum's on the same episodes;
+4. draws the learning curves (the ``train``-set score at each evaluation: IQM over the
+   seeds with its 95 % bootstrap band);
+5. publishes each seed's selected model as a run directory (``OUT/models/ENTRY/
+   seed_NNN``: ``model.zip``, ``vecnormalize.pkl``, ``config.yml``, ``selection.json``)
+   that ``spurgear evaluate`` and :func:`evaluate_published` load;
+6. writes ``OUT/agents.md`` and ``OUT/agents.json`` (every number per seed and
+   episode, the wall time per seed, the command) and ``OUT/agents_learning_curves.png``.
+
+``OUT`` (default ``runs/results``) holds what is published, ``WORK`` (default
+``runs/benchmark``) the training runs (checkpoints, TensorBoard logs), which are not.
+
+``quick=True`` runs the same pipeline with 2 seeds, one PPO rollout (or 1000 SAC steps)
+each and 256-step report episodes: a test of the pipeline, not a result.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from agents.selection import SetJudge
+from agents.train import (
+    HYPERPARAMS,
+    load_agent,
+    load_hyperparams,
+    resolve_task,
+    train,
+)
+from baselines.scores import (
+    as_dicts,
+    interquartile_mean,
+    iqm_confidence_interval,
+    stratified_iqm,
+)
+from gear_env.envs.evaluation_sets import evaluation_set
+from gear_env.support.atomic import (
+    OutputExistsError,
+    is_completed_run,
+    read_marker,
+    results_directory,
+    write_marker,
+)
+from gear_env.support.validation import InputError, integer
+
+__all__ = [
+    "SPEC",
+    "Entry",
+    "evaluate_published",
+    "load_spec",
+    "run_benchmark",
+]
+
+#: The shipped table.
+SPEC = Path(__file__).parent / "benchmark.toml"
+#: Baselines scored beside the agents on the report sets (the sensor task adds LQG).
+BASELINES = ("feedforward", "fxlms")
+#: Quick mode: seeds, report-episode length.
+QUICK_SEEDS = 2
+QUICK_STEPS = 256
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One row group of the table (see ``agents/benchmark.toml``)."""
+
+    name: str
+    title: str
+    algo: str
+    env: str
+    config: Path
+    seeds: int
+    timesteps: int | None
+    report: tuple[str, ...]
+
+    def command(self, seed: int) -> str:
+        """The ``spurgear train`` command of one seed."""
+        steps = "" if self.timesteps is None else f" --timesteps {self.timesteps}"
+        return (
+            f"spurgear train --algo {self.algo} --env {self.env} --config {_shown(self.config)}"
+            f"{steps} --seed {seed}"
+        )
+
+
+def _shown(path: Path) -> str:
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
+_ENTRY_KEYS = {"title", "algo", "env", "config", "seeds", "timesteps", "report"}
+
+
+def load_spec(path: str | Path | None = None) -> dict[str, Entry]:
+    """The entries of a benchmark file (default the shipped one), checked.
+
+    Raises
+    ------
+    InputError
+        Naming the file and the entry, on an unknown key, an unknown id, algorithm or
+        set, or a hyperparameter file without an entry for the id.
+    """
+    path = SPEC if path is None else Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise InputError(f"{path}: cannot read the benchmark table: {exc}") from None
+    raw = data.get("entries")
+    if not isinstance(raw, dict) or not raw:
+        raise InputError(f"{path}: no [entries.NAME] tables")
+    out = {}
+    for name, item in raw.items():
+        where = f"{path}: entries.{name}"
+        if not isinstance(item, dict):
+            raise InputError(f"{where} must be a table")
+        unknown = set(item) - _ENTRY_KEYS
+        if unknown:
+            raise InputError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}")
+        for key in ("algo", "env", "config", "seeds"):
+            if key not in item:
+                raise InputError(f"{where}: missing {key}")
+        config = Path(str(item["config"]))
+        if not config.is_absolute() and not config.exists():
+            config = HYPERPARAMS / config
+        task = resolve_task(env_id=str(item["env"]))
+        load_hyperparams(str(item["algo"]), task.env_id, config)  # refuses a bad entry now
+        report = tuple(str(s) for s in item.get("report", ["heldout"]))
+        for name_ in report:
+            evaluation_set(name_)
+        if task.action_mode != "torque":
+            raise InputError(f"{where}: the benchmark scores torque tasks; {task.env_id} is not")
+        timesteps = item.get("timesteps")
+        out[name] = Entry(
+            name=name,
+            title=str(item.get("title", name)),
+            algo=str(item["algo"]),
+            env=task.env_id,
+            config=config,
+            seeds=integer(f"{where} seeds", item["seeds"], low=1),
+            timesteps=None if timesteps is None else integer(f"{where} timesteps", timesteps, 1),
+            report=report,
+        )
+    return out
+
+
+def _quick_timesteps(entry: Entry) -> int:
+    hp = load_hyperparams(entry.algo, entry.env, entry.config)
+    if entry.algo == "ppo":
+        return int(hp.get("n_steps", 2048)) * int(hp.get("n_envs", 1))
+    return 1000
+
+
+def _train_seeds(
+    entry: Entry, root: Path, seeds: list[int], timesteps: int | None, jobs: int, address: Any
+) -> None:
+    runs = root / "runs"
+    if jobs > 1 or address is not None:
+        from agents.tune import run_trials
+
+        run_trials(
+            "seeds",
+            root,
+            algo=entry.algo,
+            env_id=entry.env,
+            seeds=seeds,
+            timesteps=timesteps,
+            config=entry.config,
+            jobs=jobs,
+            address=address,
+        )
+        return
+    for seed in seeds:
+        run = runs / f"seed_{seed:03d}"
+        if _finished(run, timesteps):
+            continue
+        train(
+            algo=entry.algo,
+            env_id=entry.env,
+            timesteps=timesteps,
+            seed=seed,
+            out=run,
+            config=None if run.exists() else entry.config,
+            resume=run.exists(),
+        )
+
+
+def _finished(run: Path, timesteps: int | None) -> bool:
+    """A complete run of the requested length (a shorter one is resumed to it)."""
+    if not is_completed_run(run, "train") or read_marker(run).get("status") != "complete":
+        return False
+    done = int(json.loads((run / "train.json").read_text())[-1]["timesteps"])
+    return timesteps is None or done >= timesteps
+
+
+def _curve(runs: list[Path]) -> dict[str, list[Any]]:
+    """The ``train``-set score at each evaluation: IQM over the seeds and its band."""
+    per_run = []
+    for run in runs:
+        text = (run / "eval" / "protocol.jsonl").read_text()
+        rows = [json.loads(line) for line in text.splitlines() if line.strip()]
+        per_run.append({int(r["timesteps"]): float(r["score"]) for r in rows})
+    common = sorted(set.intersection(*(set(p) for p in per_run)))
+    iqm, low, high = [], [], []
+    for t in common:
+        values = [p[t] for p in per_run]
+        iqm.append(interquartile_mean(values))
+        ci = iqm_confidence_interval(values)
+        low.append(iqm[-1] if ci is None else ci[0])
+        high.append(iqm[-1] if ci is None else ci[1])
+    return {"timesteps": common, "iqm": iqm, "low": low, "high": high}
+
+
+def _plot_curves(curves: dict[str, dict[str, list[Any]]], path: Path) -> None:
+    from gear_env.support.plotting import pyplot
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    for name, c in curves.items():
+        t = np.array(c["timesteps"]) / 1e6
+        (line,) = ax.plot(t, c["iqm"], label=name)
+        ax.fill_between(t, c["low"], c["high"], color=line.get_color(), alpha=0.25)
+    ax.axhline(1.0, color="k", lw=0.8, ls="--", label="periodic optimum")
+    ax.axhline(0.0, color="0.5", lw=0.8, ls=":", label="open loop")
+    ax.set_xlabel("environment steps [millions]")
+    ax.set_ylabel("normalised score on `train` (IQM over seeds)")
+    ax.set_title("Learning curves, 95 % bootstrap band over the seeds")
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=110, metadata={"Software": None})
+    plt.close(fig)
+
+
+def _publish(run: Path, target: Path) -> None:
+    """Copy a run's selected model as a loadable run directory (replacing only a model
+    this command published before)."""
+    if target.exists() and (read_marker(target) or {}).get("command") != "benchmark":
+        raise OutputExistsError(f"{target} exists and was not published by spurgear benchmark")
+    tmp = target.with_name(f".{target.name}.tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    write_marker(tmp, "benchmark")
+    shutil.copy2(run / "config.yml", tmp / "config.yml")
+    shutil.copy2(run / "best" / "best_model.zip", tmp / "model.zip")
+    if (run / "best" / "vecnormalize.pkl").exists():
+        shutil.copy2(run / "best" / "vecnormalize.pkl", tmp / "vecnormalize.pkl")
+    shutil.copy2(run / "best" / "selection.json", tmp / "selection.json")
+    if target.exists():
+        shutil.rmtree(target)
+    tmp.rename(target)
+
+
+def _score_entry(
+    entry: Entry, runs: list[Path], steps: int | None
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Per report set: the agents' per-seed scores, the baselines', the aggregates."""
+    from baselines.policies import make_policy
+
+    agents = [load_agent(run, "best") for run in runs]
+    env_kwargs = agents[0].env_kwargs
+    sensors = resolve_task(env_id=entry.env).kwargs.get("observation") == "sensors"
+    baselines = (*BASELINES, "lqg") if sensors else BASELINES
+    results: dict[str, Any] = {}
+    aggregates: dict[str, Any] = {}
+    for set_name in entry.report:
+        judge = SetJudge(set_name, entry.env, env_kwargs, steps=steps)
+        per_seed = [judge.scores(a) for a in agents]
+        score = np.array([[s.score for s in seed] for seed in per_seed])
+        db = np.array([[s.reduction_db for s in seed] for seed in per_seed])
+        optimum_db = np.array([s.optimum_reduction_db for s in per_seed[0]])
+        score_iqm, score_ci = stratified_iqm(score)
+        db_iqm, db_ci = stratified_iqm(db)
+        fraction_iqm, fraction_ci = stratified_iqm(db / optimum_db[None, :])
+        others = {}
+        for name in baselines:
+            items = judge.scores(make_policy(name))
+            others[name] = {
+                "score_iqm": interquartile_mean([s.score for s in items]),
+                "reduction_db_iqm": interquartile_mean([s.reduction_db for s in items]),
+                "scores": as_dicts(items),
+            }
+        aggregates[set_name] = {
+            "set_version": judge.set.version,
+            "seeds": len(runs),
+            "episodes": score.shape[1],
+            "score_iqm": score_iqm,
+            "score_ci95": score_ci,
+            "reduction_db_iqm": db_iqm,
+            "reduction_db_ci95": db_ci,
+            "fraction_of_optimum_db_iqm": fraction_iqm,
+            "fraction_of_optimum_db_ci95": fraction_ci,
+            "optimum_reduction_db_iqm": interquartile_mean(optimum_db),
+            "ended_early": int(sum(s.terminated for seed in per_seed for s in seed)),
+            "baselines": {
+                k: {"score_iqm": v["score_iqm"], "reduction_db_iqm": v["reduction_db_iqm"]}
+                for k, v in others.items()
+            },
+        }
+        results[set_name] = {
+            "agents": {
+                run.name: as_dicts(items) for run, items in zip(runs, per_seed, strict=True)
+            },
+            "references": as_dicts(judge.references),
+            "baselines": {k: v["scores"] for k, v in others.items()},
+        }
+    return aggregates, results
+
+
+def _wall_times(runs: list[Path]) -> list[float]:
+    return [
+        float(sum(r["wall_time_s"] for r in json.loads((run / "train.json").read_text())))
+        for run in runs
+    ]
+
+
+def _ci(ci: Any, fmt: str) -> str:
+    return "" if ci is None else f" [{ci[0]:{fmt}}, {ci[1]:{fmt}}]"
+
+
+def _markdown(summary: dict[str, Any]) -> str:
+    lines = [
+        "# Agents on the frozen sets (`spurgear benchmark`)",
+        "",
+        f"Command: `{summary['command']}`."
+        + (" Quick mode: a pipeline check, not a result." if summary["quick"] else ""),
+        "",
+        "Per entry, every training seed's checkpoint selected on the frozen `train` set, "
+        "scored on every episode of the report set. Normalised score: 0 = open loop, "
+        "1 = the periodic optimum of the episode. IQM over (seeds x episodes) with its 95 % "
+        "stratified-bootstrap interval (rliable's protocol); '% of optimum dB': the agent's "
+        "dB reduction over the optimum's on the same episode, IQM.",
+        "",
+        "| entry | set | seeds | score IQM [95% CI] | reduction IQM [dB] [95% CI] | "
+        "% of optimum dB [95% CI] | optimum [dB] | feedforward | FxLMS | wall time / seed [min] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, e in summary["entries"].items():
+        wall = np.array(e["wall_time_s"]) / 60.0
+        for set_name, a in e["aggregates"].items():
+            ff, fx = a["baselines"]["feedforward"], a["baselines"]["fxlms"]
+            frac_ci = a["fraction_of_optimum_db_ci95"]
+            frac_text = (
+                "" if frac_ci is None else f" [{100 * frac_ci[0]:.0f}, {100 * frac_ci[1]:.0f}]"
+            )
+            lines.append(
+                f"| {name} | {set_name} v{a['set_version']} | {a['seeds']} | "
+                f"{a['score_iqm']:.3f}{_ci(a['score_ci95'], '.3f')} | "
+                f"{a['reduction_db_iqm']:.2f}{_ci(a['reduction_db_ci95'], '.2f')} | "
+                f"{100 * a['fraction_of_optimum_db_iqm']:.0f}{frac_text} | "
+                f"{a['optimum_reduction_db_iqm']:.2f} | "
+                f"{ff['score_iqm']:.3f} ({ff['reduction_db_iqm']:.1f} dB) | "
+                f"{fx['score_iqm']:.3f} ({fx['reduction_db_iqm']:.1f} dB) | "
+                f"{wall.mean():.1f} (max {wall.max():.1f}) |"
+            )
+    lines += ["", "## Entries", ""]
+    for name, e in summary["entries"].items():
+        lines += [
+            f"- **{name}**: {e['title']}; `{e['command']}` for seeds 0 to {e['seeds'] - 1}; "
+            f"{e['timesteps']} steps per seed. Selected checkpoints (steps): "
+            + ", ".join(str(s) for s in e["selected_timesteps"])
+            + "."
+        ]
+    lines += ["", "## Per seed (report sets)", ""]
+    lines += ["| entry | set | seed | score IQM | reduction IQM [dB] |", "|---|---|---|---|---|"]
+    for name, e in summary["entries"].items():
+        for set_name, per in e["per_seed"].items():
+            for seed, row in per.items():
+                lines.append(
+                    f"| {name} | {set_name} | {seed} | {row['score_iqm']:.3f} | "
+                    f"{row['reduction_db_iqm']:.2f} |"
+                )
+    return "\n".join(lines) + "\n"
+
+
+def run_benchmark(
+    out: str | Path = "runs/results",
+    work: str | Path = "runs/benchmark",
+    entries: list[str] | None = None,
+    quick: bool = False,
+    jobs: int = 1,
+    address: str | None = None,
+    spec: str | Path | None = None,
+) -> Path:
+    """Train, evaluate, aggregate and publish the table's entries; returns summary.md.
+
+    Parameters
+    ----------
+    out : path
+        Where the table, the figure and the models are published.
+    work : path
+        Where the training runs go; a rerun continues them.
+    entries : list of str, optional
+        Names of the entries to run (default all).
+    quick : bool
+        2 seeds, one rollout each, 256-step report episodes (see the module docstring).
+    jobs : int
+        1: seeds one after the other in this process; more: Ray Tune trials on that
+        many CPUs.
+    address : str, optional
+        A Ray cluster to run the seeds on.
+    spec : path, optional
+        Another benchmark file (default ``agents/benchmark.toml``).
+    """
+    table = load_spec(spec)
+    names = list(table) if entries is None else list(entries)
+    for name in names:
+        if name not in table:
+            raise InputError(f"unknown benchmark entry {name!r}; known: {', '.join(table)}")
+    jobs = integer("jobs", jobs, low=1)
+    out, work = Path(out), Path(work)
+    steps = QUICK_STEPS if quick else None
+    summary: dict[str, Any] = {
+        "command": "spurgear benchmark"
+        + (f" --entries {','.join(names)}" if entries is not None else "")
+        + (" --quick" if quick else ""),
+        "quick": quick,
+        "entries": {},
+    }
+    # Created and marked (or checked) before the models go in; runs/results is an
+    # `evaluate` folder, and this command's files there are its own.
+    accept = ("benchmark", "evaluate")
+    with results_directory(out, "benchmark", accept=accept):
+        pass
+    curves = {}
+    for name in names:
+        entry = table[name]
+        seeds = list(range(QUICK_SEEDS if quick else entry.seeds))
+        timesteps = _quick_timesteps(entry) if quick else entry.timesteps
+        root = work / name
+        _train_seeds(entry, root, seeds, timesteps, jobs, address)
+        runs = [root / "runs" / f"seed_{s:03d}" for s in seeds]
+        aggregates, results = _score_entry(entry, runs, steps)
+        curves[name] = _curve(runs)
+        per_seed: dict[str, Any] = {}
+        for set_name, res in results.items():
+            per_seed[set_name] = {}
+            for seed, rows in res["agents"].items():
+                per_seed[set_name][seed] = {
+                    "score_iqm": interquartile_mean([r["score"] for r in rows]),
+                    "reduction_db_iqm": interquartile_mean([r["reduction_db"] for r in rows]),
+                }
+        config = yaml.safe_load((runs[0] / "config.yml").read_text())
+        summary["entries"][name] = {
+            "title": entry.title,
+            "algo": entry.algo,
+            "env": entry.env,
+            "config": _shown(entry.config),
+            "seeds": len(seeds),
+            "timesteps": int(config["timesteps"]),
+            "command": entry.command(0).removesuffix(" --seed 0") + " --seed S",
+            "wall_time_s": _wall_times(runs),
+            "selected_timesteps": [
+                int(json.loads((r / "best" / "selection.json").read_text())["timesteps"])
+                for r in runs
+            ],
+            "aggregates": aggregates,
+            "per_seed": per_seed,
+            "curve": curves[name],
+            "results": results,
+        }
+        for run in runs:
+            _publish(run, out / "models" / name / run.name)
+    with results_directory(out, "benchmark", accept=accept) as write:
+        write("agents_learning_curves.png", lambda p: _plot_curves(curves, p))
+        write("agents.json", json.dumps(summary, indent=2, default=_json) + "\n")
+        return write("agents.md", _markdown(summary))
+
+
+def _json(value: Any) -> Any:
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    raise TypeError(f"not JSON: {type(value).__name__}")
+
+
+def evaluate_published(model_dir: str | Path, set_name: str = "heldout", steps: int | None = None):
+    """The scores of a published model (``OUT/models/ENTRY/seed_NNN``) on a frozen set."""
+    from agents.train import run_task
+
+    model_dir = Path(model_dir)
+    config = yaml.safe_load((model_dir / "config.yml").read_text())
+    agent = load_agent(model_dir, "model")
+    judge = SetJudge(set_name, run_task(config).env_id, agent.env_kwargs, steps=steps)
+    return judge.scores(agent)

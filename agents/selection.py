@@ -1,0 +1,99 @@
+"""Scoring agents on the frozen evaluation sets of their own task.
+
+A frozen set (:mod:`gear_env.envs.evaluation_sets`) is written for one registered id;
+an agent trains on another (``SpurGear-v0``, ``SpurGearBenchmark-v0``, ...) with
+arguments of its own. :func:`set_for_task` places the set's points on the agent's task:
+the set's id becomes the agent's, the agent's arguments that change the task are added
+to the set's (so the open loop and the periodic optimum of each episode are computed on
+the agent's own physics), and the arguments that change only the observation
+(:data:`baselines.scores.OBSERVATION_ONLY`, the one-hot phase) go to the agent's
+environment alone.
+
+:class:`SetJudge` holds one such set with its references, computed once, and scores a
+policy on it: checkpoint selection during training runs it on ``train`` (never on
+``heldout``), the benchmark's report on ``heldout``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from baselines.scores import (
+    OBSERVATION_ONLY,
+    Score,
+    aggregate,
+    reference_table,
+    score_set,
+)
+from gear_env.envs.evaluation_sets import EvaluationSet, evaluation_set
+
+__all__ = ["SetJudge", "set_for_task", "summary_metrics"]
+
+
+def set_for_task(
+    frozen: EvaluationSet | str, env_id: str, env_kwargs: dict[str, Any] | None = None
+) -> tuple[EvaluationSet, dict[str, Any]]:
+    """Set ``frozen`` (or the shipped set of that name) on task ``env_id`` with
+    ``env_kwargs``; and the observation-only arguments the agent's environment needs on
+    top (see the module docstring)."""
+    s = frozen if isinstance(frozen, EvaluationSet) else evaluation_set(frozen)
+    kwargs = dict(env_kwargs or {})
+    observation = {k: v for k, v in kwargs.items() if k in OBSERVATION_ONLY}
+    task = {k: v for k, v in kwargs.items() if k not in OBSERVATION_ONLY}
+    if env_id != s.env_id or task:
+        s = dataclasses.replace(s, env_id=env_id, env_kwargs={**s.env_kwargs, **task})
+    return s, observation
+
+
+def summary_metrics(scores: list[Score]) -> dict[str, float]:
+    """The protocol's numbers of a set's scores: score and dB IQMs, the optimum's dB,
+    the mean saturated fraction and the episodes ended early."""
+    agg = aggregate(scores)
+    return {
+        "score": agg["score_iqm"],
+        "reduction_db": agg["reduction_db_iqm"],
+        "optimum_reduction_db": agg["optimum_reduction_db_iqm"],
+        "saturated_fraction": float(np.mean([s.saturated for s in scores])),
+        "ended_early": float(agg["terminated"]),
+    }
+
+
+class SetJudge:
+    """One frozen set on an agent's task, references computed once.
+
+    Parameters
+    ----------
+    name : str
+        A shipped set (``train``, ``heldout``, ...).
+    env_id : str
+        The agent's registered id.
+    env_kwargs : dict, optional
+        The agent's extra environment arguments (its hyperparameter file's
+        ``env_kwargs``).
+    steps : int, optional
+        Episode length (default the id's registered one).
+    """
+
+    def __init__(
+        self,
+        name: str,
+        env_id: str,
+        env_kwargs: dict[str, Any] | None = None,
+        steps: int | None = None,
+    ) -> None:
+        self.set, self.observation_kwargs = set_for_task(name, env_id, env_kwargs)
+        self.steps = steps
+        self.references = reference_table(self.set, steps)
+
+    def scores(self, policy: Any) -> list[Score]:
+        """``policy``'s score on every episode of the set."""
+        return score_set(
+            policy, self.set, self.references, self.steps, env_kwargs=self.observation_kwargs
+        )
+
+    def metrics(self, policy: Any) -> dict[str, float]:
+        """:func:`summary_metrics` of ``policy`` on the set."""
+        return summary_metrics(self.scores(policy))

@@ -1,0 +1,111 @@
+"""The agents' benchmark: aggregation, selection on `train`, the quick pipeline end to end."""
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")  # the [agents] extra
+
+from agents.benchmark import evaluate_published, load_spec, run_benchmark
+from agents.selection import set_for_task
+from baselines.controllers import ZeroPolicy
+from baselines.scores import interquartile_mean, score_set, stratified_iqm
+from gear_env.envs.evaluation_sets import evaluation_set
+from gear_env.support.validation import InputError
+
+
+def test_stratified_iqm_against_hand_computed_cases():
+    # Pooled IQM of {0, 1, 10, 20}: the middle two, (1 + 10) / 2.
+    iqm, ci = stratified_iqm([[0.0, 10.0], [1.0, 20.0]])
+    assert iqm == 5.5
+    # Stratified resamples draw each column's two runs again: 16 equally likely outcomes,
+    # the lowest (0, 0 | 10, 10) has IQM 5 and the highest (1, 1 | 20, 20) 10.5, each
+    # with probability 1/16 > 2.5 %, so they are the interval's ends.
+    assert ci == (5.0, 10.5)
+    # An unstratified bootstrap could draw (0, 1, 1, 0)-like mixtures across columns;
+    # here every resample keeps two entries per column, so no IQM below 5 appears.
+    assert stratified_iqm([[3.0, 4.0]]) == (3.5, None)  # one run: no interval
+    assert stratified_iqm([[2.0, 2.0], [2.0, 2.0]]) == (2.0, None)  # no spread
+    assert interquartile_mean([1, 2, 3, 4, 100, -100, 5, 6]) == pytest.approx(3.5)
+    with pytest.raises(InputError, match="runs, tasks"):
+        stratified_iqm([1.0, 2.0])
+    with pytest.raises(InputError, match="NaN"):
+        stratified_iqm([[1.0, np.nan], [2.0, 3.0]])
+
+
+def test_a_set_on_an_agents_task_keeps_observation_arguments_apart():
+    s, extra = set_for_task("heldout", "SpurGear-v0", {"phase_encoding": "one_hot"})
+    assert (
+        s.env_id == "SpurGear-v0" and s.env_kwargs == {} and extra == {"phase_encoding": "one_hot"}
+    )
+    s, extra = set_for_task("faults", "SpurGearBenchmark-v0", {"action_weight": 2.0})
+    assert s.env_kwargs["action_weight"] == 2.0 and s.env_kwargs["fault"]["kind"] == "crack"
+    assert extra == {}
+    # Scoring refuses task-changing arguments given to the policy's environment alone.
+    nominal = evaluation_set("nominal")
+    with pytest.raises(InputError, match="change the task"):
+        score_set(ZeroPolicy(), nominal, steps=16, env_kwargs={"action_weight": 2.0})
+
+
+def test_benchmark_file_is_checked(tmp_path):
+    table = load_spec()
+    assert "ppo_full_state" in table and table["ppo_full_state"].seeds >= 10
+    bad = tmp_path / "b.toml"
+    for text, match in (
+        (
+            '[entries.a]\nalgo="ppo"\nenv="SpurGearBenchmark-v0"\nconfig="ppo.yml"\nseeds=2\nx=1',
+            "unknown key",
+        ),
+        (
+            '[entries.a]\nalgo="ppo"\nenv="CartPole-v1"\nconfig="ppo.yml"\nseeds=2',
+            "not a gear_env",
+        ),
+        (
+            '[entries.a]\nalgo="ppo"\nenv="SpurGearSensors-v0"\nconfig="ppo_phase_one_hot.yml"\n'
+            "seeds=2",
+            "no entry for SpurGearSensors-v0",
+        ),
+        (
+            '[entries.a]\nalgo="ppo"\nenv="SpurGearBenchmark-v0"\nconfig="ppo.yml"\nseeds=0',
+            "seeds",
+        ),
+        (
+            '[entries.a]\nalgo="ppo"\nenv="SpurGearBenchmark-v0"\nconfig="ppo.yml"\nseeds=2\n'
+            'report=["nope"]',
+            "unknown evaluation set",
+        ),
+    ):
+        bad.write_text(text)
+        with pytest.raises(InputError, match=match):
+            load_spec(bad)
+
+
+def test_quick_benchmark_runs_end_to_end(tmp_path):
+    out, work = tmp_path / "results", tmp_path / "work"
+    path = run_benchmark(out, work, quick=True)
+    summary = json.loads((out / "agents.json").read_text())
+    entry = summary["entries"]["ppo_full_state"]
+    agg = entry["aggregates"]["heldout"]
+    assert agg["seeds"] == 2 and agg["episodes"] == len(evaluation_set("heldout").episodes())
+    assert agg["score_ci95"] is not None and agg["score_ci95"][0] <= agg["score_iqm"]
+    assert "ppo_full_state" in path.read_text() and (out / "agents_learning_curves.png").exists()
+    # Selection on train: each run's best/ is its evaluation with the highest train score.
+    for seed in ("seed_000", "seed_001"):
+        run = work / "ppo_full_state" / "runs" / seed
+        rows = [json.loads(x) for x in (run / "eval" / "protocol.jsonl").read_text().splitlines()]
+        chosen = json.loads((run / "best" / "selection.json").read_text())
+        assert chosen["score"] == max(r["score"] for r in rows) and chosen["set"] == "train"
+    # A published model loads and scores to the numbers of the summary, bit for bit.
+    model = out / "models" / "ppo_full_state" / "seed_001"
+    scores = evaluate_published(model, "heldout", steps=256)
+    published = entry["results"]["heldout"]["agents"]["seed_001"]
+    assert [s.score for s in scores] == [r["score"] for r in published]
+    # A rerun continues: no seed is trained again, and the summary is rewritten.
+    before = (work / "ppo_full_state" / "runs" / "seed_000" / "train.json").read_text()
+    run_benchmark(out, work, quick=True)
+    assert (work / "ppo_full_state" / "runs" / "seed_000" / "train.json").read_text() == before
+    # A folder of someone else's in place of a published model is never replaced.
+    (out / "models" / "ppo_full_state" / "seed_000" / ".spurgear-run.json").unlink()
+    with pytest.raises(FileExistsError, match="not published by spurgear benchmark"):
+        run_benchmark(out, work, quick=True)
