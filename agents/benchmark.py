@@ -163,7 +163,9 @@ def load_spec(path: str | Path | None = None) -> dict[str, Entry]:
             env=task.env_id,
             config=config,
             seeds=integer(f"{where} seeds", item["seeds"], low=1),
-            timesteps=None if timesteps is None else integer(f"{where} timesteps", timesteps, 1),
+            timesteps=None
+            if timesteps is None
+            else integer(f"{where} timesteps", timesteps, low=1),
             report=report,
         )
     return out
