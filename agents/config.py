@@ -69,7 +69,6 @@ EXPRESSION_KEYS = ("policy_kwargs", "normalize", "env_kwargs", "replay_buffer_kw
 #: rl-zoo3 keys spurgear train does not apply (refused rather than ignored).
 UNSUPPORTED_KEYS = (
     "env_wrapper",
-    "frame_stack",
     "callback",
     "vec_env_wrapper",
     "monitor_kwargs",
@@ -227,7 +226,15 @@ def resolve_entry(entry: Any, where: str, algo_parameters: set[str]) -> dict[str
     """
     if not isinstance(entry, Mapping):
         raise InputError(f"{where}: must be a mapping of settings, got {type(entry).__name__}")
-    known = {"n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", *algo_parameters}
+    known = {
+        "n_envs",
+        "n_timesteps",
+        "policy",
+        "normalize",
+        "env_kwargs",
+        "frame_stack",
+        *algo_parameters,
+    }
     hp: dict[str, Any] = {}
     for key, value in entry.items():
         at = f"{where}: {key}"
@@ -244,7 +251,7 @@ def resolve_entry(entry: Any, where: str, algo_parameters: set[str]) -> dict[str
         if key in SCHEDULE_KEYS:
             value = _schedule(value, at)
         hp[key] = value
-    for key in ("n_envs", "n_timesteps"):
+    for key in ("n_envs", "n_timesteps", "frame_stack"):
         if key in hp:
             v = hp[key]
             if (

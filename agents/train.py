@@ -42,6 +42,7 @@ from stable_baselines3.common.callbacks import (
 from stable_baselines3.common.vec_env import (
     DummyVecEnv,
     VecEnv,
+    VecFrameStack,
     VecMonitor,
     VecNormalize,
     unwrap_vec_normalize,
@@ -198,8 +199,10 @@ def make_env(
     normalize: dict[str, Any] | bool | None,
     training: bool = True,
     env_kwargs: dict[str, Any] | None = None,
+    frame_stack: int | None = None,
 ) -> VecEnv:
-    """The batched environment of ``task`` (VecNormalize on top when the settings ask).
+    """The batched environment of ``task`` (VecNormalize on top when the settings ask,
+    then ``VecFrameStack`` of ``frame_stack`` observations: rl-zoo3's order).
 
     ``task``: a :class:`Task`, a registered id or an action mode. ``env_kwargs`` (the
     ``env_kwargs`` entry of the hyperparameter file, as rl-zoo3 reads it) are passed to
@@ -224,6 +227,8 @@ def make_env(
         venv = VecNormalize(venv, training=training, gamma=0.99, **options)
         if not training:
             venv.norm_reward = False
+    if frame_stack is not None and frame_stack > 1:
+        venv = VecFrameStack(venv, frame_stack)
     return venv
 
 
@@ -246,8 +251,10 @@ class ProtocolMetrics(BaseCallback):
         env_kwargs: dict[str, Any] | None = None,
         on_evaluation: Callable[[int, dict[str, float]], object] | None = None,
         best: Path | None = None,
+        frame_stack: int | None = None,
     ):
         super().__init__()
+        self.frame_stack = frame_stack
         self.on_evaluation = on_evaluation
         self.env_kwargs = dict(env_kwargs or {})
         self.task = task
@@ -264,6 +271,7 @@ class ProtocolMetrics(BaseCallback):
             unwrap_vec_normalize(self.training_env),
             env_kwargs=self.env_kwargs,
             env_id=self.task.env_id,
+            frame_stack=self.frame_stack,
         )
         if self.task.action_mode == "torque":
             from agents.selection import SetJudge
@@ -297,7 +305,11 @@ class ProtocolMetrics(BaseCallback):
 
 
 class AgentPolicy:
-    """A trained SB3 model behind the baselines' policy interface (deterministic)."""
+    """A trained SB3 model behind the baselines' policy interface (deterministic).
+
+    With ``frame_stack`` n it keeps the last n normalised observations as
+    ``VecFrameStack`` does in training (zeros before the episode's first; oldest first).
+    """
 
     def __init__(
         self,
@@ -306,7 +318,10 @@ class AgentPolicy:
         name: str = "agent",
         env_kwargs: dict[str, Any] | None = None,
         env_id: str = "SpurGear-v0",
+        frame_stack: int | None = None,
     ):
+        self.frame_stack = frame_stack if frame_stack and frame_stack > 1 else None
+        self._frames: np.ndarray | None = None
         self.model = model
         self.vecnormalize = vecnormalize
         self.name = name
@@ -317,12 +332,18 @@ class AgentPolicy:
         self.env_id = env_id
 
     def reset(self, env: Any) -> None:
-        pass
+        self._frames = None
 
     def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
         x = np.asarray(obs, dtype=np.float32)[None]
         if self.vecnormalize is not None:
             x = self.vecnormalize.normalize_obs(x)
+        if self.frame_stack is not None:
+            if self._frames is None:
+                self._frames = np.zeros((1, x.shape[1] * self.frame_stack), dtype=np.float32)
+            self._frames = np.roll(self._frames, -x.shape[1], axis=1)
+            self._frames[:, -x.shape[1] :] = x
+            x = self._frames
         action, _ = self.model.predict(x, deterministic=True)
         return np.asarray(action)[0]
 
@@ -351,7 +372,12 @@ def load_agent(run: str | Path, which: str = "model") -> AgentPolicy:
         vecnorm.training = False
         vecnorm.norm_reward = False
     return AgentPolicy(
-        model, vecnorm, name=f"{config['algo']} agent", env_kwargs=env_kwargs, env_id=task.env_id
+        model,
+        vecnorm,
+        name=f"{config['algo']} agent",
+        env_kwargs=env_kwargs,
+        env_id=task.env_id,
+        frame_stack=config.get("hyperparams", {}).get("frame_stack"),
     )
 
 
@@ -411,8 +437,12 @@ def _resume_from(run: Path, cls: Any, env: VecEnv, tb: str) -> tuple[Any, VecEnv
     for steps, path, stats in candidates:
         try:
             venv = env
-            if stats is not None and isinstance(env, VecNormalize):
-                venv = VecNormalize.load(str(stats), env.venv)
+            stacked = env.stacked_obs.n_stack if isinstance(env, VecFrameStack) else None
+            inner = env.venv if stacked else env
+            if stats is not None and isinstance(inner, VecNormalize):
+                venv = VecNormalize.load(str(stats), inner.venv)
+                if stacked:
+                    venv = VecFrameStack(venv, stacked)
             model = cls.load(path, env=venv, device="cpu", tensorboard_log=tb)
         except _DAMAGED as exc:
             warnings.warn(
@@ -569,9 +599,16 @@ def train(
     with TargetLock(run):
         env = eval_env = None
         try:
-            env = make_env(task, n_envs, seed, normalize, env_kwargs=env_kwargs)
+            stack = hp.get("frame_stack")
+            env = make_env(task, n_envs, seed, normalize, env_kwargs=env_kwargs, frame_stack=stack)
             eval_env = make_env(
-                task, 1, seed + 1000, normalize, training=False, env_kwargs=env_kwargs
+                task,
+                1,
+                seed + 1000,
+                normalize,
+                training=False,
+                env_kwargs=env_kwargs,
+                frame_stack=stack,
             )
             cls = ALGOS[algo]
             tb = str(run / "tb")
@@ -617,6 +654,7 @@ def train(
                 resume,
                 progress_bar,
                 on_evaluation,
+                hp.get("frame_stack"),
             )
         except BaseException:
             if created and not _checkpoints(run):
@@ -643,6 +681,7 @@ def _learn(
     resume: bool,
     progress_bar: bool,
     on_evaluation: Callable[[int, dict[str, float]], object] | None = None,
+    frame_stack: int | None = None,
 ) -> None:
     (run / "eval").mkdir(exist_ok=True)
     (run / "best").mkdir(exist_ok=True)
@@ -662,6 +701,7 @@ def _learn(
             env_kwargs=env_kwargs,
             on_evaluation=on_evaluation,
             best=run / "best" if torque else None,
+            frame_stack=frame_stack,
         ),
         callback_on_new_best=None
         if torque

@@ -289,3 +289,51 @@ def test_phase_linear_policy_represents_the_periodic_optimum():
     assert got.y1_rms == pytest.approx(optimum.y1_rms, rel=1e-6)
     with pytest.raises(ValueError, match="fewer than"):
         PhaseLinearExtractor(env.observation_space, n_linear=40, n_phases=32)
+
+
+def test_frame_stacking_in_training_and_in_the_agent_policy_agree():
+    from agents.train import AgentPolicy, make_env
+
+    class Recorder:
+        def __init__(self):
+            self.seen = []
+
+        def predict(self, x, deterministic):
+            self.seen.append(np.array(x[0]))
+            return np.array([[0.1]], dtype=np.float32), None
+
+    venv = make_env("SpurGearSensors-v0", 1, 5, None, frame_stack=3)
+    env = gym.make("SpurGearSensors-v0")
+    recorder = Recorder()
+    policy = AgentPolicy(recorder, None, env_id="SpurGearSensors-v0", frame_stack=3)
+    obs_v = venv.reset()
+    obs, info = env.reset(seed=5)
+    policy.reset(env)
+    for _ in range(5):
+        action = policy.act(obs, info)
+        np.testing.assert_array_equal(recorder.seen[-1], obs_v[0])
+        obs, *_, info = env.step(action)
+        obs_v, *_ = venv.step(np.array([action]))
+    assert obs_v.shape[1] == 3 * env.observation_space.shape[0]
+    np.testing.assert_array_equal(recorder.seen[0][: 2 * obs.shape[0]], 0.0)  # zeros first
+
+
+def test_a_frame_stacked_normalised_run_trains_resumes_and_loads(tmp_path):
+    config = tmp_path / "ppo.yml"
+    config.write_text(
+        "SpurGearSensors-v0:\n  n_envs: 2\n  policy: 'MlpPolicy'\n  frame_stack: 4\n"
+        "  normalize: \"{'norm_obs': True, 'norm_reward': True}\"\n  n_steps: 256\n"
+        "  batch_size: 256\n  n_epochs: 1\n"
+    )
+    out = tmp_path / "run"
+    train("ppo", env_id="SpurGearSensors-v0", timesteps=512, seed=0, out=out, config=config)
+    train("ppo", env_id="SpurGearSensors-v0", timesteps=1024, out=out, resume=True)
+    assert json.loads((out / "train.json").read_text())[-1]["timesteps"] == 1024
+    agent = load_agent(out, "best")
+    assert agent.frame_stack == 4 and agent.env_id == "SpurGearSensors-v0"
+    env = gym.make("SpurGearSensors-v0", max_episode_steps=8)
+    obs, info = env.reset(seed=0)
+    agent.reset(env)
+    assert agent.act(obs, info).shape == (1,)
+    with pytest.raises(ValueError, match="SpurGearSensors-v0 is a torque task"):
+        train("ppo", "contact_ratio", env_id="SpurGearSensors-v0", out=tmp_path / "x")
