@@ -5,7 +5,8 @@ an agent trains on another (``SpurGear-v0``, ``SpurGearBenchmark-v0``, ...) with
 arguments of its own. :func:`set_for_task` places the set's points on the agent's task:
 the set's id becomes the agent's, the agent's arguments that change the task are added
 to the set's (so the open loop and the periodic optimum of each episode are computed on
-the agent's own physics), and the arguments that change only the observation
+the agent's own physics; a set's fault keeps its size where the task would draw one),
+and the arguments that change only the observation
 (:data:`baselines.scores.OBSERVATION_ONLY`, the one-hot phase) go to the agent's
 environment alone.
 
@@ -19,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 from baselines.scores import (
@@ -44,7 +46,12 @@ def set_for_task(
     observation = {k: v for k, v in kwargs.items() if k in OBSERVATION_ONLY}
     task = {k: v for k, v in kwargs.items() if k not in OBSERVATION_ONLY}
     if env_id != s.env_id or task:
-        s = dataclasses.replace(s, env_id=env_id, env_kwargs={**s.env_kwargs, **task})
+        kwargs = {**s.env_kwargs, **task}
+        # A frozen point sets every context: a set's own fault keeps its size on a task
+        # that would draw one per episode (SpurGearFault-v0).
+        if "fault" in s.env_kwargs and gym.spec(env_id).kwargs.get("fault_size_range"):
+            kwargs["fault_size_range"] = None
+        s = dataclasses.replace(s, env_id=env_id, env_kwargs=kwargs)
     return s, observation
 
 

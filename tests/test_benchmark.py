@@ -42,6 +42,8 @@ def test_a_set_on_an_agents_task_keeps_observation_arguments_apart():
     s, extra = set_for_task("faults", "SpurGearBenchmark-v0", {"action_weight": 2.0})
     assert s.env_kwargs["action_weight"] == 2.0 and s.env_kwargs["fault"]["kind"] == "crack"
     assert extra == {}
+    s, _ = set_for_task("faults", "SpurGearFault-v0")  # the set's 2 mm, not a drawn size
+    assert s.env_kwargs["fault_size_range"] is None and s.env_kwargs["fault"]["depth"] == 0.002
     # Scoring refuses task-changing arguments given to the policy's environment alone.
     nominal = evaluation_set("nominal")
     with pytest.raises(InputError, match="change the task"):

@@ -50,3 +50,15 @@ def test_rl_zoo3_train_enjoy_optimize_and_record_video(tmp_path):
     )
     _run(["-c", code], tmp_path)
     assert list(video.glob("*.mp4"))
+
+
+def test_rl_zoo3_runs_the_phase_linear_head_from_its_module(tmp_path):
+    # rl-zoo3 evals a YAML file's policy_kwargs in its own globals, where the package's
+    # PhaseLinearExtractor is unknown; agents.zoo hands it the class.
+    args = ["-m", "rl_zoo3.train", "--algo", "ppo", "--env", "SpurGear-v0", "--gym-packages"]
+    args += ["gear_env", "-n", "512", "--conf-file", "agents.zoo.ppo_phase_linear"]
+    args += ["-f", str(tmp_path / "logs"), "--seed", "0", "--eval-freq", "-1"]
+    _run([*args, "-params", "n_envs:2", "n_steps:256", "batch_size:256"], tmp_path)
+    run = tmp_path / "logs" / "ppo" / "SpurGear-v0_1"
+    assert (run / "SpurGear-v0.zip").exists()
+    assert "PhaseLinearExtractor" in (run / "SpurGear-v0" / "config.yml").read_text()

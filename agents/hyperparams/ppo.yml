@@ -60,3 +60,49 @@ SpurGearBenchmark-v0:
   ent_coef: 0.0
   max_grad_norm: 0.5
   policy_kwargs: "dict(log_std_init=-2.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
+
+# The sensor task (two encoders and an accelerometer, one control period late, the
+# benchmark's contexts): the benchmark entry's settings with the last 4 observations
+# stacked, so that the policy can form the rates and filtered estimates a state observer
+# would (rl-zoo3's frame_stack, after VecNormalize). Carried over, not tuned.
+#   spurgear train --algo ppo --env SpurGearSensors-v0
+SpurGearSensors-v0:
+  n_envs: 8
+  n_timesteps: !!float 4e6
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  frame_stack: 4
+  env_kwargs:
+    phase_encoding: one_hot
+  n_steps: 512
+  batch_size: 1024
+  n_epochs: 5
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(log_std_init=-2.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
+
+# A root crack of hidden depth (0.5-3 mm, drawn per episode) on the benchmark's contexts:
+# the benchmark entry's settings; the observation's phase is the mesh phase (one-hot) and
+# the pinion revolution's (sin, cos). Carried over, not tuned.
+#   spurgear train --algo ppo --env SpurGearFault-v0
+SpurGearFault-v0:
+  n_envs: 8
+  n_timesteps: !!float 4e6
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  env_kwargs:
+    phase_encoding: one_hot
+  n_steps: 512
+  batch_size: 1024
+  n_epochs: 5
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(log_std_init=-2.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
