@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from baselines.cli import RUN_EVALUATORS
+from baselines.cli import RUN_EVALUATORS, RUN_LOADERS
 from gear_env.cli import count
 
 __all__ = ["add_commands"]
@@ -90,6 +90,12 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
     return 0
 
 
+def _load_run(run: Path) -> Any:
+    from agents.train import load_agent
+
+    return load_agent(run)
+
+
 def _evaluate_run(run: Path, episodes: int, seed: int) -> Path:
     from agents.evaluate import evaluate_run
 
@@ -100,6 +106,7 @@ def add_commands(sub: Any) -> None:
     """Add ``train``, ``tune`` and ``benchmark`` to the ``spurgear`` subparsers ``sub``;
     teach ``evaluate`` runs."""
     RUN_EVALUATORS.append(_evaluate_run)
+    RUN_LOADERS.append(_load_run)
     tr = sub.add_parser("train", help="train a Stable-Baselines3 agent (agents)")
     tr.add_argument("--algo", choices=("ppo", "sac"), default="ppo")
     tr.add_argument(

@@ -73,6 +73,11 @@ def evaluate_run(
     config = yaml.safe_load((run / "config.yml").read_text())
     out = run if out is None else Path(out)
     agent = load_agent(run)
+    if config["action_mode"] == "torque" and agent.env_id != "SpurGear-v0":
+        raise InputError(
+            f"{run} was trained on {agent.env_id}: score it on the frozen sets with "
+            f"`spurgear evaluate {run} --set heldout` (or nominal, train, faults)"
+        )
     if config["action_mode"] == "torque":
         results = [evaluate(make_policy(name), episodes=episodes, seed=seed) for name in POLICIES]
         results.append(evaluate(agent, episodes=episodes, seed=seed, env_kwargs=agent.env_kwargs))

@@ -2,7 +2,8 @@
 
 A frozen set (:mod:`gear_env.envs.evaluation_sets`) is written for one registered id;
 an agent trains on another (``SpurGear-v0``, ``SpurGearBenchmark-v0``, ...) with
-arguments of its own. :func:`set_for_task` places the set's points on the agent's task:
+arguments of its own. :func:`baselines.scores.set_for_task` places the set's points on
+the agent's task:
 the set's id becomes the agent's, the agent's arguments that change the task are added
 to the set's (so the open loop and the periodic optimum of each episode are computed on
 the agent's own physics; a set's fault keeps its size where the task would draw one),
@@ -17,42 +18,19 @@ policy on it: checkpoint selection during training runs it on ``train`` (never o
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 from baselines.scores import (
-    OBSERVATION_ONLY,
     Score,
     aggregate,
     reference_table,
     score_set,
+    set_for_task,
 )
-from gear_env.envs.evaluation_sets import EvaluationSet, evaluation_set
 
 __all__ = ["SetJudge", "set_for_task", "summary_metrics"]
-
-
-def set_for_task(
-    frozen: EvaluationSet | str, env_id: str, env_kwargs: dict[str, Any] | None = None
-) -> tuple[EvaluationSet, dict[str, Any]]:
-    """Set ``frozen`` (or the shipped set of that name) on task ``env_id`` with
-    ``env_kwargs``; and the observation-only arguments the agent's environment needs on
-    top (see the module docstring)."""
-    s = frozen if isinstance(frozen, EvaluationSet) else evaluation_set(frozen)
-    kwargs = dict(env_kwargs or {})
-    observation = {k: v for k, v in kwargs.items() if k in OBSERVATION_ONLY}
-    task = {k: v for k, v in kwargs.items() if k not in OBSERVATION_ONLY}
-    if env_id != s.env_id or task:
-        kwargs = {**s.env_kwargs, **task}
-        # A frozen point sets every context: a set's own fault keeps its size on a task
-        # that would draw one per episode (SpurGearFault-v0).
-        if "fault" in s.env_kwargs and gym.spec(env_id).kwargs.get("fault_size_range"):
-            kwargs["fault_size_range"] = None
-        s = dataclasses.replace(s, env_id=env_id, env_kwargs=kwargs)
-    return s, observation
 
 
 def summary_metrics(scores: list[Score]) -> dict[str, float]:

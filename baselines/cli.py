@@ -23,11 +23,15 @@ from gear_env.cli import (
 from gear_env.stiffness.registry import mesh_names
 from gear_env.support.validation import InputError
 
-__all__ = ["RUN_EVALUATORS", "add_commands"]
+__all__ = ["RUN_EVALUATORS", "RUN_LOADERS", "add_commands"]
 
 #: ``evaluate(run_dir, episodes, seed) -> table path`` for ``spurgear evaluate RUN_DIR``,
 #: registered by the layers that train (the last one wins).
 RUN_EVALUATORS: list[Callable[[Path, int, int], Path]] = []
+#: ``load(run_dir) -> policy`` for ``spurgear evaluate RUN_DIR --set ...``: a policy with
+#: ``name``, ``env_id`` (its registered task) and ``env_kwargs`` (its own arguments),
+#: registered by the layers that train (the last one wins).
+RUN_LOADERS: list[Callable[[Path], Any]] = []
 
 
 #: File-name tags of the evaluated mesh models (others by their name): the default
@@ -111,12 +115,9 @@ def _cmd_evaluate_sets(args: argparse.Namespace) -> int:
     )
     from gear_env.envs.evaluation_sets import evaluation_set
 
-    if Path(args.policy).is_dir():
-        raise InputError(
-            "--set evaluates the baselines: the agents train on SpurGear-v0, whose "
-            "observation differs from the benchmark tasks'"
-        )
     known = ALL_POLICIES
+    if Path(args.policy).is_dir():
+        return _evaluate_run_on_sets(args)
     if args.policy not in (*known, "all"):
         raise InputError(f"policy must be one of {', '.join(known)}, all; got {args.policy!r}")
     for flag in ("random_operating_points", "crack_depth", "spall_length"):
@@ -161,6 +162,52 @@ def _cmd_evaluate_sets(args: argparse.Namespace) -> int:
     path = write_summary(summary, args.out)
     print(f"wrote {path}")
     return 0
+
+
+def _evaluate_run_on_sets(args: argparse.Namespace) -> int:
+    """A trained run's agent on the sets, placed on its own task, beside the baselines."""
+    from baselines.policies import ALL_POLICIES, make_policy
+    from baselines.scores import (
+        aggregate,
+        reference_table,
+        score_set,
+        set_for_task,
+        write_set_tables,
+    )
+
+    if not RUN_LOADERS:
+        raise InputError(
+            f"{args.policy} is a directory: evaluating a trained run needs the agents layer "
+            "(pip install 'gear_env[agents]')"
+        )
+    agent = RUN_LOADERS[-1](Path(args.policy))
+    if args.env and args.env != agent.env_id:
+        raise InputError(f"--env: the run was trained on {agent.env_id}; its sets run there")
+    sensors = _spec_kwargs(agent.env_id).get("observation") == "sensors"
+    names = [n for n in ALL_POLICIES if n != "zero" and (sensors or n != "lqg")]
+    for set_name in _set_names(args.eval_set):
+        s, observation = set_for_task(set_name, agent.env_id, agent.env_kwargs)
+        refs = reference_table(s, steps=args.steps)
+        scores = {agent.name: score_set(agent, s, refs, args.steps, env_kwargs=observation)}
+        scores |= {n: score_set(make_policy(n), s, refs, steps=args.steps) for n in names}
+        agg = aggregate(scores[agent.name])
+        print(
+            f"{s.env_id} {set_name:>8} {agent.name}: score IQM {agg['score_iqm']:.3f}, "
+            f"{agg['reduction_db_iqm']:.2f} dB (optimum {agg['optimum_reduction_db_iqm']:.2f} "
+            f"dB), ended early {agg['terminated']}/{agg['episodes']}"
+        )
+        note = f"Agent: {args.policy}." + (
+            f" Episodes of {args.steps} steps." if args.steps else ""
+        )
+        print(f"wrote {write_set_tables(s, refs, scores, args.out, note)}")
+    return 0
+
+
+def _spec_kwargs(env_id: str) -> dict[str, Any]:
+    """The registered arguments of ``env_id``."""
+    import gymnasium as gym
+
+    return dict(gym.spec(env_id).kwargs)
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:

@@ -22,6 +22,7 @@ resamples, a fixed generator).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -33,6 +34,7 @@ from scipy import stats
 import gear_env  # noqa: F401  (registers the ids)
 from baselines.controllers import PeriodicLQRPolicy, Policy, ZeroPolicy
 from gear_env.envs.evaluation_sets import EvaluationSet
+from gear_env.envs.evaluation_sets import evaluation_set as _shipped
 from gear_env.model.gearbox import Y1
 from gear_env.support.validation import InputError
 
@@ -49,6 +51,7 @@ __all__ = [
     "reference_table",
     "run_episode",
     "score_set",
+    "set_for_task",
     "stratified_iqm",
     "write_set_tables",
     "write_summary",
@@ -141,6 +144,33 @@ def run_episode(
         sq += (float(info["state"][Y1]) - static) ** 2
         n += 1
     return EpisodeResult(ret, math.sqrt(sq / n), cost, clipped / n, bool(terminated), n)
+
+
+def set_for_task(
+    frozen: EvaluationSet | str, env_id: str, env_kwargs: dict[str, Any] | None = None
+) -> tuple[EvaluationSet, dict[str, Any]]:
+    """Set ``frozen`` (or the shipped set of that name) placed on task ``env_id`` with
+    ``env_kwargs``, and the observation-only arguments a policy's environment needs on top.
+
+    A set is written for one registered id; a policy (an agent) may run on another with
+    arguments of its own. The set's id becomes ``env_id``; the arguments that change the
+    task are added to the set's, so that the open loop and the optimum of each episode
+    are computed on that task's physics (a set's own fault keeps its size on a task that
+    would draw one per episode); the ones of :data:`OBSERVATION_ONLY` are returned apart,
+    for the policy's environment alone (``score_set(..., env_kwargs=...)``).
+    """
+    s = frozen if isinstance(frozen, EvaluationSet) else _shipped(frozen)
+    kwargs = dict(env_kwargs or {})
+    observation = {k: v for k, v in kwargs.items() if k in OBSERVATION_ONLY}
+    task = {k: v for k, v in kwargs.items() if k not in OBSERVATION_ONLY}
+    if env_id != s.env_id or task:
+        kwargs = {**s.env_kwargs, **task}
+        # A frozen point sets every context: a set's own fault keeps its size on a task
+        # that would draw one per episode (SpurGearFault-v0).
+        if "fault" in s.env_kwargs and gym.spec(env_id).kwargs.get("fault_size_range"):
+            kwargs["fault_size_range"] = None
+        s = dataclasses.replace(s, env_id=env_id, env_kwargs=kwargs)
+    return s, observation
 
 
 def reference_table(evaluation_set: EvaluationSet, steps: int | None = None) -> list[Reference]:

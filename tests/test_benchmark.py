@@ -8,9 +8,8 @@ import pytest
 pytest.importorskip("stable_baselines3")  # the [agents] extra
 
 from agents.benchmark import evaluate_published, load_spec, run_benchmark
-from agents.selection import set_for_task
 from baselines.controllers import ZeroPolicy
-from baselines.scores import interquartile_mean, score_set, stratified_iqm
+from baselines.scores import interquartile_mean, score_set, set_for_task, stratified_iqm
 from gear_env.envs.evaluation_sets import evaluation_set
 from gear_env.support.validation import InputError
 
@@ -103,6 +102,17 @@ def test_quick_benchmark_runs_end_to_end(tmp_path):
     scores = evaluate_published(model, "heldout", steps=256)
     published = entry["results"]["heldout"]["agents"]["seed_001"]
     assert [s.score for s in scores] == [r["score"] for r in published]
+    # ... and `spurgear evaluate MODEL --set heldout` prints and tabulates the same.
+    from gear_env.cli import main
+
+    table = tmp_path / "evaluated"
+    assert (
+        main(["evaluate", str(model), "--set", "heldout", "--steps", "256", "--out", str(table)])
+        == 0
+    )
+    rows = json.loads((table / "scores_heldout.json").read_text())["scores"]["ppo agent"]
+    assert [r["score"] for r in rows] == [r["score"] for r in published]
+    assert "fxlms" in (table / "scores_heldout.md").read_text()
     # A rerun continues: no seed is trained again, and the summary is rewritten.
     before = (work / "ppo_full_state" / "runs" / "seed_000" / "train.json").read_text()
     run_benchmark(out, work, quick=True)
