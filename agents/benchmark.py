@@ -17,12 +17,14 @@ the frozen sets it is reported on. For each entry the command
    interval (:func:`baselines.scores.stratified_iqm`); and the agents' dB as a fraction
    of the optimum's on the same episodes;
 4. draws the learning curves (the ``train``-set score at each evaluation: IQM over the
-   seeds with its 95 % bootstrap band);
+   seeds with its 95 % bootstrap band) and a generalisation sweep (the score against
+   the mesh frequency from 350 to 950 Hz, the training box being 450-750 Hz);
 5. publishes each seed's selected model as a run directory (``OUT/models/ENTRY/
    seed_NNN``: ``model.zip``, ``vecnormalize.pkl``, ``config.yml``, ``selection.json``)
    that ``spurgear evaluate`` and :func:`evaluate_published` load;
 6. writes ``OUT/agents.md`` and ``OUT/agents.json`` (every number per seed and
-   episode, the wall time per seed, the command) and ``OUT/agents_learning_curves.png``.
+   episode, the wall time per seed, the command), ``OUT/agents_learning_curves.png`` and
+   ``OUT/agents_speed_sweep.png``.
 
 ``OUT`` (default ``runs/results``) holds what is published, ``WORK`` (default
 ``runs/benchmark``) the training runs (checkpoints, TensorBoard logs), which are not.
@@ -33,6 +35,7 @@ each and 256-step report episodes: a test of the pipeline, not a result.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import shutil
@@ -59,6 +62,7 @@ from baselines.scores import (
     stratified_iqm,
 )
 from gear_env.envs.evaluation_sets import evaluation_set
+from gear_env.envs.registration import BENCHMARK
 from gear_env.support.atomic import (
     OutputExistsError,
     is_completed_run,
@@ -80,6 +84,8 @@ __all__ = [
 SPEC = Path(__file__).parent / "benchmark.toml"
 #: Baselines scored beside the agents on the report sets (the sensor task adds LQG).
 BASELINES = ("feedforward", "fxlms")
+#: The training speeds of the benchmark ids [Hz] (shaded in the sweep's figure).
+BENCHMARK_SPEEDS = BENCHMARK["mesh_frequency_range"]
 #: Quick mode: seeds, report-episode length.
 QUICK_SEEDS = 2
 QUICK_STEPS = 256
@@ -276,6 +282,60 @@ def _publish(run: Path, target: Path) -> None:
     tmp.rename(target)
 
 
+#: Mesh frequencies of the generalisation sweep [Hz]: the training box is 450-750 Hz.
+SWEEP_FREQUENCIES = tuple(float(f) for f in range(350, 951, 50))
+QUICK_SWEEP_FREQUENCIES = (400.0, 600.0, 900.0)
+
+
+def _speed_sweep(
+    entry: Entry, agents: list[Any], frequencies: tuple[float, ...], steps: int | None
+) -> dict[str, list[float]]:
+    """Score (IQM over the seeds, band) against the mesh frequency, the rest of the first
+    report set's first point kept (its load, gearbox and fault): how far the agents carry
+    beyond the speeds they trained on."""
+    base = evaluation_set(entry.report[0])
+    sweep = dataclasses.replace(
+        base,
+        name="speed_sweep",
+        description=f"the first point of {base.name} at other mesh frequencies",
+        points=tuple(dict(base.points[0], mesh_frequency=f) for f in frequencies),
+        seeds=(0,),
+    )
+    judge = SetJudge(sweep, entry.env, agents[0].env_kwargs, steps=steps)
+    per_seed = np.array([[s.score for s in judge.scores(a)] for a in agents])
+    out: dict[str, list[float]] = {"mesh_frequency": list(frequencies), "iqm": [], "low": []}
+    out["high"] = []
+    for column in per_seed.T:
+        iqm = interquartile_mean(column)
+        ci = iqm_confidence_interval(column)
+        out["iqm"].append(iqm)
+        out["low"].append(iqm if ci is None else ci[0])
+        out["high"].append(iqm if ci is None else ci[1])
+    out["optimum_reduction_db"] = [r.optimum_reduction_db for r in judge.references]
+    return out
+
+
+def _plot_sweeps(sweeps: dict[str, dict[str, list[float]]], path: Path) -> None:
+    from gear_env.support.plotting import pyplot
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    low, high = BENCHMARK_SPEEDS
+    ax.axvspan(low, high, color="0.9", label="training speeds")
+    for name, c in sweeps.items():
+        (line,) = ax.plot(c["mesh_frequency"], c["iqm"], marker="o", label=name)
+        ax.fill_between(
+            c["mesh_frequency"], c["low"], c["high"], color=line.get_color(), alpha=0.25
+        )
+    ax.axhline(1.0, color="k", lw=0.8, ls="--", label="periodic optimum")
+    ax.set_xlabel("mesh frequency [Hz]")
+    ax.set_ylabel("normalised score (IQM over seeds)")
+    ax.set_title("The selected agents beyond their training speeds")
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=110, metadata={"Software": None})
+    plt.close(fig)
+
+
 def _score_entry(
     entry: Entry, runs: list[Path], steps: int | None
 ) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -447,7 +507,7 @@ def run_benchmark(
     accept = ("benchmark", "evaluate")
     with results_directory(out, "benchmark", accept=accept):
         pass
-    curves = {}
+    curves, sweeps = {}, {}
     for name in names:
         entry = table[name]
         seeds = list(range(QUICK_SEEDS if quick else entry.seeds))
@@ -457,6 +517,10 @@ def run_benchmark(
         runs = [root / "runs" / f"seed_{s:03d}" for s in seeds]
         aggregates, results = _score_entry(entry, runs, steps)
         curves[name] = _curve(runs)
+        frequencies = QUICK_SWEEP_FREQUENCIES if quick else SWEEP_FREQUENCIES
+        sweeps[name] = _speed_sweep(
+            entry, [load_agent(r, "best") for r in runs], frequencies, steps
+        )
         per_seed: dict[str, Any] = {}
         for set_name, res in results.items():
             per_seed[set_name] = {}
@@ -482,12 +546,14 @@ def run_benchmark(
             "aggregates": aggregates,
             "per_seed": per_seed,
             "curve": curves[name],
+            "speed_sweep": sweeps[name],
             "results": results,
         }
         for run in runs:
             _publish(run, out / "models" / name / run.name)
     with results_directory(out, "benchmark", accept=accept) as write:
         write("agents_learning_curves.png", lambda p: _plot_curves(curves, p))
+        write("agents_speed_sweep.png", lambda p: _plot_sweeps(sweeps, p))
         write("agents.json", json.dumps(summary, indent=2, default=_json) + "\n")
         return write("agents.md", _markdown(summary))
 

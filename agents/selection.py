@@ -29,6 +29,7 @@ from baselines.scores import (
     score_set,
     set_for_task,
 )
+from gear_env.envs.evaluation_sets import EvaluationSet
 
 __all__ = ["SetJudge", "set_for_task", "summary_metrics"]
 
@@ -51,8 +52,8 @@ class SetJudge:
 
     Parameters
     ----------
-    name : str
-        A shipped set (``train``, ``heldout``, ...).
+    name : str or EvaluationSet
+        A shipped set (``train``, ``heldout``, ...), or a set of one's own.
     env_id : str
         The agent's registered id.
     env_kwargs : dict, optional
@@ -64,7 +65,7 @@ class SetJudge:
 
     def __init__(
         self,
-        name: str,
+        name: str | EvaluationSet,
         env_id: str,
         env_kwargs: dict[str, Any] | None = None,
         steps: int | None = None,

@@ -1,4 +1,5 @@
-"""``spurgear train``: Stable-Baselines3 agents on the batched ``SpurGear-v0``.
+"""``spurgear train``: Stable-Baselines3 agents on the batched gear_env tasks (any
+registered id: ``SpurGear-v0`` by default, the benchmark ids with ``env_id``).
 
 A run directory holds everything needed to evaluate or resume::
 
@@ -7,7 +8,9 @@ A run directory holds everything needed to evaluate or resume::
     RUN/vecnormalize.pkl    its observation/reward normalisation statistics
     RUN/checkpoints/        CheckpointCallback: model_<steps>_steps.zip and
                             model_vecnormalize_<steps>_steps.pkl
-    RUN/best/               EvalCallback's best model (and its statistics)
+    RUN/best/               the selected model and its statistics: torque mode, the best
+                            score on the frozen ``train`` set (selection.json); contact-
+                            ratio mode, EvalCallback's best
     RUN/eval/               EvalCallback's evaluations.npz, protocol metrics (JSON lines)
     RUN/tb/                 TensorBoard logs
     RUN/train.json          timesteps and wall time

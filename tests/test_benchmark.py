@@ -91,6 +91,9 @@ def test_quick_benchmark_runs_end_to_end(tmp_path):
     assert agg["seeds"] == 2 and agg["episodes"] == len(evaluation_set("heldout").episodes())
     assert agg["score_ci95"] is not None and agg["score_ci95"][0] <= agg["score_iqm"]
     assert "ppo_full_state" in path.read_text() and (out / "agents_learning_curves.png").exists()
+    sweep = entry["speed_sweep"]
+    assert sweep["mesh_frequency"] == [400.0, 600.0, 900.0] and len(sweep["iqm"]) == 3
+    assert (out / "agents_speed_sweep.png").stat().st_size > 5000
     # Selection on train: each run's best/ is its evaluation with the highest train score.
     for seed in ("seed_000", "seed_001"):
         run = work / "ppo_full_state" / "runs" / seed
