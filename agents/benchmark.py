@@ -86,6 +86,12 @@ SPEC = Path(__file__).parent / "benchmark.toml"
 BASELINES = ("feedforward", "fxlms")
 #: The training speeds of the benchmark ids [Hz] (shaded in the sweep's figure).
 BENCHMARK_SPEEDS = BENCHMARK["mesh_frequency_range"]
+#: Design tasks: held-out operating points (the first of an episode reset with seed
+#: DESIGN_SEED + i; training uses the run's seed + env index, its evaluation seed + 1000,
+#: the protocol 10000 + i).
+DESIGN_POINTS = 64
+DESIGN_SEED = 20_000
+QUICK_DESIGN_POINTS = 4
 #: Quick mode: seeds, report-episode length.
 QUICK_SEEDS = 2
 QUICK_STEPS = 256
@@ -159,8 +165,6 @@ def load_spec(path: str | Path | None = None) -> dict[str, Entry]:
         report = tuple(str(s) for s in item.get("report", ["heldout"]))
         for name_ in report:
             evaluation_set(name_)
-        if task.action_mode != "torque":
-            raise InputError(f"{where}: the benchmark scores torque tasks; {task.env_id} is not")
         timesteps = item.get("timesteps")
         out[name] = Entry(
             name=name,
@@ -226,13 +230,14 @@ def _finished(run: Path, timesteps: int | None) -> bool:
     return timesteps is None or done >= timesteps
 
 
-def _curve(runs: list[Path]) -> dict[str, list[Any]]:
-    """The ``train``-set score at each evaluation: IQM over the seeds and its band."""
+def _curve(runs: list[Path], key: str = "score") -> dict[str, list[Any]]:
+    """The protocol's ``key`` at each evaluation (torque: the ``train``-set score): IQM
+    over the seeds and its band."""
     per_run = []
     for run in runs:
         text = (run / "eval" / "protocol.jsonl").read_text()
         rows = [json.loads(line) for line in text.splitlines() if line.strip()]
-        per_run.append({int(r["timesteps"]): float(r["score"]) for r in rows})
+        per_run.append({int(r["timesteps"]): float(r[key]) for r in rows})
     common = sorted(set.intersection(*(set(p) for p in per_run)))
     iqm, low, high = [], [], []
     for t in common:
@@ -263,7 +268,7 @@ def _plot_curves(curves: dict[str, dict[str, list[Any]]], path: Path) -> None:
     plt.close(fig)
 
 
-def _publish(run: Path, target: Path) -> None:
+def _publish(run: Path, target: Path, selection: bool = True) -> None:
     """Copy a run's selected model as a loadable run directory (replacing only a model
     this command published before)."""
     if target.exists() and (read_marker(target) or {}).get("command") != "benchmark":
@@ -276,7 +281,8 @@ def _publish(run: Path, target: Path) -> None:
     shutil.copy2(run / "best" / "best_model.zip", tmp / "model.zip")
     if (run / "best" / "vecnormalize.pkl").exists():
         shutil.copy2(run / "best" / "vecnormalize.pkl", tmp / "vecnormalize.pkl")
-    shutil.copy2(run / "best" / "selection.json", tmp / "selection.json")
+    if selection:  # torque runs: the train-set choice (design runs: EvalCallback's)
+        shutil.copy2(run / "best" / "selection.json", tmp / "selection.json")
     if target.exists():
         shutil.rmtree(target)
     tmp.rename(target)
@@ -334,6 +340,77 @@ def _plot_sweeps(sweeps: dict[str, dict[str, list[float]]], path: Path) -> None:
     ax.legend(fontsize=8)
     fig.savefig(path, dpi=110, metadata={"Software": None})
     plt.close(fig)
+
+
+class _FixedDesign:
+    """Always the same design action (a reference beside a design agent)."""
+
+    def __init__(self, action: Any, name: str) -> None:
+        self.action, self.name = action, name
+
+    def reset(self, env: Any) -> None:
+        pass
+
+    def act(self, obs: Any, info: Any) -> Any:
+        return self.action
+
+
+def _fixed_designs(env_id: str) -> list[_FixedDesign]:
+    """The lowest and the highest design of the task's design space."""
+    import gymnasium as gym
+
+    space = gym.spec(env_id).kwargs.get("design_space", "grid")
+    if space == "continuous":
+        return [
+            _FixedDesign(np.array([-1.0], dtype=np.float32), "lowest design"),
+            _FixedDesign(np.array([1.0], dtype=np.float32), "highest design"),
+        ]
+    env = gym.make(env_id)
+    n = int(env.action_space.n)
+    env.close()
+    return [
+        _FixedDesign(np.array(0), "lowest design"),
+        _FixedDesign(np.array(n - 1), "highest design"),
+    ]
+
+
+def _score_design(
+    entry: Entry, runs: list[Path], points: int
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Design tasks: each seed's regret against brute force on held-out operating points."""
+    from baselines.evaluate import design_episodes
+
+    agents = [load_agent(run, "best") for run in runs]
+    first = design_episodes(agents[0], points, DESIGN_SEED, entry.env)
+    best = first["best"]
+    per_seed = [first] + [
+        design_episodes(a, points, DESIGN_SEED, entry.env, best) for a in agents[1:]
+    ]
+    regret = np.array([p["regrets"] for p in per_seed])
+    iqm, ci = stratified_iqm(regret)
+    fixed = {
+        f.name: design_episodes(f, points, DESIGN_SEED, entry.env, best)["regrets"]
+        for f in _fixed_designs(entry.env)
+    }
+    aggregates = {
+        "points": points,
+        "first_seed": DESIGN_SEED,
+        "seeds": len(runs),
+        "regret_iqm": iqm,
+        "regret_ci95": ci,
+        "regret_mean": float(regret.mean()),
+        "regret_max": float(regret.max()),
+        "baselines": {
+            name: {"regret_iqm": interquartile_mean(v), "regret_mean": float(np.mean(v))}
+            for name, v in fixed.items()
+        },
+    }
+    results = {
+        "agents": {run.name: p["regrets"] for run, p in zip(runs, per_seed, strict=True)},
+        "best_rewards": best,
+        "baselines": fixed,
+    }
+    return aggregates, results
 
 
 def _score_entry(
@@ -417,13 +494,20 @@ def _markdown(summary: dict[str, Any]) -> str:
         "dB reduction over the optimum's on the same episode, IQM.",
         "",
         "| entry | set | seeds | score IQM [95% CI] | reduction IQM [dB] [95% CI] | "
-        "% of optimum dB [95% CI] | optimum [dB] | feedforward | FxLMS | wall time / seed [min] |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "% of optimum dB [95% CI] | optimum [dB] | feedforward | FxLMS | LQG | "
+        "wall time / seed [min] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, e in summary["entries"].items():
         wall = np.array(e["wall_time_s"]) / 60.0
         for set_name, a in e["aggregates"].items():
             ff, fx = a["baselines"]["feedforward"], a["baselines"]["fxlms"]
+            lqg = a["baselines"].get("lqg")
+            lqg_text = (
+                "-"
+                if lqg is None
+                else f"{lqg['score_iqm']:.3f} ({lqg['reduction_db_iqm']:.1f} dB)"
+            )
             frac_ci = a["fraction_of_optimum_db_ci95"]
             frac_text = (
                 "" if frac_ci is None else f" [{100 * frac_ci[0]:.0f}, {100 * frac_ci[1]:.0f}]"
@@ -435,16 +519,44 @@ def _markdown(summary: dict[str, Any]) -> str:
                 f"{100 * a['fraction_of_optimum_db_iqm']:.0f}{frac_text} | "
                 f"{a['optimum_reduction_db_iqm']:.2f} | "
                 f"{ff['score_iqm']:.3f} ({ff['reduction_db_iqm']:.1f} dB) | "
-                f"{fx['score_iqm']:.3f} ({fx['reduction_db_iqm']:.1f} dB) | "
+                f"{fx['score_iqm']:.3f} ({fx['reduction_db_iqm']:.1f} dB) | {lqg_text} | "
+                f"{wall.mean():.1f} (max {wall.max():.1f}) |"
+            )
+    if summary["designs"]:
+        lines += [
+            "",
+            "## Design tasks",
+            "",
+            "Regret against the brute force's best design (lower is better, 0 = the "
+            "optimum) on held-out operating points (seeds 20000 + i of the task's own "
+            "distribution; training and selection use other seeds), IQM over (seeds x "
+            "points) with its 95 % stratified-bootstrap interval.",
+            "",
+            "| entry | seeds x points | regret IQM [95% CI] | mean | max | lowest design "
+            "(IQM) | highest design (IQM) | wall time / seed [min] |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for name, e in summary["designs"].items():
+            a = e["aggregates"]
+            wall = np.array(e["wall_time_s"]) / 60.0
+            low, high = a["baselines"]["lowest design"], a["baselines"]["highest design"]
+            lines.append(
+                f"| {name} | {a['seeds']} x {a['points']} | {a['regret_iqm']:.4f}"
+                f"{_ci(a['regret_ci95'], '.4f')} | {a['regret_mean']:.4f} | "
+                f"{a['regret_max']:.4f} | {low['regret_iqm']:.4f} | {high['regret_iqm']:.4f} | "
                 f"{wall.mean():.1f} (max {wall.max():.1f}) |"
             )
     lines += ["", "## Entries", ""]
-    for name, e in summary["entries"].items():
+    for name, e in {**summary["entries"], **summary["designs"]}.items():
+        chosen = e.get("selected_timesteps")
         lines += [
             f"- **{name}**: {e['title']}; `{e['command']}` for seeds 0 to {e['seeds'] - 1}; "
-            f"{e['timesteps']} steps per seed. Selected checkpoints (steps): "
-            + ", ".join(str(s) for s in e["selected_timesteps"])
-            + "."
+            f"{e['timesteps']} steps per seed."
+            + (
+                ""
+                if chosen is None
+                else " Selected checkpoints (steps): " + ", ".join(str(s) for s in chosen) + "."
+            )
         ]
     lines += ["", "## Per seed (report sets)", ""]
     lines += ["| entry | set | seed | score IQM | reduction IQM [dB] |", "|---|---|---|---|---|"]
@@ -501,6 +613,7 @@ def run_benchmark(
         + (" --quick" if quick else ""),
         "quick": quick,
         "entries": {},
+        "designs": {},
     }
     # Created and marked (or checked) before the models go in; runs/results is an
     # `evaluate` folder, and this command's files there are its own.
@@ -515,6 +628,29 @@ def run_benchmark(
         root = work / name
         _train_seeds(entry, root, seeds, timesteps, jobs, address)
         runs = [root / "runs" / f"seed_{s:03d}" for s in seeds]
+        config = yaml.safe_load((runs[0] / "config.yml").read_text())
+        common = {
+            "title": entry.title,
+            "algo": entry.algo,
+            "env": entry.env,
+            "config": _shown(entry.config),
+            "seeds": len(seeds),
+            "timesteps": int(config["timesteps"]),
+            "command": entry.command(0).removesuffix(" --seed 0") + " --seed S",
+            "wall_time_s": _wall_times(runs),
+        }
+        if resolve_task(env_id=entry.env).action_mode != "torque":
+            points = QUICK_DESIGN_POINTS if quick else DESIGN_POINTS
+            aggregates, results = _score_design(entry, runs, points)
+            summary["designs"][name] = {
+                **common,
+                "aggregates": aggregates,
+                "curve": _curve(runs, "mean_regret"),
+                "results": results,
+            }
+            for run in runs:
+                _publish(run, out / "models" / name / run.name, selection=False)
+            continue
         aggregates, results = _score_entry(entry, runs, steps)
         curves[name] = _curve(runs)
         frequencies = QUICK_SWEEP_FREQUENCIES if quick else SWEEP_FREQUENCIES
@@ -529,16 +665,8 @@ def run_benchmark(
                     "score_iqm": interquartile_mean([r["score"] for r in rows]),
                     "reduction_db_iqm": interquartile_mean([r["reduction_db"] for r in rows]),
                 }
-        config = yaml.safe_load((runs[0] / "config.yml").read_text())
         summary["entries"][name] = {
-            "title": entry.title,
-            "algo": entry.algo,
-            "env": entry.env,
-            "config": _shown(entry.config),
-            "seeds": len(seeds),
-            "timesteps": int(config["timesteps"]),
-            "command": entry.command(0).removesuffix(" --seed 0") + " --seed S",
-            "wall_time_s": _wall_times(runs),
+            **common,
             "selected_timesteps": [
                 int(json.loads((r / "best" / "selection.json").read_text())["timesteps"])
                 for r in runs

@@ -28,6 +28,7 @@ __all__ = [
     "RANDOM_OPERATING_POINTS",
     "EvaluationResult",
     "contact_ratio_regret",
+    "design_episodes",
     "evaluate",
     "write_table",
 ]
@@ -178,6 +179,33 @@ def write_table(
     return md
 
 
+def design_episodes(
+    policy: Any,
+    points: int,
+    seed: int,
+    env_id: str = "SpurGearContactRatio-v0",
+    best_rewards: list[float] | None = None,
+) -> dict[str, Any]:
+    """A design policy on ``points`` operating points (point i: the first of an episode
+    reset with seed + i): its ``rewards``, the brute force's ``best`` rewards (computed
+    unless given: they do not depend on the policy), the ``regrets`` (best - reward) and
+    the environment's ``design_space``."""
+    env = gym.make(env_id, **getattr(policy, "env_kwargs", {}))
+    rewards, best = [], []
+    for i in range(points):
+        obs, info = env.reset(seed=seed + i)
+        if best_rewards is None:
+            best.append(float(env.unwrapped.brute_force()["best_reward"]))
+        else:
+            best.append(float(best_rewards[i]))
+        _, reward, _, _, _ = env.step(policy.act(obs, info))
+        rewards.append(float(reward))
+    space = env.unwrapped.design_space
+    env.close()
+    regrets = [b - r for b, r in zip(best, rewards, strict=True)]
+    return {"rewards": rewards, "best": best, "regrets": regrets, "design_space": space}
+
+
 def contact_ratio_regret(
     policy: Any, points: int = 64, seed: int = 0, env_id: str = "SpurGearContactRatio-v0"
 ) -> dict[str, float]:
@@ -190,18 +218,9 @@ def contact_ratio_regret(
     reward, which the policy may beat between grid points) and its mean reward. The
     brute force of a continuous design space is its fine grid (``contact_ratios``).
     """
-    env = gym.make(env_id, **getattr(policy, "env_kwargs", {}))
-    regrets, hits, rewards = [], 0, []
-    for i in range(points):
-        obs, info = env.reset(seed=seed + i)
-        best = env.unwrapped.brute_force()
-        _, reward, _, _, _ = env.step(policy.act(obs, info))
-        regrets.append(best["best_reward"] - reward)
-        rewards.append(reward)
-        hits += best["best_reward"] - reward <= (
-            1e-3 if env.unwrapped.design_space != "grid" else 1e-12
-        )
-    env.close()
+    run = design_episodes(policy, points, seed, env_id)
+    rewards, regrets = run["rewards"], run["regrets"]
+    hits = sum(r <= (1e-12 if run["design_space"] == "grid" else 1e-3) for r in regrets)
     return {
         "mean_regret": float(np.mean(regrets)),
         "max_regret": float(np.max(regrets)),

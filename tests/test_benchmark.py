@@ -94,6 +94,12 @@ def test_quick_benchmark_runs_end_to_end(tmp_path):
     sweep = entry["speed_sweep"]
     assert sweep["mesh_frequency"] == [400.0, 600.0, 900.0] and len(sweep["iqm"]) == 3
     assert (out / "agents_speed_sweep.png").stat().st_size > 5000
+    # A design task: regret against brute force on held-out points, beside fixed designs.
+    design = summary["designs"]["ppo_design"]["aggregates"]
+    assert design["points"] == 4 and design["seeds"] == 2 and np.isfinite(design["regret_mean"])
+    assert set(design["baselines"]) == {"lowest design", "highest design"}
+    assert (out / "models" / "ppo_design" / "seed_000" / "model.zip").exists()
+    assert "## Design tasks" in path.read_text()
     # Selection on train: each run's best/ is its evaluation with the highest train score.
     for seed in ("seed_000", "seed_001"):
         run = work / "ppo_full_state" / "runs" / seed

@@ -106,3 +106,20 @@ SpurGearFault-v0:
   ent_coef: 0.0
   max_grad_norm: 0.5
   policy_kwargs: "dict(log_std_init=-2.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
+
+# The design task with two objectives (vibration and mesh losses; the contact ratio a
+# continuous design variable, the operating point the context): one design per step, so
+# a contextual bandit (gamma 0), as SpurGearContactRatio-v0's entry. Carried over from it.
+#   spurgear train --algo ppo --env SpurGearDesignEfficiency-v0
+SpurGearDesignEfficiency-v0:
+  n_envs: 4
+  n_timesteps: !!float 2e4
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': False, 'norm_reward': False}"
+  n_steps: 64
+  batch_size: 64
+  n_epochs: 10
+  gamma: 0.0
+  learning_rate: !!float 1e-3
+  ent_coef: 0.0
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]))"
