@@ -108,6 +108,15 @@ class GearCircles:
         return self.pitch_radius * math.cos(self.pressure_angle)
 
 
+#: Angle (rad) within which the fillet's polar angle and the involute's count as equal at
+#: the base circle. Just past the onset of undercut the fillet crosses the involute at the
+#: base circle itself: for the seed's 19-tooth pinion the computed gap there is 0.0 at
+#: 17 nm of undercut (eps 1.80286), -6.5e-15 rad at 0.33 um, -2.2e-7 rad at 0.1 mm. A
+#: gap of exactly 0 was refused as "not modelled" (a PPO run on the design task found
+#: one); within the tolerance the form circle is the base circle.
+FORM_ANGLE_TOLERANCE = 1e-12
+
+
 @dataclass(frozen=True)
 class GeneratedTooth(GearCircles):
     """One gear's tooth as ``rack`` generates it.
@@ -266,11 +275,25 @@ class GeneratedTooth(GearCircles):
             return psi - float(self.involute_half_angle(radius))
 
         g_base = brentq(lambda g: self._fillet_polar(g)[0] - rb, alpha, math.pi / 2, xtol=1e-15)
-        if not outside(g_base) < 0.0:
+        at_base = outside(g_base)
+        if 0.0 <= at_base <= FORM_ANGLE_TOLERANCE:
+            # The onset of undercut (tens of nm): the crossing is at the base circle within
+            # the rounding of the two angles, so the form circle is the base circle.
+            return g_base, rb
+        if not at_base < 0.0:
             raise InputError(
                 f"{self.teeth} teeth: the undercut fillet does not cross the involute above "
                 "the base circle; this tooth form is not modelled"
             )
+        if outside(alpha) <= 0.0:
+            # The same onset seen from the flank end: the two angles there differ by their
+            # rounding only (g_base - alpha is 1e-12 rad or less), and the crossing is it.
+            if outside(alpha) < -FORM_ANGLE_TOLERANCE:
+                raise InputError(
+                    f"{self.teeth} teeth: the fillet starts inside the involute; this tooth "
+                    "form is not modelled"
+                )
+            return alpha, self._fillet_polar(alpha)[0]
         g = brentq(outside, alpha, g_base, xtol=1e-15)
         return g, self._fillet_polar(g)[0]
 
