@@ -239,14 +239,20 @@ def _curve(runs: list[Path], key: str = "score") -> dict[str, list[Any]]:
         rows = [json.loads(line) for line in text.splitlines() if line.strip()]
         per_run.append({int(r["timesteps"]): float(r[key]) for r in rows})
     common = sorted(set.intersection(*(set(p) for p in per_run)))
-    iqm, low, high = [], [], []
-    for t in common:
-        values = [p[t] for p in per_run]
-        iqm.append(interquartile_mean(values))
+    return {"timesteps": common, **_bands([[p[t] for p in per_run] for t in common])}
+
+
+def _bands(columns: Any) -> dict[str, list[float]]:
+    """Per column of per-seed values: the IQM and its 95 % bootstrap interval (the IQM
+    itself at both ends where there is no interval)."""
+    out: dict[str, list[float]] = {"iqm": [], "low": [], "high": []}
+    for values in columns:
+        iqm = interquartile_mean(values)
         ci = iqm_confidence_interval(values)
-        low.append(iqm[-1] if ci is None else ci[0])
-        high.append(iqm[-1] if ci is None else ci[1])
-    return {"timesteps": common, "iqm": iqm, "low": low, "high": high}
+        out["iqm"].append(iqm)
+        out["low"].append(iqm if ci is None else ci[0])
+        out["high"].append(iqm if ci is None else ci[1])
+    return out
 
 
 def _plot_curves(curves: dict[str, dict[str, list[Any]]], path: Path) -> None:
@@ -255,14 +261,29 @@ def _plot_curves(curves: dict[str, dict[str, list[Any]]], path: Path) -> None:
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
     for name, c in curves.items():
-        t = np.array(c["timesteps"]) / 1e6
-        (line,) = ax.plot(t, c["iqm"], label=name)
-        ax.fill_between(t, c["low"], c["high"], color=line.get_color(), alpha=0.25)
-    ax.axhline(1.0, color="k", lw=0.8, ls="--", label="periodic optimum")
+        _band_line(ax, np.array(c["timesteps"]) / 1e6, c, name)
     ax.axhline(0.0, color="0.5", lw=0.8, ls=":", label="open loop")
-    ax.set_xlabel("environment steps [millions]")
-    ax.set_ylabel("normalised score on `train` (IQM over seeds)")
-    ax.set_title("Learning curves, 95 % bootstrap band over the seeds")
+    _finish(
+        plt,
+        fig,
+        ax,
+        path,
+        "environment steps [millions]",
+        "normalised score on `train` (IQM over seeds)",
+        "Learning curves, 95 % bootstrap band over the seeds",
+    )
+
+
+def _band_line(ax: Any, x: Any, c: dict[str, list[float]], name: str, **style: Any) -> None:
+    (line,) = ax.plot(x, c["iqm"], label=name, **style)
+    ax.fill_between(x, c["low"], c["high"], color=line.get_color(), alpha=0.25)
+
+
+def _finish(plt: Any, fig: Any, ax: Any, path: Path, xlabel: str, ylabel: str, title: str) -> None:
+    ax.axhline(1.0, color="k", lw=0.8, ls="--", label="periodic optimum")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
     ax.legend(fontsize=8)
     fig.savefig(path, dpi=110, metadata={"Software": None})
     plt.close(fig)
@@ -309,16 +330,11 @@ def _speed_sweep(
     )
     judge = SetJudge(sweep, entry.env, agents[0].env_kwargs, steps=steps)
     per_seed = np.array([[s.score for s in judge.scores(a)] for a in agents])
-    out: dict[str, list[float]] = {"mesh_frequency": list(frequencies), "iqm": [], "low": []}
-    out["high"] = []
-    for column in per_seed.T:
-        iqm = interquartile_mean(column)
-        ci = iqm_confidence_interval(column)
-        out["iqm"].append(iqm)
-        out["low"].append(iqm if ci is None else ci[0])
-        out["high"].append(iqm if ci is None else ci[1])
-    out["optimum_reduction_db"] = [r.optimum_reduction_db for r in judge.references]
-    return out
+    return {
+        "mesh_frequency": list(frequencies),
+        **_bands(per_seed.T),
+        "optimum_reduction_db": [r.optimum_reduction_db for r in judge.references],
+    }
 
 
 def _plot_sweeps(sweeps: dict[str, dict[str, list[float]]], path: Path) -> None:
@@ -329,17 +345,16 @@ def _plot_sweeps(sweeps: dict[str, dict[str, list[float]]], path: Path) -> None:
     low, high = BENCHMARK_SPEEDS
     ax.axvspan(low, high, color="0.9", label="training speeds")
     for name, c in sweeps.items():
-        (line,) = ax.plot(c["mesh_frequency"], c["iqm"], marker="o", label=name)
-        ax.fill_between(
-            c["mesh_frequency"], c["low"], c["high"], color=line.get_color(), alpha=0.25
-        )
-    ax.axhline(1.0, color="k", lw=0.8, ls="--", label="periodic optimum")
-    ax.set_xlabel("mesh frequency [Hz]")
-    ax.set_ylabel("normalised score (IQM over seeds)")
-    ax.set_title("The selected agents beyond their training speeds")
-    ax.legend(fontsize=8)
-    fig.savefig(path, dpi=110, metadata={"Software": None})
-    plt.close(fig)
+        _band_line(ax, c["mesh_frequency"], c, name, marker="o")
+    _finish(
+        plt,
+        fig,
+        ax,
+        path,
+        "mesh frequency [Hz]",
+        "normalised score (IQM over seeds)",
+        "The selected agents beyond their training speeds",
+    )
 
 
 class _FixedDesign:
