@@ -3,11 +3,10 @@
 A frozen set (:mod:`gear_env.envs.evaluation_sets`) is written for one registered id;
 an agent trains on another (``SpurGear-v0``, ``SpurGearBenchmark-v0``, ...) with
 arguments of its own. :func:`baselines.scores.set_for_task` places the set's points on
-the agent's task:
-the set's id becomes the agent's, the agent's arguments that change the task are added
-to the set's (so the open loop and the periodic optimum of each episode are computed on
-the agent's own physics; a set's fault keeps its size where the task would draw one),
-and the arguments that change only the observation
+the agent's task: the set's id becomes the agent's, the agent's arguments that change
+the task are added to the set's (so the open loop and the periodic optimum of each
+episode are computed on the agent's own physics; a set's fault keeps its size where the
+task would draw one), and the arguments that change only the observation
 (:data:`baselines.scores.OBSERVATION_ONLY`, the one-hot phase) go to the agent's
 environment alone.
 
