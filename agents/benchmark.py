@@ -429,12 +429,12 @@ def _score_design(
 
 
 def _score_entry(
-    entry: Entry, runs: list[Path], steps: int | None
+    entry: Entry, runs: list[Path], agents: list[Any], steps: int | None
 ) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Per report set: the agents' per-seed scores, the baselines', the aggregates."""
+    """Per report set: the agents' (one per run) per-seed scores, the baselines', the
+    aggregates."""
     from baselines.policies import make_policy
 
-    agents = [load_agent(run, "best") for run in runs]
     env_kwargs = agents[0].env_kwargs
     sensors = resolve_task(env_id=entry.env).kwargs.get("observation") == "sensors"
     baselines = (*BASELINES, "lqg") if sensors else BASELINES
@@ -666,12 +666,11 @@ def run_benchmark(
             for run in runs:
                 _publish(run, out / "models" / name / run.name, selection=False)
             continue
-        aggregates, results = _score_entry(entry, runs, steps)
+        agents = [load_agent(r, "best") for r in runs]
+        aggregates, results = _score_entry(entry, runs, agents, steps)
         curves[name] = _curve(runs)
         frequencies = QUICK_SWEEP_FREQUENCIES if quick else SWEEP_FREQUENCIES
-        sweeps[name] = _speed_sweep(
-            entry, [load_agent(r, "best") for r in runs], frequencies, steps
-        )
+        sweeps[name] = _speed_sweep(entry, agents, frequencies, steps)
         per_seed: dict[str, Any] = {}
         for set_name, res in results.items():
             per_seed[set_name] = {}

@@ -137,21 +137,11 @@ def _cmd_evaluate_sets(args: argparse.Namespace) -> int:
             s = evaluation_set(set_name)
             if env_id is not None and env_id != s.env_id:
                 s = dataclasses.replace(s, env_id=env_id)
-            sensors = gym.spec(s.env_id).kwargs.get("observation") == "sensors"
-            if args.policy == "all":
-                names = [n for n in known if n != "zero" and (sensors or n != "lqg")]
-            else:
-                names = [args.policy]
+            names = _set_baselines(s.env_id) if args.policy == "all" else [args.policy]
             refs = reference_table(s, steps=args.steps)
             scores = {n: score_set(make_policy(n), s, refs, steps=args.steps) for n in names}
             for name, items in scores.items():
-                agg = aggregate(items)
-                print(
-                    f"{s.env_id} {set_name:>8} {name:>14}: score IQM {agg['score_iqm']:8.3f}, "
-                    f"{agg['reduction_db_iqm']:6.2f} dB (optimum "
-                    f"{agg['optimum_reduction_db_iqm']:.2f} dB), ended early "
-                    f"{agg['terminated']}/{agg['episodes']}"
-                )
+                _print_score(s.env_id, set_name, name, items)
             note = f"Episodes of {args.steps} steps." if args.steps else ""
             out = args.out if len(env_ids) == 1 else args.out / s.env_id
             path = write_set_tables(s, refs, scores, out, note)
@@ -166,9 +156,8 @@ def _cmd_evaluate_sets(args: argparse.Namespace) -> int:
 
 def _evaluate_run_on_sets(args: argparse.Namespace) -> int:
     """A trained run's agent on the sets, placed on its own task, beside the baselines."""
-    from baselines.policies import ALL_POLICIES, make_policy
+    from baselines.policies import make_policy
     from baselines.scores import (
-        aggregate,
         reference_table,
         score_set,
         set_for_task,
@@ -183,19 +172,13 @@ def _evaluate_run_on_sets(args: argparse.Namespace) -> int:
     agent = RUN_LOADERS[-1](Path(args.policy))
     if args.env and args.env != agent.env_id:
         raise InputError(f"--env: the run was trained on {agent.env_id}; its sets run there")
-    sensors = _spec_kwargs(agent.env_id).get("observation") == "sensors"
-    names = [n for n in ALL_POLICIES if n != "zero" and (sensors or n != "lqg")]
+    names = _set_baselines(agent.env_id)
     for set_name in _set_names(args.eval_set):
         s, observation = set_for_task(set_name, agent.env_id, agent.env_kwargs)
         refs = reference_table(s, steps=args.steps)
         scores = {agent.name: score_set(agent, s, refs, args.steps, env_kwargs=observation)}
         scores |= {n: score_set(make_policy(n), s, refs, steps=args.steps) for n in names}
-        agg = aggregate(scores[agent.name])
-        print(
-            f"{s.env_id} {set_name:>8} {agent.name}: score IQM {agg['score_iqm']:.3f}, "
-            f"{agg['reduction_db_iqm']:.2f} dB (optimum {agg['optimum_reduction_db_iqm']:.2f} "
-            f"dB), ended early {agg['terminated']}/{agg['episodes']}"
-        )
+        _print_score(s.env_id, set_name, agent.name, scores[agent.name])
         note = f"Agent: {args.policy}." + (
             f" Episodes of {args.steps} steps." if args.steps else ""
         )
@@ -203,11 +186,27 @@ def _evaluate_run_on_sets(args: argparse.Namespace) -> int:
     return 0
 
 
-def _spec_kwargs(env_id: str) -> dict[str, Any]:
-    """The registered arguments of ``env_id``."""
+def _set_baselines(env_id: str) -> list[str]:
+    """The baselines scored on a set on ``env_id``: all but the open loop (the score's 0),
+    LQG only on the sensor task."""
     import gymnasium as gym
 
-    return dict(gym.spec(env_id).kwargs)
+    from baselines.policies import ALL_POLICIES
+
+    sensors = gym.spec(env_id).kwargs.get("observation") == "sensors"
+    return [n for n in ALL_POLICIES if n != "zero" and (sensors or n != "lqg")]
+
+
+def _print_score(env_id: str, set_name: str, name: str, items: list[Any]) -> None:
+    from baselines.scores import aggregate
+
+    agg = aggregate(items)
+    print(
+        f"{env_id} {set_name:>8} {name:>14}: score IQM {agg['score_iqm']:8.3f}, "
+        f"{agg['reduction_db_iqm']:6.2f} dB (optimum "
+        f"{agg['optimum_reduction_db_iqm']:.2f} dB), ended early "
+        f"{agg['terminated']}/{agg['episodes']}"
+    )
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
