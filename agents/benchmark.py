@@ -50,6 +50,7 @@ import yaml
 from agents.selection import SetJudge
 from agents.train import (
     HYPERPARAMS,
+    finished_run,
     load_agent,
     load_hyperparams,
     resolve_task,
@@ -65,7 +66,6 @@ from gear_env.envs.evaluation_sets import evaluation_set
 from gear_env.envs.registration import BENCHMARK
 from gear_env.support.atomic import (
     OutputExistsError,
-    is_completed_run,
     read_marker,
     results_directory,
     write_marker,
@@ -209,7 +209,7 @@ def _train_seeds(
         return
     for seed in seeds:
         run = runs / f"seed_{seed:03d}"
-        if _finished(run, timesteps):
+        if finished_run(run, timesteps):
             continue
         train(
             algo=entry.algo,
@@ -220,14 +220,6 @@ def _train_seeds(
             config=None if run.exists() else entry.config,
             resume=run.exists(),
         )
-
-
-def _finished(run: Path, timesteps: int | None) -> bool:
-    """A complete run of the requested length (a shorter one is resumed to it)."""
-    if not is_completed_run(run, "train") or read_marker(run).get("status") != "complete":
-        return False
-    done = int(json.loads((run / "train.json").read_text())[-1]["timesteps"])
-    return timesteps is None or done >= timesteps
 
 
 def _curve(runs: list[Path], key: str = "score") -> dict[str, list[Any]]:

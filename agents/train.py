@@ -54,7 +54,13 @@ from stable_baselines3.common.vec_env import (
 from agents.config import parse_expression, read_config, resolve_entry
 from agents.vec_env import SpurGearVecEnv
 from gear_env.envs.registration import IDS
-from gear_env.support.atomic import OutputExistsError, TargetLock, read_marker, write_marker
+from gear_env.support.atomic import (
+    OutputExistsError,
+    TargetLock,
+    is_completed_run,
+    read_marker,
+    write_marker,
+)
 from gear_env.support.validation import InputError, integer
 
 __all__ = [
@@ -62,6 +68,7 @@ __all__ = [
     "ENV_IDS",
     "AgentPolicy",
     "Task",
+    "finished_run",
     "has_checkpoint",
     "load_agent",
     "load_hyperparams",
@@ -421,6 +428,16 @@ def _checkpoints(run: Path) -> list[tuple[int, Path, Path | None]]:
             stats = run / "checkpoints" / f"model_vecnormalize_{steps}_steps.pkl"
             found.append((steps, path, stats if stats.exists() else None))
     return sorted(found, key=lambda c: c[0], reverse=True)
+
+
+def finished_run(run: str | Path, timesteps: int | None = None) -> bool:
+    """True if ``run`` is a complete ``train`` run of at least ``timesteps`` steps (of any
+    length when None); a shorter or interrupted run is not (``resume`` continues it)."""
+    run = Path(run)
+    if not is_completed_run(run, "train") or read_marker(run).get("status") != "complete":
+        return False
+    done = int(json.loads((run / "train.json").read_text())[-1]["timesteps"])
+    return timesteps is None or done >= timesteps
 
 
 def has_checkpoint(run: str | Path) -> bool:

@@ -39,7 +39,13 @@ from typing import Any
 
 import yaml
 
-from agents.train import has_checkpoint, load_raw_hyperparams, resolve_task, train
+from agents.train import (
+    finished_run,
+    has_checkpoint,
+    load_raw_hyperparams,
+    resolve_task,
+    train,
+)
 from gear_env.study.executors import RayExecutor
 from gear_env.support.validation import InputError, integer
 
@@ -97,6 +103,9 @@ def _trial(config: dict[str, Any]) -> None:
         path.write_text(yaml.safe_dump({env_id: {**raw, **overrides}}, sort_keys=False))
     elif config["config"] is not None:
         path = Path(config["config"])
+    if finished_run(run, config["timesteps"]):  # kept: report its last evaluation again
+        _report_last(run)
+        return
     resume = has_checkpoint(run)
     last: dict[str, Any] = {}
 
@@ -116,10 +125,17 @@ def _trial(config: dict[str, Any]) -> None:
         eval_freq=config["eval_freq"],
         on_evaluation=report,
     )
-    if not last:  # resumed a finished run: report its last evaluation once more
-        lines = (run / "eval" / "protocol.jsonl").read_text().splitlines()
-        if lines:
-            tune.report(json.loads(lines[-1]))
+    if not last:  # resumed a run with nothing left to train
+        _report_last(run)
+
+
+def _report_last(run: Path) -> None:
+    """Report a run's last evaluation to Tune (a trial of a run trained earlier)."""
+    from ray import tune
+
+    lines = (run / "eval" / "protocol.jsonl").read_text().splitlines()
+    if lines:
+        tune.report(json.loads(lines[-1]))
 
 
 def _seed_list(seeds: Sequence[int]) -> list[int]:
@@ -241,7 +257,11 @@ def _fit(
         "eval_freq": settings["eval_freq"],
     }
     trainable = tune.with_resources(_trial, {"cpu": 1})
-    if Path(state).exists() and tune.Tuner.can_restore(str(state)):
+    # A seed grid's state is its run directories: every trial resumes its run or, when
+    # finished, reports its last evaluation again, so a fresh Tuner is a resume that also
+    # retrains a run deleted since (Tune's restored state would call it finished). A
+    # search restores Tune's state, the searcher's included.
+    if kind != "seeds" and Path(state).exists() and tune.Tuner.can_restore(str(state)):
         tuner = tune.Tuner.restore(str(state), trainable, resume_errored=True)
     elif kind == "seeds":
         space = {

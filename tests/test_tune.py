@@ -2,6 +2,7 @@
 early stopping), each in its own run directory, and the experiment resumed by a rerun."""
 
 import json
+import shutil
 
 import pytest
 
@@ -31,6 +32,13 @@ def test_seeds_run_as_trials_and_a_rerun_resumes(ray_instance, tmp_path):
     again = run_trials("seeds", out, seeds=[0, 1], **SHORT)
     assert again == rows
     assert {p: p.stat().st_mtime_ns for p in models} == models  # nothing retrained
+    # a run deleted since is trained again (the runs are the state, not Tune's record)
+    shutil.rmtree(out / "runs" / "seed_001")
+    assert run_trials("seeds", out, seeds=[0, 1], **SHORT) == rows
+    assert (out / "runs" / "seed_001" / "model.zip").exists()
+    assert (out / "runs" / "seed_000" / "model.zip").stat().st_mtime_ns == models[
+        out / "runs" / "seed_000" / "model.zip"
+    ]
     assert "IQM" in (out / "summary.md").read_text()
     with pytest.raises(InputError, match="another experiment"):
         run_trials("seeds", out, seeds=[0, 1, 2], **SHORT)
