@@ -92,6 +92,9 @@ BENCHMARK_SPEEDS = BENCHMARK["mesh_frequency_range"]
 DESIGN_POINTS = 64
 DESIGN_SEED = 20_000
 QUICK_DESIGN_POINTS = 4
+#: The normalised scores the figures show at most (down to as far below the open loop as
+#: the optimum is above it); what lies outside is in agents.md and agents.json.
+SCORE_AXIS = (-1.0, 1.25)
 #: Quick mode: seeds, report-episode length.
 QUICK_SEEDS = 2
 QUICK_STEPS = 256
@@ -273,6 +276,12 @@ def _band_line(ax: Any, x: Any, c: dict[str, list[float]], name: str, **style: A
 
 def _finish(plt: Any, fig: Any, ax: Any, path: Path, xlabel: str, ylabel: str, title: str) -> None:
     ax.axhline(1.0, color="k", lw=0.8, ls="--", label="periodic optimum")
+    bottom, top = ax.get_ylim()
+    low, high = SCORE_AXIS
+    if bottom < low or top > high:  # one failing seed's band would flatten every curve
+        ax.set_ylim(max(bottom, low), min(top, high))
+        note = f"axis cut to [{low:g}, {high:g}]; every value is in agents.json"
+        ax.text(0.01, 0.01, note, transform=ax.transAxes, fontsize=7, color="0.4")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.set_title(title)

@@ -84,13 +84,7 @@ def test_benchmark_file_is_checked(tmp_path):
 
 def test_quick_benchmark_runs_end_to_end(tmp_path):
     out, work = tmp_path / "results", tmp_path / "work"
-    # The shipped table and a design task (not in the shipped table this release).
-    spec = tmp_path / "benchmark.toml"
-    spec.write_text(
-        SPEC.read_text()
-        + '\n[entries.ppo_design]\nalgo = "ppo"\nenv = "SpurGearDesignEfficiency-v0"\n'
-        'config = "ppo.yml"\nseeds = 5\ntimesteps = 20000\n'
-    )
+    spec = SPEC  # the shipped table, a design task included
     path = run_benchmark(out, work, quick=True, spec=spec)
     summary = json.loads((out / "agents.json").read_text())
     entry = summary["entries"]["ppo_full_state"]

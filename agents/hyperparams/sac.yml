@@ -23,3 +23,32 @@ SpurGear-v0:
 SpurGearBacklash-v0:
   n_timesteps: !!float 2e4
   policy: 'MlpPolicy'
+
+# The benchmark task (full state, contexts per episode, 1 kHz current loop), the one-hot
+# phase as for PPO. Chosen from ten one-seed runs of 0.1-0.7 M steps, judged on the
+# `train` score (docs/agents.md, "Results", SAC): without reward normalisation, with
+# gSDE, or with a learning rate of 1e-3 the deterministic policy fell 13-30 dB below the
+# open loop; the others stayed near it. These settings (learning rate 1e-4, entropy target
+# -2.5, the coefficient starting at 0.1) were taken for their steady rise over the first
+# 480k steps, not for the best single evaluation. One gradient step per vector step of 8
+# environments: SB3's SAC makes about 120-200 gradient steps/s on one core here, so one
+# per environment step would cost 8x the wall time for the same environment steps.
+#   spurgear train --algo sac --env SpurGearBenchmark-v0
+SpurGearBenchmark-v0:
+  n_envs: 8
+  n_timesteps: !!float 8e5
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  env_kwargs:
+    phase_encoding: one_hot
+  learning_rate: !!float 1e-4
+  buffer_size: 1000000
+  batch_size: 256
+  gamma: 0.99
+  tau: 0.005
+  learning_starts: 2000
+  train_freq: 1
+  gradient_steps: 1
+  ent_coef: 'auto_0.1'
+  target_entropy: -2.5
+  policy_kwargs: "dict(net_arch=[128, 128])"
