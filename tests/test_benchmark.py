@@ -7,7 +7,7 @@ import pytest
 
 pytest.importorskip("stable_baselines3")  # the [agents] extra
 
-from agents.benchmark import SPEC, evaluate_published, load_spec, run_benchmark
+from agents.benchmark import evaluate_published, load_spec, run_benchmark
 from baselines.controllers import ZeroPolicy
 from baselines.scores import interquartile_mean, score_set, set_for_task, stratified_iqm
 from gear_env.envs.evaluation_sets import evaluation_set
@@ -84,8 +84,7 @@ def test_benchmark_file_is_checked(tmp_path):
 
 def test_quick_benchmark_runs_end_to_end(tmp_path):
     out, work = tmp_path / "results", tmp_path / "work"
-    spec = SPEC  # the shipped table, a design task included
-    path = run_benchmark(out, work, quick=True, spec=spec)
+    path = run_benchmark(out, work, quick=True)  # the shipped table, a design task included
     summary = json.loads((out / "agents.json").read_text())
     entry = summary["entries"]["ppo_full_state"]
     agg = entry["aggregates"]["heldout"]
@@ -125,9 +124,9 @@ def test_quick_benchmark_runs_end_to_end(tmp_path):
     assert "fxlms" in (table / "scores_heldout.md").read_text()
     # A rerun continues: no seed is trained again, and the summary is rewritten.
     before = (work / "ppo_full_state" / "runs" / "seed_000" / "train.json").read_text()
-    run_benchmark(out, work, quick=True, spec=spec)
+    run_benchmark(out, work, quick=True)
     assert (work / "ppo_full_state" / "runs" / "seed_000" / "train.json").read_text() == before
     # A folder of someone else's in place of a published model is never replaced.
     (out / "models" / "ppo_full_state" / "seed_000" / ".spurgear-run.json").unlink()
     with pytest.raises(FileExistsError, match="not published by spurgear benchmark"):
-        run_benchmark(out, work, quick=True, spec=spec)
+        run_benchmark(out, work, quick=True)

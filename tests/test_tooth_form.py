@@ -252,11 +252,6 @@ def test_mesh_loss_factor_is_the_sliding_integral_and_ohlendorfs():
 def test_the_onset_of_undercut_is_modelled():
     # Just past the onset the fillet crosses the involute at the base circle; a design at
     # 17 nm of undercut (found by an agent on SpurGearDesignEfficiency-v0) was refused.
-    import numpy as np
-
-    from gear_env.model.geometry import equal_addenda
-    from gear_env.model.tooth_form import generated_teeth, tooth_form_problems
-
     base = GearboxParams.paper()
     pinion = generated_teeth(equal_addenda(base, 1.8028625292825806))[0]
     assert 0.0 < pinion.undercut < 1e-7

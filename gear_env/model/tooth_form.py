@@ -285,10 +285,11 @@ class GeneratedTooth(GearCircles):
                 f"{self.teeth} teeth: the undercut fillet does not cross the involute above "
                 "the base circle; this tooth form is not modelled"
             )
-        if outside(alpha) <= 0.0:
+        at_alpha = outside(alpha)
+        if at_alpha <= 0.0:
             # The same onset seen from the flank end: the two angles there differ by their
             # rounding only (g_base - alpha is 1e-12 rad or less), and the crossing is it.
-            if outside(alpha) < -FORM_ANGLE_TOLERANCE:
+            if at_alpha < -FORM_ANGLE_TOLERANCE:
                 raise InputError(
                     f"{self.teeth} teeth: the fillet starts inside the involute; this tooth "
                     "form is not modelled"
