@@ -31,8 +31,8 @@ SpurGearBacklash-v0:
 # open loop; the others stayed near it. These settings (learning rate 1e-4, entropy target
 # -2.5, the coefficient starting at 0.1) were taken for their steady rise over the first
 # 480k steps, not for the best single evaluation. One gradient step per vector step of 8
-# environments: SB3's SAC makes about 120-200 gradient steps/s on one core here, so one
-# per environment step would cost 8x the wall time for the same environment steps.
+# environments: SB3's SAC made about 110 gradient steps/s per seed here (two seeds on
+# the 2 cores), so one per environment step would cost 8x the wall time.
 #   spurgear train --algo sac --env SpurGearBenchmark-v0
 SpurGearBenchmark-v0:
   n_envs: 8
