@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 import gear_env  # noqa: F401  (registers SpurGear-v0)
+from gear_env.envs import compiled_step
 
 
 def steps_per_second(env: gym.Env, n: int) -> float:
@@ -32,6 +33,12 @@ def steps_per_second(env: gym.Env, n: int) -> float:
 
 
 def vector_rate(n_envs: int, n_steps: int, env_id: str = "SpurGear-v0", **kw) -> float:
+    """Env-steps per second of the native vector env over ``n_steps`` steps after one.
+
+    With the warm-up step, 2047 steps (1023) cover two whole noise blocks (one) of the
+    sensors, each env drawing a new block every 1024 steps, and end before the episodes'
+    2048-step truncation: the rate of the step, resets apart (those are timed below).
+    """
     venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point", **kw)
     venv.reset(seed=0)
     rng = np.random.default_rng(0)
@@ -52,28 +59,25 @@ def main() -> None:
         f"SpurGear-v0 via gym.make: {gear:,.0f} steps/s, ratio {gear / cart:.2f} (target >= 0.6)"
     )
 
-    shared = vector_rate(1024, 2000)
-    print(
-        f"vector env, 1024 envs, shared operating point: {shared / 1e6:.1f} M env-steps/s "
-        f"(target >= 10), {shared / cart:.0f}x CartPole"
-    )
-    own = vector_rate(
-        1024, 500, mesh_frequency_range=(400.0, 900.0), load_torque_range=(20.0, 40.0)
-    )
-    print(
-        f"vector env, 1024 envs, one operating point each: {own / 1e6:.2f} M env-steps/s "
-        f"(target >= 1.5)"
-    )
-
-    # The benchmark tasks: contexts per env (their default), or one shared point.
+    # The vector env's step: compiled (Numba, the default when installed) and as numpy
+    # passes (kernel="numpy", the fallback), best of two runs each.
+    kernels = ("numba", "numpy") if compiled_step.available() else ("numpy",)
+    own_points = dict(mesh_frequency_range=(400.0, 900.0), load_torque_range=(20.0, 40.0))
     fixed = dict(mesh_frequency_range=None, load_torque_range=None, model_uncertainty=None)
-    for env_id in ("SpurGearBenchmark-v0", "SpurGearSensors-v0"):
-        shared = vector_rate(1024, 1000, env_id, **fixed)
-        own = vector_rate(1024, 500, env_id)
-        print(
-            f"{env_id} vector env, 1024 envs: shared point {shared / 1e6:.1f} M env-steps/s "
-            f"(target >= 10), contexts per env {own / 1e6:.2f} M (target >= 1.5)"
-        )
+    for env_id, shared_kw, own_kw in (
+        ("SpurGear-v0", {}, own_points),
+        # the benchmark tasks: one shared point, or contexts per env (their default)
+        ("SpurGearBenchmark-v0", fixed, {}),
+        ("SpurGearSensors-v0", fixed, {}),
+    ):
+        for kernel in kernels:
+            shared = max(vector_rate(1024, 2047, env_id, kernel=kernel, **shared_kw) for _ in "ab")
+            own = max(vector_rate(1024, 1023, env_id, kernel=kernel, **own_kw) for _ in "ab")
+            print(
+                f"{env_id} vector env ({kernel}), 1024 envs: shared point "
+                f"{shared / 1e6:.1f} M env-steps/s (target >= 10, {shared / cart:.0f}x "
+                f"CartPole), one point each {own / 1e6:.2f} M (target >= 1.5)"
+            )
 
     env = gym.make(
         "SpurGear-v0", mesh_frequency_range=(200.0, 2000.0), contact_ratio_range=(1.6, 2.1)

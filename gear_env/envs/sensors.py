@@ -34,8 +34,8 @@ each divided by a fixed scale (:func:`sensor_scales`). The errors, in physical u
   of the first measurement, which has no previous angle, are 0.
 
 The noise is drawn from the environment's ``np_random`` in blocks of
-:data:`NOISE_BLOCK` steps, so that the vector environment draws exactly what N single
-environments draw.
+:data:`NOISE_BLOCK` steps of standard normals (scaled when used), so that the vector
+environment draws exactly what N single environments draw.
 """
 
 from __future__ import annotations
@@ -53,6 +53,7 @@ from gear_env.support.validation import InputError, integer, mapping, real_numbe
 
 __all__ = [
     "NOISE_BLOCK",
+    "NOISE_TILE",
     "N_SENSORS",
     "SENSOR_NAMES",
     "SensorState",
@@ -66,6 +67,8 @@ SENSOR_NAMES = ("motor_angle", "motor_speed", "load_angle", "load_speed", "pinio
 N_SENSORS = len(SENSOR_NAMES)
 #: Steps of noise drawn at a time.
 NOISE_BLOCK = 1024
+#: Steps of an env's block stored together (a tile): a step of all envs reads one tile.
+NOISE_TILE = 32
 #: Rows of the raw measurements in the fused maps: the two angles and the acceleration.
 N_RAW = 3
 
@@ -171,8 +174,16 @@ class SensorState:
     def __init__(self, sensors: Sensors, n: int, scales: NDArray[np.float64]) -> None:
         self.sensors = sensors
         self.scales = scales
-        # (step of the block, env, channel): a step's noise is one contiguous slice
-        self._noise = np.zeros((NOISE_BLOCK, n, 3))
+        # Standard normals (a step scales its row by the channels' rms, _sigma), stored as
+        # (tile, env, step within the tile, channel): a step of all envs reads one tile
+        # (at 1024 envs 0.8 MB), and a refill writes each env's block in pieces of 0.8 kB
+        # (an env-major store made every step miss on 1024 pages, a step-major one made a
+        # refill write 1024 pieces of 24 bytes per env).
+        self._noise = np.zeros((NOISE_BLOCK // NOISE_TILE, n, NOISE_TILE, 3))
+        self._block = np.empty((NOISE_BLOCK, 3))
+        self._sigma = np.array(
+            [sensors.encoder_noise, sensors.encoder_noise, sensors.accelerometer_noise]
+        )
         self._used = np.full(n, NOISE_BLOCK)  # steps of each env's block already used
         self._last = np.zeros((n, 2))  # the previous measured angles (deviations)
         # the delay line, a ring: slot _head holds the newest measurement (every slot of a
@@ -184,12 +195,14 @@ class SensorState:
         self._t = np.zeros(n, dtype=np.int64)  # steps since reset
 
     def _draw(self, i: int, rng: np.random.Generator) -> None:
-        s = self.sensors
-        block = rng.standard_normal((NOISE_BLOCK, 3))
-        block[:, :2] *= s.encoder_noise
-        block[:, 2] *= s.accelerometer_noise
-        self._noise[:, i] = block
+        rng.standard_normal(out=self._block)
+        self._noise[:, i] = self._block.reshape(-1, NOISE_TILE, 3)
         self._used[i] = 0
+
+    def refill(self, rng: Callable[[int], np.random.Generator]) -> None:
+        """Draw a new noise block for every env that has used its block up."""
+        for i in np.flatnonzero(self._used >= NOISE_BLOCK):
+            self._draw(int(i), rng(int(i)))
 
     def _angles(self, rows: NDArray[np.int64] | None, raw: Any, noise: Any) -> Any:
         """Measured angle deviations of the encoders: absolute, noisy, quantised, less nominal.
@@ -224,7 +237,7 @@ class SensorState:
         self._t[i] = 0
         self._draw(i, rng)
         rows = np.array([i])
-        noise = self._noise[0, i]
+        noise = self._noise[0, i, 0] * self._sigma
         self._used[i] = 1
         angles = self._angles(rows, raw[None, :2], noise[None, :2])[0]
         self._last[i] = angles
@@ -239,14 +252,10 @@ class SensorState:
 
         ``rng(i)`` is env i's generator, asked for only when its noise block is used up.
         """
+        self.refill(rng)
         used = self._used
-        u0 = int(used[0])
-        if u0 < NOISE_BLOCK and bool((used == u0).all()):
-            noise = self._noise[u0]  # envs in step: one contiguous slice, no gather
-        else:
-            for i in np.flatnonzero(used >= NOISE_BLOCK):
-                self._draw(int(i), rng(int(i)))
-            noise = self._noise[used, np.arange(raw.shape[0])]
+        tile, row = np.divmod(used, NOISE_TILE)
+        noise = self._noise[tile, np.arange(raw.shape[0]), row] * self._sigma
         used += 1
         self._t += 1
         angles = self._angles(None, raw[:, :2], noise[:, :2])

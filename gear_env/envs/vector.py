@@ -11,7 +11,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from gear_env.envs.sensors import N_RAW, N_SENSORS, SensorState
+from gear_env.envs import compiled_step
+from gear_env.envs.sensors import N_RAW, N_SENSORS, NOISE_BLOCK, SensorState
 from gear_env.envs.spur_gear import DEFAULT_MAX_EPISODE_STEPS, SpurGearEnv
 from gear_env.support.memory import check_memory
 from gear_env.support.validation import InputError, integer
@@ -46,6 +47,12 @@ class SpurGearVectorEnv(VectorEnv):
         ``NEXT_STEP`` (default) or ``SAME_STEP``: an ended environment is reset within
         the same step, its last observation in ``infos["final_obs"]`` (mask
         ``infos["_final_obs"]``), as Stable-Baselines3 expects.
+    kernel : {"auto", "numba", "numpy"}
+        How the torque step's elementwise work around its matrix product runs:
+        ``"numba"`` compiled (:mod:`gear_env.envs.compiled_step`, the ``fast`` extra),
+        ``"numpy"`` as numpy passes, ``"auto"`` (default) compiled when Numba is
+        installed. Both give the same numbers bit for bit; the compiled one is about
+        twice as fast at 1024 environments.
     **kwargs
         Arguments of :class:`SpurGearEnv`.
     """
@@ -60,6 +67,7 @@ class SpurGearVectorEnv(VectorEnv):
         num_envs: int = 1,
         max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        kernel: str = "auto",
         **kwargs: Any,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
@@ -72,6 +80,12 @@ class SpurGearVectorEnv(VectorEnv):
         if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
             raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode!r}")
         self.autoreset_mode = mode
+        if kernel not in ("auto", "numba", "numpy"):
+            raise InputError(f"kernel must be 'auto', 'numba' or 'numpy', got {kernel!r}")
+        if kernel == "numba" and not compiled_step.available():
+            raise InputError(
+                "kernel='numba' needs Numba: pip install 'gear_env[fast]' (or use 'auto')"
+            )
         self.metadata = {**self.metadata, "autoreset_mode": mode}
         if kwargs.get("render_mode") is not None:
             raise ValueError("the vector environment does not render; use SpurGearEnv")
@@ -111,10 +125,22 @@ class SpurGearVectorEnv(VectorEnv):
         if first.action_mode == "torque" and first.observation == "sensors":
             self._sensors = SensorState(first.sensors, num_envs, first.sensor_scale)
         self._phases = np.zeros(num_envs, dtype=np.int64)
+        self._aligned: bool | None = None  # all envs in one phase (None: not known)
         self._any_done = False
         self._n_clipped = np.zeros(num_envs, dtype=np.int64)
         self._shared = True
         self._needs_reset = True
+        #: Which step runs: "numba" (compiled) or "numpy" (see ``kernel``).
+        self.kernel = "numpy"
+        if first.action_mode == "torque" and kernel != "numpy" and compiled_step.available():
+            self.kernel = "numba"
+            self._kernels = compiled_step.kernels()
+            self._limited = bool(first._max_change != np.inf)
+            self._used_max = 0  # the most noise rows any env has used (sensors)
+            s = self._sensors
+            if s is None:  # stand-ins of the sensor arrays' types (one compilation)
+                s = SensorState(first.sensors, 1, np.ones(N_SENSORS))
+            self._sense_args = s
 
     # ------------------------------------------------------------------ batching
     # The state of env n lives in self._x[n, :12]; column 12 holds 1 and column 13 the
@@ -147,6 +173,7 @@ class SpurGearVectorEnv(VectorEnv):
         if self.action_mode == "torque":
             self._x[i, self.layout.z_state] = env.augmented_state
             self._phases[i] = env.phase
+            self._aligned = None  # a reset env may start in another phase
             self._contexts[i] = env._context_obs
             self._floor[i] = env._force_floor
             self._last[i] = 0.0
@@ -154,6 +181,8 @@ class SpurGearVectorEnv(VectorEnv):
             self._rate_limited[i] = 0
             if self._sensors is not None:
                 self._sensors.load(i, env._sensor_state)
+                if self.kernel == "numba":
+                    self._used_max = max(self._used_max, int(self._sensors._used[i]))
         return obs
 
     # ------------------------------------------------------------------ API
@@ -191,9 +220,13 @@ class SpurGearVectorEnv(VectorEnv):
             self._gather()
         return obs, {}
 
-    def _advance(self, j: NDArray[np.int64]) -> NDArray[np.float64]:
+    def _advance(self, j: NDArray[np.int64], aligned: bool | None = None) -> NDArray[np.float64]:
+        """The product of every env's input row with its map; ``aligned``: all in one phase
+        (None: find out)."""
         x = self._x
-        if bool(np.all(j == j[0])):
+        if aligned is None:
+            aligned = bool(np.all(j == j[0]))
+        if aligned:
             w = self._w[int(j[0])]
             if self._shared:
                 return x @ w
@@ -210,7 +243,12 @@ class SpurGearVectorEnv(VectorEnv):
         a = np.asarray(actions, dtype=np.float64)
         if a.shape != (self.num_envs, 1):
             raise ValueError(f"actions must have shape ({self.num_envs}, 1), got {a.shape}")
-        a = a[:, 0]
+        if self.kernel == "numba":
+            return self._autoreset(*self._step_compiled(a[:, 0]))
+        return self._autoreset(*self._step_numpy(a[:, 0]))
+
+    def _step_numpy(self, a: NDArray[np.float64]) -> tuple[Any, ...]:
+        """The torque step as numpy passes (``kernel="numpy"``); before the autoreset."""
         if not np.all(np.isfinite(a)):
             raise ValueError("actions must be finite (got NaN or inf)")
         clipped = np.abs(a) > 1.0
@@ -219,6 +257,7 @@ class SpurGearVectorEnv(VectorEnv):
             self._n_clipped += clipped
         env0 = self.envs[0]
         limited = env0._max_change != np.inf
+        rate_limited = None
         if limited:
             lo, hi = self._last - self._max_change, self._last + self._max_change
             rate_limited = (a < lo) | (a > hi)
@@ -251,18 +290,129 @@ class SpurGearVectorEnv(VectorEnv):
             obs[:, : lay.n_obs] = y[:, lay.y_obs]
         obs[:, env0.phase_slice] = features[j]
         obs[:, env0.context_slice] = self._contexts
+        cost = (~(force >= self._floor)).astype(np.float64)
+        limits = rate_limited if limited else None
+        infos = self._infos(vibration, action_cost, force, clipped, cost, limits)
+        return obs, reward, terminated, truncated, infos
+
+    def _step_compiled(self, a_in: NDArray[np.float64]) -> tuple[Any, ...]:
+        """The torque step with the compiled kernels (``kernel="numba"``), the same numbers."""
+        n = self.num_envs
+        actions, tail = self._kernels
+        a = np.empty(n)
+        clipped = np.empty(n, dtype=bool)
+        limited = self._limited
+        rate_limited = np.zeros(n if limited else 0, dtype=bool)
+        lay = self.layout
+        ok = actions(
+            a_in,
+            a,
+            clipped,
+            self._n_clipped,
+            limited,
+            self._last,
+            self._max_change,
+            rate_limited,
+            self._rate_limited,
+            self._x,
+            lay.z_action,
+        )
+        if not ok:
+            raise ValueError("actions must be finite (got NaN or inf)")
+        y = self._advance(self._phases, self._aligned)
+        s = self._sense_args
+        sensing = self._sensors is not None
+        if sensing and self._used_max >= NOISE_BLOCK:
+            s.refill(self._rng)
+        env0 = self.envs[0]
+        obs = np.empty((n, env0.context_slice.stop), dtype=np.float32)
+        reward = np.empty(n)
+        terminated = np.empty(n, dtype=bool)
+        truncated = np.empty(n, dtype=bool)
+        vibration = np.empty(n)
+        action_cost = np.empty(n)
+        force = np.empty(n)
+        cost = np.empty(n)
+        self._used_max, s._head, self._aligned, any_done = tail(
+            y,
+            self._x,
+            lay.n_state,
+            lay.n_obs,
+            a,
+            self._phases,
+            self.spm,
+            env0.phase_features,
+            self._contexts,
+            -env0.vibration_weight,
+            env0.action_weight,
+            env0.separation_penalty,
+            self._floor,
+            self._steps,
+            self.max_episode_steps,
+            obs,
+            reward,
+            terminated,
+            truncated,
+            vibration,
+            action_cost,
+            force,
+            cost,
+            sensing,
+            s._noise,
+            s._sigma,
+            s._used,
+            s._speed,
+            s._h,
+            s._t,
+            s._last,
+            s.sensors.quantum,
+            s.scales,
+            s._line,
+            s._head,
+        )
+        limits = rate_limited if limited else None
+        infos = self._infos(vibration, action_cost, force, clipped, cost, limits)
+        return obs, reward, terminated, truncated, infos, any_done
+
+    def _infos(
+        self,
+        vibration: NDArray[np.float64],
+        action_cost: NDArray[np.float64],
+        force: NDArray[np.float64],
+        clipped: NDArray[np.bool_],
+        cost: NDArray[np.float64],
+        rate_limited: NDArray[np.bool_] | None,
+    ) -> dict[str, Any]:
+        """A torque step's infos (``rate_limited``: None without a rate limit)."""
         infos = {
             "vibration": vibration,
             "action_cost": action_cost,
             "mesh_force": force,
             "clipped": clipped,
             "n_clipped": self._n_clipped.copy(),
-            "cost": (~(force >= self._floor)).astype(np.float64),
+            "cost": cost,
         }
-        if limited:
+        if rate_limited is not None:
             infos["rate_limited"] = rate_limited
             infos["n_rate_limited"] = self._rate_limited.copy()
+        return infos
+
+    def _autoreset(
+        self,
+        obs: NDArray[np.float32],
+        reward: NDArray[np.float64],
+        terminated: NDArray[np.bool_],
+        truncated: NDArray[np.bool_],
+        infos: dict[str, Any],
+        any_done: bool | None = None,
+    ) -> tuple[Any, NDArray[np.float64], Any, Any, dict[str, Any]]:
+        """Reset the environments that ended (Gymnasium's autoreset modes).
+
+        ``any_done``: whether any env terminated or truncated (None: find out).
+        """
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            if any_done is False:
+                return obs, reward, terminated, truncated, infos
             done = terminated | truncated
             if done.any():
                 restart = np.flatnonzero(done)
@@ -281,8 +431,13 @@ class SpurGearVectorEnv(VectorEnv):
             terminated[restart] = False
             truncated[restart] = False
             self._gather(restart)
-        self._done = terminated | truncated
-        self._any_done = bool(self._done.any())
+        if any_done is False:  # nothing ended this step (the restarted envs included)
+            if self._any_done:
+                self._done[:] = False
+                self._any_done = False
+        else:
+            self._done = terminated | truncated
+            self._any_done = bool(self._done.any())
         return obs, reward, terminated, truncated, infos
 
     def _step_contact_ratio(

@@ -1,0 +1,136 @@
+"""The vector env's compiled step (Numba) gives the numpy step's numbers bit for bit."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import gear_env  # noqa: F401
+from gear_env.envs import compiled_step
+from gear_env.envs.vector import SpurGearVectorEnv
+from gear_env.support.validation import InputError
+
+needs_numba = pytest.mark.skipif(not compiled_step.available(), reason="Numba not installed")
+
+N = 5
+STEPS = 1100  # crosses a noise block of the sensors (1024 steps)
+
+# (id, arguments): every path of the step: shared and per-env maps, the actuator, its
+# rate limit, the sensors with and without delay and quantisation, faults, both autoreset
+# modes, episodes ending by truncation and by tooth separation.
+CASES = {
+    "v0": ("SpurGear-v0", {"max_episode_steps": 300}),
+    "v0 per-env points": ("SpurGear-v0", {"mesh_frequency_range": (450.0, 700.0)}),
+    "benchmark": ("SpurGearBenchmark-v0", {"max_episode_steps": 400}),
+    "benchmark shared, same step": (
+        "SpurGearBenchmark-v0",
+        {
+            "mesh_frequency_range": None,
+            "load_torque_range": None,
+            "model_uncertainty": None,
+            "autoreset_mode": "SameStep",
+            "max_episode_steps": 250,
+        },
+    ),
+    "rate limit": ("SpurGearBenchmark-v0", {"actuator": {"cutoff": 1000.0, "rate_limit": 2e4}}),
+    "sensors": ("SpurGearSensors-v0", {}),
+    "sensors shared": (
+        "SpurGearSensors-v0",
+        {"mesh_frequency_range": None, "load_torque_range": None, "model_uncertainty": None},
+    ),
+    "sensors delayed, unquantised": (
+        "SpurGearSensors-v0",
+        {"sensors": {"delay": 3, "encoder_counts": 0}, "max_episode_steps": 700},
+    ),
+    "faults": ("SpurGearFault-v0", {"max_episode_steps": 200}),
+}
+
+
+def _actions(rng: np.random.Generator, t: int) -> np.ndarray:
+    """Small corrections and, now and then, clipped full-scale bursts (|a| > 1) that part
+    the teeth (an end by termination) on the unbounded ids."""
+    scale = 1.5 if t % 97 < 3 else 0.05
+    return rng.uniform(-scale, scale, (N, 1)).astype(np.float32)
+
+
+def _run(env_id: str, kwargs: dict, kernel: str, steps: int) -> list[np.ndarray]:
+    venv = gym.make_vec(
+        env_id, num_envs=N, vectorization_mode="vector_entry_point", kernel=kernel, **kwargs
+    )
+    assert venv.unwrapped.kernel == kernel
+    out = [venv.reset(seed=11)[0]]
+    rng = np.random.default_rng(3)
+    for t in range(steps):
+        obs, reward, terminated, truncated, infos = venv.step(_actions(rng, t))
+        out += [obs, reward, terminated, truncated]
+        for key in sorted(infos):
+            out += [np.asarray(key), np.asarray(infos[key])]
+    venv.close()
+    return out
+
+
+@needs_numba
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_compiled_step_equals_the_numpy_step_bit_for_bit(case):
+    env_id, kwargs = CASES[case]
+    steps = STEPS if "sensors" in case else 500
+    fast = _run(env_id, kwargs, "numba", steps)
+    slow = _run(env_id, kwargs, "numpy", steps)
+    assert len(fast) == len(slow)
+    for a, b in zip(fast, slow, strict=True):
+        assert a.dtype == b.dtype
+        np.testing.assert_array_equal(a, b)
+
+
+@needs_numba
+@pytest.mark.parametrize(
+    ("case", "key"),
+    [("v0", "terminated"), ("benchmark", "truncated"), ("rate limit", "rate_limited")],
+)
+def test_the_cases_reach_every_path(case, key):
+    # the equality test is worth something only if its runs clip, limit and end
+    env_id, kwargs = CASES[case]
+    venv = gym.make_vec(env_id, num_envs=N, vectorization_mode="vector_entry_point", **kwargs)
+    venv.reset(seed=11)
+    rng = np.random.default_rng(3)
+    seen = {"terminated": 0, "truncated": 0, "rate_limited": 0, "clipped": 0}
+    for t in range(500):
+        _, _, terminated, truncated, infos = venv.step(_actions(rng, t))
+        seen["terminated"] += int(terminated.sum())
+        seen["truncated"] += int(truncated.sum())
+        seen["clipped"] += int(infos["clipped"].sum())
+        seen["rate_limited"] += int(infos.get("rate_limited", np.zeros(1)).sum())
+    assert seen[key] > 0 and seen["clipped"] > 0
+
+
+@needs_numba
+def test_compiled_step_refuses_a_non_finite_action_and_changes_nothing():
+    kw = {"vectorization_mode": "vector_entry_point", "kernel": "numba"}
+    a, b = (gym.make_vec("SpurGearSensors-v0", num_envs=3, **kw) for _ in range(2))
+    a.reset(seed=2)
+    b.reset(seed=2)
+    bad = np.array([[0.1], [np.nan], [0.2]], dtype=np.float32)
+    with pytest.raises(ValueError, match="finite"):
+        a.step(bad)
+    good = np.array([[0.1], [0.3], [-0.2]], dtype=np.float32)
+    for _ in range(3):
+        oa, ra, *_ = a.step(good)
+        ob, rb, *_ = b.step(good)
+        np.testing.assert_array_equal(oa, ob)
+        np.testing.assert_array_equal(ra, rb)
+
+
+def test_kernel_argument_is_checked(monkeypatch):
+    with pytest.raises(InputError, match="kernel must be"):
+        SpurGearVectorEnv(num_envs=2, kernel="fortran")
+    monkeypatch.setattr(compiled_step, "available", lambda: False)
+    with pytest.raises(InputError, match=r"gear_env\[fast\]"):
+        SpurGearVectorEnv(num_envs=2, kernel="numba")
+    # "auto" without Numba falls back to the numpy step
+    assert SpurGearVectorEnv(num_envs=2).kernel == "numpy"
+
+
+def test_design_task_has_no_compiled_step():
+    venv = SpurGearVectorEnv(num_envs=2, action_mode="contact_ratio")
+    assert venv.kernel == "numpy"
