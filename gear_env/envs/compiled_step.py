@@ -152,10 +152,12 @@ def _build() -> tuple[Any, Any]:
         new_head = (head + 1) % size
         oldest = (new_head + 1) % size
         start = 5 + n_obs - 3 if sensing else n_obs  # where the phase features begin
-        meas = np.empty(5)
         used_max = 0
         aligned = True
         any_done = False
+        first = 0  # env 0's new phase
+        s_m, s_l, s_a = sigma[0], sigma[1], sigma[2]
+        c0, c1, c2, c3, c4 = scales[0], scales[1], scales[2], scales[3], scales[4]
         for i in range(n):
             for k in range(n_state):
                 x[i, k] = y[i, k]
@@ -163,7 +165,9 @@ def _build() -> tuple[Any, Any]:
             if j == n_phases:
                 j = 0
             phases[i] = j
-            if j != phases[0]:
+            if i == 0:
+                first = j
+            elif j != first:
                 aligned = False
             f = y[i, y_force]
             v = y[i, y_vibration] * y[i, y_vibration]
@@ -173,13 +177,14 @@ def _build() -> tuple[Any, Any]:
             term = not f >= 0.0 or not np.isfinite(v)
             if term:
                 r -= penalty
-            steps[i] += 1
+            step = steps[i] + 1
+            steps[i] = step
             force[i] = f
             vibration[i] = v
             action_cost[i] = c
             reward[i] = r
             terminated[i] = term
-            trunc = steps[i] >= max_steps and not term
+            trunc = step >= max_steps and not term
             truncated[i] = trunc
             if term or trunc:
                 any_done = True
@@ -187,34 +192,51 @@ def _build() -> tuple[Any, Any]:
             if sensing:
                 u = used[i]
                 used[i] = u + 1
-                tile = u // tile_size
-                row = u - tile * tile_size
                 if u + 1 > used_max:
                     used_max = u + 1
-                t[i] += 1
+                tile = u // tile_size
+                row = u - tile * tile_size
+                ti = t[i] + 1
+                t[i] = ti
                 hi = h[i]
-                th = t[i] * hi
-                for k in range(2):
-                    nominal = speed[i, k] * th
-                    angle = nominal + y[i, n_state + k]
-                    angle += noise[tile, i, row, k] * sigma[k]
-                    if quantum > 0.0:
-                        angle = np.rint(angle / quantum) * quantum
-                    angle -= nominal
-                    meas[2 * k] = angle
-                    meas[2 * k + 1] = (angle - last[i, k]) / hi
-                    last[i, k] = angle
-                meas[4] = y[i, n_state + 2] + noise[tile, i, row, 2] * sigma[2]
-                for k in range(5):
-                    meas[k] /= scales[k]
+                th = ti * hi
+                # the encoders: absolute angle, noise, counts, less the nominal rotation
+                nominal = speed[i, 0] * th
+                angle = nominal + y[i, n_state]
+                angle += noise[tile, i, row, 0] * s_m
+                if quantum > 0.0:
+                    angle = np.rint(angle / quantum) * quantum
+                m0 = angle - nominal
+                nominal = speed[i, 1] * th
+                angle = nominal + y[i, n_state + 1]
+                angle += noise[tile, i, row, 1] * s_l
+                if quantum > 0.0:
+                    angle = np.rint(angle / quantum) * quantum
+                m2 = angle - nominal
+                m1 = (m0 - last[i, 0]) / hi
+                m3 = (m2 - last[i, 1]) / hi
+                last[i, 0] = m0
+                last[i, 1] = m2
+                m4 = y[i, n_state + 2] + noise[tile, i, row, 2] * s_a
+                m0 /= c0
+                m1 /= c1
+                m2 /= c2
+                m3 /= c3
+                m4 /= c4
                 if size > 1:
-                    for k in range(5):
-                        line[i, new_head, k] = meas[k]
+                    line[i, new_head, 0] = m0
+                    line[i, new_head, 1] = m1
+                    line[i, new_head, 2] = m2
+                    line[i, new_head, 3] = m3
+                    line[i, new_head, 4] = m4
                     for k in range(5):
                         obs[i, k] = line[i, oldest, k]
                 else:
-                    for k in range(5):
-                        obs[i, k] = meas[k]
+                    obs[i, 0] = m0
+                    obs[i, 1] = m1
+                    obs[i, 2] = m2
+                    obs[i, 3] = m3
+                    obs[i, 4] = m4
                 for k in range(3, n_obs):
                     obs[i, 5 + k - 3] = y[i, n_state + k]
             else:
