@@ -60,7 +60,8 @@ def main() -> None:
     )
 
     # The vector env's step: compiled (Numba, the default when installed) and as numpy
-    # passes (kernel="numpy", the fallback), best of two runs each.
+    # passes (kernel="numpy", the fallback), best of two runs each. The sensors' noise is
+    # drawn by one thread, or two (threads=2: the second core takes half of each refill).
     kernels = ("numba", "numpy") if compiled_step.available() else ("numpy",)
     own_points = dict(mesh_frequency_range=(400.0, 900.0), load_torque_range=(20.0, 40.0))
     fixed = dict(mesh_frequency_range=None, load_torque_range=None, model_uncertainty=None)
@@ -70,11 +71,16 @@ def main() -> None:
         ("SpurGearBenchmark-v0", fixed, {}),
         ("SpurGearSensors-v0", fixed, {}),
     ):
-        for kernel in kernels:
-            shared = max(vector_rate(1024, 2047, env_id, kernel=kernel, **shared_kw) for _ in "ab")
-            own = max(vector_rate(1024, 1023, env_id, kernel=kernel, **own_kw) for _ in "ab")
+        runs = [(k, 1) for k in kernels]
+        if env_id == "SpurGearSensors-v0":
+            runs.insert(1, (kernels[0], 2))
+        for kernel, threads in runs:
+            kw = dict(kernel=kernel, threads=threads)
+            shared = max(vector_rate(1024, 2047, env_id, **kw, **shared_kw) for _ in "ab")
+            own = max(vector_rate(1024, 1023, env_id, **kw, **own_kw) for _ in "ab")
+            label = kernel if threads == 1 else f"{kernel}, threads={threads}"
             print(
-                f"{env_id} vector env ({kernel}), 1024 envs: shared point "
+                f"{env_id} vector env ({label}), 1024 envs: shared point "
                 f"{shared / 1e6:.1f} M env-steps/s (target >= 10, {shared / cart:.0f}x "
                 f"CartPole), one point each {own / 1e6:.2f} M (target >= 1.5)"
             )

@@ -8,6 +8,7 @@ import pytest
 
 import gear_env  # noqa: F401
 from gear_env.envs import compiled_step
+from gear_env.envs.sensors import MIN_SHARE
 from gear_env.envs.vector import SpurGearVectorEnv
 from gear_env.support.validation import InputError
 
@@ -121,9 +122,33 @@ def test_compiled_step_refuses_a_non_finite_action_and_changes_nothing():
         np.testing.assert_array_equal(ra, rb)
 
 
+@pytest.mark.parametrize("kernel", ["numpy", "numba"])
+def test_noise_threads_change_no_number(kernel):
+    if kernel == "numba" and not compiled_step.available():
+        pytest.skip("Numba not installed")
+    n = 2 * MIN_SHARE + 3  # enough envs for two threads to share a refill
+    kw = {"vectorization_mode": "vector_entry_point", "kernel": kernel}
+    kw["max_episode_steps"] = 1500  # the episodes restart, each with a fresh block
+    one = gym.make_vec("SpurGearSensors-v0", num_envs=n, threads=1, **kw)
+    two = gym.make_vec("SpurGearSensors-v0", num_envs=n, threads=2, **kw)
+    options = [{"phase": i % 3} for i in range(n)]
+    np.testing.assert_array_equal(
+        one.reset(seed=4, options=options)[0], two.reset(seed=4, options=options)[0]
+    )
+    rng = np.random.default_rng(5)
+    for _ in range(2100):  # two refills
+        a = rng.uniform(-0.2, 0.2, (n, 1)).astype(np.float32)
+        np.testing.assert_array_equal(one.step(a)[0], two.step(a)[0])
+    assert two.unwrapped._pool is not None  # the threads did draw
+    two.close()
+    assert two.unwrapped._pool is None
+
+
 def test_kernel_argument_is_checked(monkeypatch):
     with pytest.raises(InputError, match="kernel must be"):
         SpurGearVectorEnv(num_envs=2, kernel="fortran")
+    with pytest.raises(InputError, match="threads"):
+        SpurGearVectorEnv(num_envs=2, threads=0)
     monkeypatch.setattr(compiled_step, "available", lambda: False)
     with pytest.raises(InputError, match=r"gear_env\[fast\]"):
         SpurGearVectorEnv(num_envs=2, kernel="numba")

@@ -41,8 +41,10 @@ environment draws exactly what N single environments draw.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from itertools import pairwise
 from typing import Any
 
 import numpy as np
@@ -69,6 +71,8 @@ N_SENSORS = len(SENSOR_NAMES)
 NOISE_BLOCK = 1024
 #: Steps of an env's block stored together (a tile): a step of all envs reads one tile.
 NOISE_TILE = 32
+#: Fewest envs a thread of a refill draws for (below, one thread draws them all).
+MIN_SHARE = 32
 #: Rows of the raw measurements in the fused maps: the two angles and the acceleration.
 N_RAW = 3
 
@@ -180,7 +184,6 @@ class SensorState:
         # (an env-major store made every step miss on 1024 pages, a step-major one made a
         # refill write 1024 pieces of 24 bytes per env).
         self._noise = np.zeros((NOISE_BLOCK // NOISE_TILE, n, NOISE_TILE, 3))
-        self._block = np.empty((NOISE_BLOCK, 3))
         self._sigma = np.array(
             [sensors.encoder_noise, sensors.encoder_noise, sensors.accelerometer_noise]
         )
@@ -195,14 +198,40 @@ class SensorState:
         self._t = np.zeros(n, dtype=np.int64)  # steps since reset
 
     def _draw(self, i: int, rng: np.random.Generator) -> None:
-        rng.standard_normal(out=self._block)
-        self._noise[:, i] = self._block.reshape(-1, NOISE_TILE, 3)
-        self._used[i] = 0
+        self._draw_many([i], [rng])
 
-    def refill(self, rng: Callable[[int], np.random.Generator]) -> None:
-        """Draw a new noise block for every env that has used its block up."""
-        for i in np.flatnonzero(self._used >= NOISE_BLOCK):
-            self._draw(int(i), rng(int(i)))
+    def _draw_many(self, envs: Sequence[int], rngs: Sequence[np.random.Generator]) -> None:
+        block = np.empty((NOISE_BLOCK, 3))  # standard_normal needs a contiguous target
+        for i, rng in zip(envs, rngs, strict=True):
+            rng.standard_normal(out=block)
+            self._noise[:, i] = block.reshape(-1, NOISE_TILE, 3)
+            self._used[i] = 0
+
+    def refill(
+        self,
+        rng: Callable[[int], np.random.Generator],
+        pool: ThreadPoolExecutor | None = None,
+        threads: int = 1,
+    ) -> None:
+        """Draw a new noise block for every env that has used its block up.
+
+        With ``threads`` = k > 1 (and a ``pool`` of k - 1 workers) the envs are shared
+        among k threads, this one included (numpy releases the GIL while it draws). Each
+        env's generator is drawn by one thread, in its own order, so the numbers do not
+        depend on k.
+        """
+        envs = [int(i) for i in np.flatnonzero(self._used >= NOISE_BLOCK)]
+        rngs = [rng(i) for i in envs]  # asked for here, in env order
+        shares = 1 if pool is None else threads
+        if shares == 1 or len(envs) < shares * MIN_SHARE:
+            self._draw_many(envs, rngs)
+            return
+        cut = np.linspace(0, len(envs), shares + 1).astype(int)
+        parts = [(envs[a:b], rngs[a:b]) for a, b in pairwise(cut)]
+        others = [pool.submit(self._draw_many, *part) for part in parts[1:]]
+        self._draw_many(*parts[0])
+        for other in others:
+            other.result()
 
     def _angles(self, rows: NDArray[np.int64] | None, raw: Any, noise: Any) -> Any:
         """Measured angle deviations of the encoders: absolute, noisy, quantised, less nominal.
@@ -246,13 +275,18 @@ class SensorState:
         return meas
 
     def step(
-        self, raw: NDArray[np.float64], rng: Callable[[int], np.random.Generator]
+        self,
+        raw: NDArray[np.float64],
+        rng: Callable[[int], np.random.Generator],
+        pool: ThreadPoolExecutor | None = None,
+        threads: int = 1,
     ) -> NDArray[np.float64]:
         """Measure every env after a step (raw: (n, 3)); returns the observed (n, 5).
 
-        ``rng(i)`` is env i's generator, asked for only when its noise block is used up.
+        ``rng(i)`` is env i's generator, asked for only when its noise block is used up
+        (``pool``, ``threads``: as :meth:`refill`).
         """
-        self.refill(rng)
+        self.refill(rng, pool, threads)
         used = self._used
         tile, row = np.divmod(used, NOISE_TILE)
         noise = self._noise[tile, np.arange(raw.shape[0]), row] * self._sigma

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -47,6 +49,13 @@ class SpurGearVectorEnv(VectorEnv):
         ``NEXT_STEP`` (default) or ``SAME_STEP``: an ended environment is reset within
         the same step, its last observation in ``infos["final_obs"]`` (mask
         ``infos["_final_obs"]``), as Stable-Baselines3 expects.
+    threads : int
+        Threads that draw the sensors' noise blocks (``observation="sensors"``), this one
+        included (default 1). Each environment draws a block every 1024 steps, and at
+        1024 environments those draws are a third of the step's time; numpy releases the
+        GIL while it draws, so a second thread on a free core takes half of it. The
+        numbers do not depend on it (each environment's generator is drawn by one thread,
+        in its order).
     kernel : {"auto", "numba", "numpy"}
         How the torque step's elementwise work around its matrix product runs:
         ``"numba"`` compiled (:mod:`gear_env.envs.compiled_step`, the ``fast`` extra),
@@ -68,6 +77,7 @@ class SpurGearVectorEnv(VectorEnv):
         max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         kernel: str = "auto",
+        threads: int = 1,
         **kwargs: Any,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
@@ -80,6 +90,9 @@ class SpurGearVectorEnv(VectorEnv):
         if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
             raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode!r}")
         self.autoreset_mode = mode
+        self.threads = integer("threads", threads, low=1, high=64)
+        self._pool: ThreadPoolExecutor | None = None
+        self._pool_pid = 0
         if kernel not in ("auto", "numba", "numpy"):
             raise InputError(f"kernel must be 'auto', 'numba' or 'numpy', got {kernel!r}")
         if kernel == "numba" and not compiled_step.available():
@@ -284,7 +297,9 @@ class SpurGearVectorEnv(VectorEnv):
         obs = np.empty((self.num_envs, env0.context_slice.stop), dtype=np.float32)
         if self._sensors is not None:
             raw = y[:, lay.y_obs]
-            obs[:, :N_SENSORS] = self._sensors.step(raw[:, :N_RAW], self._rng)
+            obs[:, :N_SENSORS] = self._sensors.step(
+                raw[:, :N_RAW], self._rng, self._workers(), self.threads
+            )
             obs[:, N_SENSORS : env0.phase_slice.start] = raw[:, N_RAW:]
         else:
             obs[:, : lay.n_obs] = y[:, lay.y_obs]
@@ -323,7 +338,7 @@ class SpurGearVectorEnv(VectorEnv):
         s = self._sense_args
         sensing = self._sensors is not None
         if sensing and self._used_max >= NOISE_BLOCK:
-            s.refill(self._rng)
+            s.refill(self._rng, self._workers(), self.threads)
         env0 = self.envs[0]
         obs = np.empty((n, env0.context_slice.stop), dtype=np.float32)
         reward = np.empty(n)
@@ -473,6 +488,20 @@ class SpurGearVectorEnv(VectorEnv):
     def _rng(self, i: int) -> np.random.Generator:
         return self.envs[i].np_random
 
+    def _workers(self) -> ThreadPoolExecutor | None:
+        """The noise-drawing threads besides this one (None with ``threads=1``); made anew
+        in a forked child, where the parent's threads do not run."""
+        if self.threads == 1:
+            return None
+        if self._pool is None or self._pool_pid != os.getpid():
+            self._pool = ThreadPoolExecutor(self.threads - 1, thread_name_prefix="gear_env-noise")
+            self._pool_pid = os.getpid()
+        return self._pool
+
     def close_extras(self, **kwargs: Any) -> None:
         for env in getattr(self, "envs", ()):  # none if the constructor failed
             env.close()
+        pool = getattr(self, "_pool", None)
+        if pool is not None and self._pool_pid == os.getpid():
+            pool.shutdown()
+        self._pool = None
