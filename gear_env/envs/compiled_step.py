@@ -158,6 +158,19 @@ def _build() -> tuple[Any, Any]:
         first = 0  # env 0's new phase
         s_m, s_l, s_a = sigma[0], sigma[1], sigma[2]
         c0, c1, c2, c3, c4 = scales[0], scales[1], scales[2], scales[3], scales[4]
+        if sensing:
+            # this step's noise of every env first: a short loop of independent loads,
+            # whose cache misses overlap (in the long loop below they stalled it)
+            rows = np.empty((n, 3))
+            for i in range(n):
+                u = used[i]
+                tile = u // tile_size
+                row = u - tile * tile_size
+                rows[i, 0] = noise[tile, i, row, 0]
+                rows[i, 1] = noise[tile, i, row, 1]
+                rows[i, 2] = noise[tile, i, row, 2]
+        else:
+            rows = np.empty((0, 3))
         for i in range(n):
             for k in range(n_state):
                 x[i, k] = y[i, k]
@@ -194,8 +207,6 @@ def _build() -> tuple[Any, Any]:
                 used[i] = u + 1
                 if u + 1 > used_max:
                     used_max = u + 1
-                tile = u // tile_size
-                row = u - tile * tile_size
                 ti = t[i] + 1
                 t[i] = ti
                 hi = h[i]
@@ -203,13 +214,13 @@ def _build() -> tuple[Any, Any]:
                 # the encoders: absolute angle, noise, counts, less the nominal rotation
                 nominal = speed[i, 0] * th
                 angle = nominal + y[i, n_state]
-                angle += noise[tile, i, row, 0] * s_m
+                angle += rows[i, 0] * s_m
                 if quantum > 0.0:
                     angle = np.rint(angle / quantum) * quantum
                 m0 = angle - nominal
                 nominal = speed[i, 1] * th
                 angle = nominal + y[i, n_state + 1]
-                angle += noise[tile, i, row, 1] * s_l
+                angle += rows[i, 1] * s_l
                 if quantum > 0.0:
                     angle = np.rint(angle / quantum) * quantum
                 m2 = angle - nominal
@@ -217,7 +228,7 @@ def _build() -> tuple[Any, Any]:
                 m3 = (m2 - last[i, 1]) / hi
                 last[i, 0] = m0
                 last[i, 1] = m2
-                m4 = y[i, n_state + 2] + noise[tile, i, row, 2] * s_a
+                m4 = y[i, n_state + 2] + rows[i, 2] * s_a
                 m0 /= c0
                 m1 /= c1
                 m2 /= c2
