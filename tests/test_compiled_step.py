@@ -159,3 +159,26 @@ def test_kernel_argument_is_checked(monkeypatch):
 def test_design_task_has_no_compiled_step():
     venv = SpurGearVectorEnv(num_envs=2, action_mode="contact_ratio")
     assert venv.kernel == "numpy"
+
+
+@needs_numba
+def test_kernels_compile_without_a_cache_directory(monkeypatch):
+    from numba.core import caching
+
+    # no locator: Numba refuses cache=True (a read-only install without a home directory)
+    monkeypatch.setattr(caching.CacheImpl, "_locator_classes", [])
+    with pytest.raises(RuntimeError, match="no locator"):
+        compiled_step._build(cache=True)
+    monkeypatch.setattr(compiled_step, "_KERNELS", None)
+    actions, _ = compiled_step.kernels()
+    out = np.empty(2)
+    flags = np.empty(2, dtype=bool)
+    counts = np.zeros(2, dtype=np.int64)
+    x = np.zeros((2, 3))
+    empty = np.zeros(0)
+    ok = actions(
+        np.array([0.5, 2.0]), out, flags, counts, False, empty, empty,
+        np.zeros(0, dtype=bool), counts, x, 2,
+    )  # fmt: skip
+    assert ok and out.tolist() == [0.5, 1.0] and flags.tolist() == [False, True]
+    assert x[:, 2].tolist() == [0.5, 1.0] and counts.tolist() == [0, 1]

@@ -44,15 +44,18 @@ def kernels() -> tuple[Any, Any]:
     """
     global _KERNELS
     if _KERNELS is None:
-        _KERNELS = _build()
+        try:
+            _KERNELS = _build(cache=True)
+        except RuntimeError:  # Numba finds no writable cache directory: compile per process
+            _KERNELS = _build(cache=False)
     return _KERNELS
 
 
-def _build() -> tuple[Any, Any]:
+def _build(cache: bool) -> tuple[Any, Any]:
     from numba import njit
 
     # error_model="numpy": a division by zero gives inf or nan as numpy does, no exception.
-    jit = njit(cache=True, nogil=True, error_model="numpy")
+    jit = njit(cache=cache, nogil=True, error_model="numpy")
 
     @jit
     def actions(
