@@ -1,5 +1,6 @@
 """The benchmark task: actuator (lag, delay, rate limit), contexts, the safety cost."""
 
+import dataclasses
 import math
 import warnings
 
@@ -12,6 +13,7 @@ from scipy.integrate import solve_ivp
 import gear_env  # noqa: F401
 from gear_env.dynamics.propagation import period_maps
 from gear_env.envs.actuator import Actuator
+from gear_env.envs.plant import fused_maps
 from gear_env.envs.registration import BENCHMARK, IDS
 from gear_env.model.gearbox import N_STATE, Y1
 from gear_env.support.validation import InputError
@@ -490,3 +492,23 @@ def test_both_checkers_are_silent_on_every_registered_id(env_id):
 
     _no_warnings(check_env, gym.make(env_id).unwrapped)
     _no_warnings(sb3_check_env, gym.make(env_id))
+
+
+@pytest.mark.parametrize("env_id", ["SpurGearFault-v0", "SpurGearSensors-v0"])
+def test_fused_maps_by_groups_of_equal_periods_are_the_same_bits(env_id):
+    kw = {}
+    if env_id == "SpurGearSensors-v0":
+        kw = {"mesh": "potential_energy_radial", "fault": {"kind": "crack", "depth": 0.002}}
+    env = gym.make(env_id, **kw).unwrapped
+    env.reset(seed=3)
+    p = env.plant
+    n = p.n_phases
+    assert n > env.samples_per_mesh  # a faulted revolution
+    groups = np.unique(p.sample_group).size
+    assert groups < n / 4  # most periods repeat the healthy one
+    rows = np.random.default_rng(0).standard_normal((5, env._system.step_state.shape[1]))
+    offset = np.arange(5.0)
+    args = (rows, offset, 1e-6, 2e-7, env._system)
+    grouped = fused_maps(p, *args, before=0.5 * rows)
+    every = fused_maps(dataclasses.replace(p, sample_group=np.arange(n)), *args, before=0.5 * rows)
+    np.testing.assert_array_equal(grouped, every)

@@ -252,3 +252,36 @@ def test_load_damping_runs_agree_with_radau_and_balance_energy(request, preset):
     assert np.abs(eb.residual).max() < 1e-6 * eb.scale
     per = simulate(p, contact_ratio=1.7656, duration=2 / 570, initial_state="periodic")
     assert np.abs(per.y1[64:] - per.y1[:-64]).max() < 1e-8 * np.ptp(per.y1)
+
+
+@pytest.mark.parametrize(("n", "block"), [(32, 32), (96, 32)])
+def test_cumulative_maps_without_offsets_keep_the_others_bit_for_bit(n, block):
+    from gear_env.dynamics.propagation import cumulative_maps
+
+    rng = np.random.default_rng(0)
+    phi = np.eye(4) + 0.1 * rng.standard_normal((n, 4, 4))
+    gam = rng.standard_normal((n, 4, 2))
+    full = cumulative_maps(phi, gam, block)
+    lean = cumulative_maps(phi, gam, block, offset=False)
+    assert lean[2] is None
+    np.testing.assert_array_equal(lean[0], full[0])
+    np.testing.assert_array_equal(lean[1], full[1])
+    # the offset maps still follow their definition, Sigma_j+1 = Phi_j Sigma_j + I
+    sigma = np.zeros((4, 4))
+    for j in range(n):
+        sigma = phi[j] @ sigma + np.eye(4)
+        np.testing.assert_allclose(full[2][j + 1], sigma, rtol=1e-12, atol=1e-12)
+
+
+def test_propagating_with_an_offset_needs_the_offset_maps(balanced):
+    from gear_env.dynamics.propagation import period_maps, propagate
+    from gear_env.model.gearbox import GearboxModel
+    from gear_env.stiffness.registry import mesh_stiffness_model
+
+    model = GearboxModel(balanced)
+    mesh = mesh_stiffness_model(balanced, 1.6456)
+    maps = period_maps(model, mesh, 570.0, 32, offset=False)
+    u = model.nominal_input
+    propagate(maps, np.zeros(12), 40, u)  # without an offset: fine
+    with pytest.raises(ValueError, match="offset=True"):
+        propagate(maps, np.zeros(12), 40, u, offset=np.ones(12))

@@ -103,7 +103,8 @@ class PeriodMaps:
         (spm + 1, 12, 12)
         From the period start to sample j: x_j = cum_state[j] x_0 + cum_input[j] u -
         cum_offset[j] v, for inputs u held and an offset v subtracted at every step
-        (see :func:`propagate`); the last index is the whole period.
+        (see :func:`propagate`); the last index is the whole period. ``cum_offset`` is
+        None for maps built with ``offset=False``.
     period_meshes : int
         Mesh periods in one period of the maps (the mesh model's period: 1, or N1 with a
         faulted pinion tooth). Arrays indexed by sample have spm x period_meshes rows.
@@ -123,7 +124,7 @@ class PeriodMaps:
     step_input: NDArray[np.float64]
     cum_state: NDArray[np.float64]
     cum_input: NDArray[np.float64]
-    cum_offset: NDArray[np.float64]
+    cum_offset: NDArray[np.float64] | None
     period_meshes: int = 1
 
     @cached_property
@@ -369,8 +370,11 @@ def sample_maps(
 
 
 def cumulative_maps(
-    step_state: NDArray[np.float64], step_input: NDArray[np.float64], block: int
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    step_state: NDArray[np.float64],
+    step_input: NDArray[np.float64],
+    block: int,
+    offset: bool = True,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None]:
     """Maps from the period start to each sample j = 0..n: x_j = Psi_j x_0 + Upsilon_j u
     - Sigma_j v, for inputs u held and a constant offset v subtracted at every step.
 
@@ -379,6 +383,8 @@ def cumulative_maps(
     partial products inside every block at once, then the blocks' ends in sequence, then
     every sample from its block's start (the same products, associated by blocks:
     equal to the sequential ones to rounding, 3e-15 of the largest entry in the test).
+    With ``offset=False`` the offset maps are not computed (None): the other two are
+    the same, bit for bit, as each is computed on its own.
 
     Returns
     -------
@@ -390,39 +396,48 @@ def cumulative_maps(
     eye = np.eye(s)
     cum_state = np.empty((n + 1, s, s))
     cum_input = np.empty((n + 1, s, m))
-    cum_offset = np.empty((n + 1, s, s))
+    cum_offset = np.empty((n + 1, s, s)) if offset else None
     if n <= block or n % block:
-        cum_state[0], cum_input[0], cum_offset[0] = eye, 0.0, 0.0
+        cum_state[0], cum_input[0] = eye, 0.0
         for j in range(n):
             cum_state[j + 1] = step_state[j] @ cum_state[j]
             cum_input[j + 1] = step_state[j] @ cum_input[j] + step_input[j]
-            cum_offset[j + 1] = step_state[j] @ cum_offset[j] + eye
+        if cum_offset is not None:
+            cum_offset[0] = 0.0
+            for j in range(n):
+                cum_offset[j + 1] = step_state[j] @ cum_offset[j] + eye
         return cum_state, cum_input, cum_offset
     nb = n // block
     phi = step_state.reshape(nb, block, s, s)
     gam = step_input.reshape(nb, block, s, m)
     part_s = np.empty((nb, block + 1, s, s))
     part_i = np.empty((nb, block + 1, s, m))
-    part_o = np.empty((nb, block + 1, s, s))
-    part_s[:, 0], part_i[:, 0], part_o[:, 0] = eye, 0.0, 0.0
+    part_s[:, 0], part_i[:, 0] = eye, 0.0
     for j in range(block):
         part_s[:, j + 1] = phi[:, j] @ part_s[:, j]
         part_i[:, j + 1] = phi[:, j] @ part_i[:, j] + gam[:, j]
-        part_o[:, j + 1] = phi[:, j] @ part_o[:, j] + eye
     start_s = np.empty((nb + 1, s, s))
     start_i = np.empty((nb + 1, s, m))
-    start_o = np.empty((nb + 1, s, s))
-    start_s[0], start_i[0], start_o[0] = eye, 0.0, 0.0
+    start_s[0], start_i[0] = eye, 0.0
     for c in range(nb):
         end = part_s[c, block]
         start_s[c + 1] = end @ start_s[c]
         start_i[c + 1] = end @ start_i[c] + part_i[c, block]
-        start_o[c + 1] = end @ start_o[c] + part_o[c, block]
     inner = part_s[:, :block]
     cum_state[:n] = (inner @ start_s[:nb, None]).reshape(n, s, s)
     cum_input[:n] = (inner @ start_i[:nb, None] + part_i[:, :block]).reshape(n, s, m)
-    cum_offset[:n] = (inner @ start_o[:nb, None] + part_o[:, :block]).reshape(n, s, s)
-    cum_state[n], cum_input[n], cum_offset[n] = start_s[nb], start_i[nb], start_o[nb]
+    cum_state[n], cum_input[n] = start_s[nb], start_i[nb]
+    if cum_offset is not None:
+        part_o = np.empty((nb, block + 1, s, s))
+        part_o[:, 0] = 0.0
+        for j in range(block):
+            part_o[:, j + 1] = phi[:, j] @ part_o[:, j] + eye
+        start_o = np.empty((nb + 1, s, s))
+        start_o[0] = 0.0
+        for c in range(nb):
+            start_o[c + 1] = part_s[c, block] @ start_o[c] + part_o[c, block]
+        cum_offset[:n] = (inner @ start_o[:nb, None] + part_o[:, :block]).reshape(n, s, s)
+        cum_offset[n] = start_o[nb]
     return cum_state, cum_input, cum_offset
 
 
@@ -434,6 +449,7 @@ def period_maps(
     samples_per_mesh: int,
     substeps: int = 1,
     interpolate: bool = False,
+    offset: bool = True,
 ) -> PeriodMaps:
     """Build (and cache) the exact maps of one period of the mesh model.
 
@@ -452,6 +468,9 @@ def period_maps(
         Interpolate the piece maps of many distinct levels in k (:func:`piece_maps`):
         the same maps to the exponential's own rounding, an order of magnitude faster
         for a smooth or faulted mesh model (the environments' resets).
+    offset : bool
+        Build ``cum_offset`` (only :func:`propagate` with an ``offset`` needs it; the
+        environments do not).
 
     Returns
     -------
@@ -482,7 +501,7 @@ def period_maps(
         interpolate,
         groups,
     )
-    cum_state, cum_input, cum_offset = cumulative_maps(step_state, step_input, spm)
+    cum_state, cum_input, cum_offset = cumulative_maps(step_state, step_input, spm, offset)
     arrays = dict(
         breaks=breaks,
         levels=levels,
@@ -499,7 +518,8 @@ def period_maps(
         cum_offset=cum_offset,
     )
     for arr in arrays.values():
-        arr.setflags(write=False)
+        if arr is not None:
+            arr.setflags(write=False)
     return PeriodMaps(
         mesh_frequency=float(mesh_frequency),
         samples_per_mesh=spm,
@@ -542,6 +562,11 @@ def propagate(
     cum_state = maps.cum_state
     cum_drift = maps.cum_input @ u  # (spm + 1, 12)
     if offset is not None:
+        if maps.cum_offset is None:
+            raise ValueError(
+                "these maps were built without their offset maps (period_maps(offset=False)):"
+                " build them with offset=True to propagate with an offset"
+            )
         cum_drift = cum_drift - maps.cum_offset @ np.asarray(offset, dtype=float)
     period_state, period_drift = cum_state[spm], cum_drift[spm]
     n_periods = -(-int(n_steps) // spm)

@@ -144,7 +144,15 @@ def _lag_maps(plant: Any, cutoff: float) -> tuple[NDArray[np.float64], ...]:
     """Exact maps of [x; tau] over each control period: (Phi, drift, command column)."""
     point, model, mesh = plant.point, plant.model, plant.mesh
     f = float(point.mesh_frequency)
-    maps = period_maps(model, mesh, f, plant.samples_per_mesh, mesh.default_substeps, True)
+    maps = period_maps(  # the plant's own maps, from the cache (the same arguments)
+        model,
+        mesh,
+        f,
+        plant.samples_per_mesh,
+        mesh.default_substeps,
+        interpolate=True,
+        offset=False,
+    )
     omega = 2.0 * math.pi * cutoff
     n = N_STATE + 1
     b = model.input_matrix  # (12, 2): motor and load torque

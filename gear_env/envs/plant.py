@@ -250,6 +250,10 @@ class Plant:
         Mesh stiffness at the start of each control period, N/m.
     force_row : ndarray, shape (12,)
         (e, mu e): mesh force = k (force_row . x).
+    sample_group : ndarray of int, shape (n_phases,)
+        Groups of identical control periods (the same pieces of stiffness: their maps
+        are equal), numbered in order of first appearance (:attr:`PeriodMaps.sample_group
+        <gear_env.dynamics.propagation.PeriodMaps>`); all distinct over one mesh period.
     """
 
     point: OperatingPoint
@@ -264,6 +268,7 @@ class Plant:
     static: NDArray[np.float64]
     stiffness: NDArray[np.float64]
     force_row: NDArray[np.float64]
+    sample_group: NDArray[np.int64]
 
     @property
     def n_phases(self) -> int:
@@ -328,8 +333,16 @@ def _build_plant(
     if point.fault_size is not None and fault is not None:
         fault = fault.with_size(point.fault_size)
     k = mesh_stiffness_model(params, point.contact_ratio, mesh, fault=fault)
+    # No offset maps: the environments propagate without an offset (and the actuator's
+    # lag maps ask for these maps with the same arguments, from the cache).
     maps = period_maps(
-        model, k, float(point.mesh_frequency), samples_per_mesh, k.default_substeps, True
+        model,
+        k,
+        float(point.mesh_frequency),
+        samples_per_mesh,
+        k.default_substeps,
+        interpolate=True,
+        offset=False,
     )
     n = maps.samples_per_period
     u0 = model.nominal_input
@@ -345,6 +358,7 @@ def _build_plant(
         static=model.static_state(k.mean),
         stiffness=maps.levels[first],
         force_row=np.concatenate([model.mesh_vector, mu * model.mesh_vector]),
+        sample_group=np.array(maps.sample_group),
     )
     for arr in arrays.values():
         arr.setflags(write=False)
@@ -418,20 +432,39 @@ def fused_maps(
             system.step_action,
         )
     n = p.n_phases
+    next_stiffness = p.stiffness[(np.arange(n) + 1) % n]
+    # A phase's map depends on its own period's maps and the next period's stiffness:
+    # phases whose groups (p.sample_group) agree in both have equal maps. A faulted
+    # revolution (608 phases at 570 Hz) has about 90 such pairs: compute those and copy
+    # them (the same products of the same numbers, so the same bits; a test).
+    group = p.sample_group
+    pair = group * (int(group.max()) + 1) + np.roll(group, -1)
+    _, first, inverse = np.unique(pair, return_index=True, return_inverse=True)
+    if first.size == n:
+        first, inverse = None, None
+    else:
+        step_state, step_drift, step_action = (
+            step_state[first],
+            step_drift[first],
+            step_action[first],
+        )
+        next_stiffness = next_stiffness[first]
     lay = Layout(step_state.shape[1], rows.shape[-2])
     force_row = np.zeros(lay.n_state)
     force_row[:N_STATE] = p.force_row
-    step = np.zeros((n, lay.n_state, lay.z_size))  # new state = step[j] @ z
+    m = step_state.shape[0]
+    step = np.zeros((m, lay.n_state, lay.z_size))  # new state = step[j] @ z
     step[:, :, lay.z_state] = step_state
     step[:, :, lay.z_one] = step_drift
     step[:, :, lay.z_action] = step_action
-    out = np.zeros((n, lay.y_size, lay.z_size))
+    out = np.zeros((m, lay.y_size, lay.z_size))
     out[:, lay.y_state] = step
     out[:, lay.y_obs] = rows @ step
     out[:, lay.y_obs, lay.z_one] -= offset
     if before is not None:
         out[:, lay.y_obs, lay.z_state] -= before
-    out[:, lay.y_force] = p.stiffness[(np.arange(n) + 1) % n, None] * (force_row @ step)
+    out[:, lay.y_force] = next_stiffness[:, None] * (force_row @ step)
     out[:, lay.y_vibration] = step[:, Y1] / y1_rms_ref
     out[:, lay.y_vibration, lay.z_one] -= y1_static / y1_rms_ref
-    return np.ascontiguousarray(out.transpose(0, 2, 1))
+    fused = np.ascontiguousarray(out.transpose(0, 2, 1))
+    return fused if inverse is None else fused[inverse.ravel()]
