@@ -438,11 +438,11 @@ def fused_maps(
     # revolution (608 phases at 570 Hz) has about 90 such pairs: compute those and copy
     # them (the same products of the same numbers, so the same bits; a test).
     group = p.sample_group
-    pair = group * (int(group.max()) + 1) + np.roll(group, -1)
-    _, first, inverse = np.unique(pair, return_index=True, return_inverse=True)
-    if first.size == n:
-        first, inverse = None, None
-    else:
+    n_groups = int(group.max()) + 1  # groups are numbered 0, 1, ... in order of appearance
+    inverse = None
+    if n_groups < n:
+        pair = group * n_groups + np.roll(group, -1)
+        _, first, inverse = np.unique(pair, return_index=True, return_inverse=True)
         step_state, step_drift, step_action = (
             step_state[first],
             step_drift[first],
