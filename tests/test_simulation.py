@@ -285,3 +285,23 @@ def test_propagating_with_an_offset_needs_the_offset_maps(balanced):
     propagate(maps, np.zeros(12), 40, u)  # without an offset: fine
     with pytest.raises(ValueError, match="offset=True"):
         propagate(maps, np.zeros(12), 40, u, offset=np.ones(12))
+
+
+def test_balanced_expm_is_scipys_balancing_bit_for_bit(balanced):
+    from scipy.linalg import expm, matrix_balance
+
+    from gear_env.dynamics.propagation import balanced_expm
+    from gear_env.model.gearbox import GearboxModel
+
+    model = GearboxModel(balanced)
+    h = 1.0 / (570.0 * 32)
+    for k in (1.0e8, 3.5e8):  # the model's own scales: metres, radians, their rates
+        a = np.zeros((14, 14))
+        a[:12, :12] = model.state_matrix(k) * h
+        a[:12, 12:] = model.input_matrix * h
+        b, (scale, _) = matrix_balance(a, permute=False, separate=True)
+        np.testing.assert_array_equal(
+            balanced_expm(a), expm(b) * (scale[:, None] / scale[None, :])
+        )
+    with pytest.raises(ValueError, match="NaN"):
+        balanced_expm(np.full((3, 3), np.nan))

@@ -40,9 +40,8 @@ from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import expm, matrix_balance
 
-from gear_env.dynamics.propagation import compose_pieces, periodic_fixed_point
+from gear_env.dynamics.propagation import balanced_expm, compose_pieces, periodic_fixed_point
 from gear_env.model.gearbox import N_DOF, N_STATE, GearboxModel
 from gear_env.stiffness.base import MeshStiffness
 from gear_env.stiffness.transmission_error import TransmissionError
@@ -202,8 +201,7 @@ def _maps_3(a: NDArray[np.float64], h: float) -> tuple[NDArray[np.float64], ...]
     big[:n, :n] = a * h
     big[:n, n : 2 * n] = np.eye(n) * h
     big[n : 2 * n, 2 * n :] = np.eye(n) * h
-    balanced, (scale, _) = matrix_balance(big, permute=False, separate=True)
-    e = expm(balanced) * (scale[:, None] / scale[None, :])
+    e = balanced_expm(big)
     return e[:n, :n], e[:n, n : 2 * n], e[:n, 2 * n :]
 
 
@@ -221,8 +219,7 @@ def _evaluate(
     aug[:n, n] = g0 * tau
     aug[:n, n + 1] = g1 * tau
     aug[n + 1, n] = tau
-    balanced, (scale, _) = matrix_balance(aug, permute=False, separate=True)
-    e = expm(balanced) * (scale[:, None] / scale[None, :])
+    e = balanced_expm(aug)
     z = e[:n, :n] @ z0 + e[:n, n]
     return z, a @ z + g0 + g1 * tau
 

@@ -21,7 +21,8 @@ from functools import cached_property, lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import expm, matrix_balance
+from scipy.linalg import expm
+from scipy.linalg.lapack import dgebal
 
 from gear_env.model.gearbox import N_STATE, GearboxModel
 from gear_env.stiffness.base import MeshStiffness
@@ -41,6 +42,25 @@ __all__ = [
 LEVEL_TOLERANCE = 1e-11
 #: Period starts computed per batched product in :func:`propagate`.
 _CHUNK = 32
+
+
+def balanced_expm(m: NDArray[np.float64]) -> NDArray[np.float64]:
+    """expm(m) of a real square matrix, computed on its balanced form.
+
+    Metres, radians and their rates differ by orders of magnitude: the matrix is
+    balanced first (a diagonal similarity D^-1 m D by powers of 2, LAPACK's dgebal with
+    scaling only) and the similarity undone after. Against Radau this cuts the error on
+    y1 about fivefold. dgebal is called directly: it is what
+    ``scipy.linalg.matrix_balance(m, permute=False, separate=True)`` calls, with the
+    same result bit for bit (a test), at 5 us a call instead of 28 (matrices of 14 to 42
+    rows; a reset computes some 30 of them).
+    """
+    if not np.all(np.isfinite(m)):
+        raise ValueError("array must not contain infs or NaNs")
+    balanced, _, _, scale, info = dgebal(m, scale=1, permute=0)
+    if info < 0:
+        raise ValueError(f"LAPACK dgebal: illegal value in argument {-info}")
+    return expm(balanced) * (scale[:, None] / scale[None, :])
 
 
 def zoh_map(
@@ -68,11 +88,7 @@ def zoh_map(
     aug = np.zeros((n + m, n + m))
     aug[:n, :n] = a * h
     aug[:n, n:] = b * h
-    # Metres, radians and their rates differ by orders of magnitude: balance the matrix
-    # (a diagonal similarity, LAPACK gebal) before the exponential, undo it after.
-    # Against Radau this cuts the error on y1 about fivefold.
-    balanced, (scale, _) = matrix_balance(aug, permute=False, separate=True)
-    e = expm(balanced) * (scale[:, None] / scale[None, :])
+    e = balanced_expm(aug)
     return e[:n, :n], e[:n, n:]
 
 
