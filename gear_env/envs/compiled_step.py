@@ -159,8 +159,7 @@ def _build(cache: bool) -> tuple[Any, Any]:
         aligned = True
         any_done = False
         first = 0  # env 0's new phase
-        s_m, s_l, s_a = sigma[0], sigma[1], sigma[2]
-        c0, c1, c2, c3, c4 = scales[0], scales[1], scales[2], scales[3], scales[4]
+        meas = np.empty(5)  # one env's five measurements
         if sensing:
             # this step's noise of every env first: a short loop of independent loads,
             # whose cache misses overlap (in the long loop below they stalled it)
@@ -215,42 +214,26 @@ def _build(cache: bool) -> tuple[Any, Any]:
                 hi = h[i]
                 th = ti * hi
                 # the encoders: absolute angle, noise, counts, less the nominal rotation
-                nominal = speed[i, 0] * th
-                angle = nominal + y[i, n_state]
-                angle += rows[i, 0] * s_m
-                if quantum > 0.0:
-                    angle = np.rint(angle / quantum) * quantum
-                m0 = angle - nominal
-                nominal = speed[i, 1] * th
-                angle = nominal + y[i, n_state + 1]
-                angle += rows[i, 1] * s_l
-                if quantum > 0.0:
-                    angle = np.rint(angle / quantum) * quantum
-                m2 = angle - nominal
-                m1 = (m0 - last[i, 0]) / hi
-                m3 = (m2 - last[i, 1]) / hi
-                last[i, 0] = m0
-                last[i, 1] = m2
-                m4 = y[i, n_state + 2] + rows[i, 2] * s_a
-                m0 /= c0
-                m1 /= c1
-                m2 /= c2
-                m3 /= c3
-                m4 /= c4
-                if size > 1:
-                    line[i, new_head, 0] = m0
-                    line[i, new_head, 1] = m1
-                    line[i, new_head, 2] = m2
-                    line[i, new_head, 3] = m3
-                    line[i, new_head, 4] = m4
+                for k in range(2):
+                    nominal = speed[i, k] * th
+                    angle = nominal + y[i, n_state + k]
+                    angle += rows[i, k] * sigma[k]
+                    if quantum > 0.0:
+                        angle = np.rint(angle / quantum) * quantum
+                    angle -= nominal
+                    meas[2 * k] = angle
+                    meas[2 * k + 1] = (angle - last[i, k]) / hi
+                    last[i, k] = angle
+                meas[4] = y[i, n_state + 2] + rows[i, 2] * sigma[2]
+                for k in range(5):
+                    meas[k] /= scales[k]
+                if size > 1:  # the delay ring: write the newest, observe the oldest
                     for k in range(5):
+                        line[i, new_head, k] = meas[k]
                         obs[i, k] = line[i, oldest, k]
                 else:
-                    obs[i, 0] = m0
-                    obs[i, 1] = m1
-                    obs[i, 2] = m2
-                    obs[i, 3] = m3
-                    obs[i, 4] = m4
+                    for k in range(5):
+                        obs[i, k] = meas[k]
                 for k in range(3, n_obs):
                     obs[i, 5 + k - 3] = y[i, n_state + k]
             else:
