@@ -33,22 +33,33 @@ def steps_per_second(env: gym.Env, n: int) -> float:
 
 
 def vector_rate(n_envs: int, n_steps: int, env_id: str = "SpurGear-v0", **kw) -> float:
-    """Env-steps per second of the native vector env over ``n_steps`` steps after one.
+    """Env-steps per second of the native vector env over ``n_steps`` steps after 1024.
 
-    With the warm-up step, 2047 steps (1023) cover two whole noise blocks (one) of the
-    sensors, each env drawing a new block every 1024 steps, and end before the episodes'
-    2048-step truncation: the rate of the step, resets apart (those are timed below).
+    The 1024 warm-up steps cover a noise block of the sensors: the second bank, which
+    threads fill ahead, is then written once (its pages mapped), as in a long run. After
+    them, 2047 steps (1023) cover two whole noise blocks (one), each env drawing a new
+    block every 1024 steps, and end before the episodes' truncation at 4096 steps: the
+    rate of the step, resets apart (those are timed below).
     """
-    venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point", **kw)
+    venv = gym.make_vec(
+        env_id,
+        num_envs=n_envs,
+        vectorization_mode="vector_entry_point",
+        max_episode_steps=4096,
+        **kw,
+    )
     venv.reset(seed=0)
     rng = np.random.default_rng(0)
     # Random torques of +-1 N m: large ones separate the teeth and the run measures resets.
     actions = rng.uniform(-0.04, 0.04, (8, n_envs, 1)).astype(np.float32)
-    venv.step(actions[0])
+    for i in range(1024):
+        venv.step(actions[i % 8])
     t0 = time.perf_counter()
     for i in range(n_steps):
         venv.step(actions[i % 8])
-    return n_envs * n_steps / (time.perf_counter() - t0)
+    rate = n_envs * n_steps / (time.perf_counter() - t0)
+    venv.close()
+    return rate
 
 
 def main() -> None:
@@ -61,7 +72,7 @@ def main() -> None:
 
     # The vector env's step: compiled (Numba, the default when installed) and as numpy
     # passes (kernel="numpy", the fallback), best of two runs each. The sensors' noise is
-    # drawn by one thread, or two (threads=2: the second core takes half of each refill).
+    # drawn by the stepping thread, or ahead by a second one (threads=2).
     kernels = ("numba", "numpy") if compiled_step.available() else ("numpy",)
     own_points = dict(mesh_frequency_range=(400.0, 900.0), load_torque_range=(20.0, 40.0))
     fixed = dict(mesh_frequency_range=None, load_torque_range=None, model_uncertainty=None)

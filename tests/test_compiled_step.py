@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import gear_env  # noqa: F401
-from gear_env.envs import compiled_step
-from gear_env.envs.sensors import MIN_SHARE
+from gear_env.envs import compiled_step, sensors
+from gear_env.envs.sensors import MIN_SHARE, Sensors, SensorState
 from gear_env.envs.vector import SpurGearVectorEnv
 from gear_env.support.validation import InputError
 
@@ -122,26 +122,81 @@ def test_compiled_step_refuses_a_non_finite_action_and_changes_nothing():
         np.testing.assert_array_equal(ra, rb)
 
 
-@pytest.mark.parametrize("kernel", ["numpy", "numba"])
-def test_noise_threads_change_no_number(kernel):
+@pytest.mark.parametrize(
+    ("kernel", "threads", "mode"),
+    [("numpy", 2, "NextStep"), ("numba", 2, "NextStep"), ("numba", 3, "SameStep")],
+)
+def test_noise_drawn_ahead_changes_no_number(kernel, threads, mode):
+    # Threads draw each env's next noise block ahead; the run crosses a block switched
+    # in from the other bank, episodes ended by separation and by truncation with a
+    # block drawn ahead (undone before the reset draws), and a reset with a new seed.
     if kernel == "numba" and not compiled_step.available():
         pytest.skip("Numba not installed")
-    n = 2 * MIN_SHARE + 3  # enough envs for two threads to share a refill
-    kw = {"vectorization_mode": "vector_entry_point", "kernel": kernel}
-    kw["max_episode_steps"] = 1500  # the episodes restart, each with a fresh block
+    n = 2 * MIN_SHARE + 3  # enough envs for two workers to share a job
+    kw = {"vectorization_mode": "vector_entry_point", "kernel": kernel, "autoreset_mode": mode}
     one = gym.make_vec("SpurGearSensors-v0", num_envs=n, threads=1, **kw)
-    two = gym.make_vec("SpurGearSensors-v0", num_envs=n, threads=2, **kw)
+    many = gym.make_vec("SpurGearSensors-v0", num_envs=n, threads=threads, **kw)
     options = [{"phase": i % 3} for i in range(n)]
     np.testing.assert_array_equal(
-        one.reset(seed=4, options=options)[0], two.reset(seed=4, options=options)[0]
+        one.reset(seed=4, options=options)[0], many.reset(seed=4, options=options)[0]
     )
     rng = np.random.default_rng(5)
-    for _ in range(2100):  # two refills
-        a = rng.uniform(-0.2, 0.2, (n, 1)).astype(np.float32)
-        np.testing.assert_array_equal(one.step(a)[0], two.step(a)[0])
-    assert two.unwrapped._pool is not None  # the threads did draw
-    two.close()
-    assert two.unwrapped._pool is None
+    shaker = np.arange(n) % 5 == 0  # these envs are shaken apart mid-block
+    ended = 0
+    for t in range(2300):
+        a = rng.uniform(-0.05, 0.05, (n, 1)).astype(np.float32)
+        if 1200 <= t < 1260:
+            a[shaker, 0] = 1.0 if (t // 3) % 2 else -1.0  # parts the teeth in ~25 steps
+        if t == 2100:
+            np.testing.assert_array_equal(one.reset(seed=9)[0], many.reset(seed=9)[0])
+        out_one, out_many = one.step(a), many.step(a)
+        for x, y in zip(out_one[:4], out_many[:4], strict=True):
+            np.testing.assert_array_equal(x, y)
+        assert sorted(out_one[4]) == sorted(out_many[4])
+        for key in out_one[4]:
+            np.testing.assert_array_equal(out_one[4][key], out_many[4][key])
+        ended += int(out_one[2].sum())
+    state = many.unwrapped._sensors
+    assert ended > 0  # some episodes ended by separation mid-block
+    assert state.n_undone > 0  # blocks drawn ahead were undone
+    assert state._bank.any()  # blocks drawn ahead were switched in
+    assert many.unwrapped._pool is not None
+    many.close()
+    assert many.unwrapped._pool is None
+    assert all(job is None or job.done() for job in state._job)
+
+
+def test_noise_is_drawn_ahead_exactly_when_an_episode_will_use_it():
+    # With episodes ended by truncation only, no refill draws in the stepping thread and
+    # no block drawn ahead is wasted (undone), across two episodes of 2048 steps.
+    venv = gym.make_vec(
+        "SpurGearSensors-v0", num_envs=3, vectorization_mode="vector_entry_point", threads=2
+    )
+    venv.reset(seed=0)
+    state = venv.unwrapped._sensors
+    drawn_now = []
+    draw = state._draw_many
+    state._draw_many = lambda envs, rngs: (drawn_now.extend(envs), draw(envs, rngs))
+    zero = np.zeros((3, 1), dtype=np.float32)
+    truncated = 0
+    for _ in range(2 * 2048 + 2):
+        truncated += int(venv.step(zero)[3].sum())
+    assert truncated == 6 and drawn_now == [] and state.n_undone == 0
+    venv.close()
+
+
+def test_a_fork_waits_for_the_noise_drawn_ahead():
+    venv = gym.make_vec(
+        "SpurGearSensors-v0", num_envs=40, vectorization_mode="vector_entry_point", threads=2
+    )
+    venv.reset(seed=0)  # queues every env's second block
+    state = venv.unwrapped._sensors
+    assert any(job is not None for job in state._job)
+    sensors._settle_all()  # what runs before a fork
+    assert all(job is None or job.done() for job in state._job)
+    with pytest.raises(ValueError, match="banks=2"):
+        SensorState(Sensors(), 2, np.ones(5)).draw_ahead(lambda: None, 1, 100)
+    venv.close()
 
 
 def test_kernel_argument_is_checked(monkeypatch):

@@ -126,6 +126,7 @@ def _build(cache: bool) -> tuple[Any, Any]:
         cost: Any,
         sensing: bool,
         noise: Any,
+        bank: Any,
         sigma: Any,
         used: Any,
         speed: Any,
@@ -141,9 +142,10 @@ def _build(cache: bool) -> tuple[Any, Any]:
 
         Writes the new state into ``x``, advances ``phases`` and ``steps`` and fills the
         outputs; with ``sensing``, measures as ``SensorState.step`` does (noise row
-        ``used[i]`` of env i, then ``used`` += 1; the delay ring's newest slot moves to
-        ``head + 1``). Returns the largest ``used``, the ring's new head, whether every
-        env is now in the same phase, and whether any env terminated or truncated.
+        ``used[i]`` of env i's bank ``bank[i]``, then ``used`` += 1; the delay ring's
+        newest slot moves to ``head + 1``). Returns the largest ``used``, the ring's new
+        head, whether every env is now in the same phase, and whether any env terminated
+        or truncated.
         """
         n = y.shape[0]
         y_force = n_state + n_obs
@@ -151,7 +153,7 @@ def _build(cache: bool) -> tuple[Any, Any]:
         n_feat = features.shape[1]
         n_ctx = contexts.shape[1]
         size = line.shape[1]
-        tile_size = noise.shape[2]
+        tile_size = noise.shape[3]
         new_head = (head + 1) % size
         oldest = (new_head + 1) % size
         start = 5 + n_obs - 3 if sensing else n_obs  # where the phase features begin
@@ -168,9 +170,10 @@ def _build(cache: bool) -> tuple[Any, Any]:
                 u = used[i]
                 tile = u // tile_size
                 row = u - tile * tile_size
-                rows[i, 0] = noise[tile, i, row, 0]
-                rows[i, 1] = noise[tile, i, row, 1]
-                rows[i, 2] = noise[tile, i, row, 2]
+                b = bank[i]
+                rows[i, 0] = noise[b, tile, i, row, 0]
+                rows[i, 1] = noise[b, tile, i, row, 1]
+                rows[i, 2] = noise[b, tile, i, row, 2]
         else:
             rows = np.empty((0, 3))
         for i in range(n):

@@ -35,14 +35,19 @@ each divided by a fixed scale (:func:`sensor_scales`). The errors, in physical u
 
 The noise is drawn from the environment's ``np_random`` in blocks of
 :data:`NOISE_BLOCK` steps of standard normals (scaled when used), so that the vector
-environment draws exactly what N single environments draw.
+environment draws exactly what N single environments draw. The vector environment with
+``threads`` > 1 draws each env's next block ahead, in other threads, while the current
+one is used (:meth:`SensorState.draw_ahead`); a block drawn ahead of an episode's end is
+undone (the generator's state put back), so the numbers do not change.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import weakref
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from itertools import pairwise
 from typing import Any
@@ -175,15 +180,21 @@ class SensorState:
     environments in one instance, so both apply exactly the same arithmetic.
     """
 
-    def __init__(self, sensors: Sensors, n: int, scales: NDArray[np.float64]) -> None:
+    def __init__(
+        self, sensors: Sensors, n: int, scales: NDArray[np.float64], banks: int = 1
+    ) -> None:
         self.sensors = sensors
         self.scales = scales
         # Standard normals (a step scales its row by the channels' rms, _sigma), stored as
-        # (tile, env, step within the tile, channel): a step of all envs reads one tile
-        # (at 1024 envs 0.8 MB), and a refill writes each env's block in pieces of 0.8 kB
-        # (an env-major store made every step miss on 1024 pages, a step-major one made a
-        # refill write 1024 pieces of 24 bytes per env).
-        self._noise = np.zeros((NOISE_BLOCK // NOISE_TILE, n, NOISE_TILE, 3))
+        # (bank, tile, env, step within the tile, channel): a step of all envs reads one
+        # tile (at 1024 envs 0.8 MB), and a refill writes each env's block in pieces of
+        # 0.8 kB (an env-major store made every step miss on 1024 pages, a step-major one
+        # made a refill write 1024 pieces of 24 bytes per env). Env i reads bank
+        # _bank[i]; with two banks the other one receives its next block, drawn ahead.
+        if banks not in (1, 2):
+            raise ValueError(f"banks must be 1 or 2, got {banks!r}")
+        self._noise = np.zeros((banks, NOISE_BLOCK // NOISE_TILE, n, NOISE_TILE, 3))
+        self._bank = np.zeros(n, dtype=np.int64)
         self._sigma = np.array(
             [sensors.encoder_noise, sensors.encoder_noise, sensors.accelerometer_noise]
         )
@@ -196,42 +207,135 @@ class SensorState:
         self._speed = np.zeros((n, 2))  # nominal motor and load speeds, rad/s
         self._h = np.zeros(n)  # control period, s
         self._t = np.zeros(n, dtype=np.int64)  # steps since reset
+        # Drawing ahead (draw_ahead): the job drawing env i's next block, and, once it is
+        # drawn, the generator and its state before the draw (to undo it).
+        self._ahead: Ahead | None = None
+        self._job: list[Future[None] | None] = [None] * n
+        self._saved: list[tuple[np.random.Generator, dict[str, Any]] | None] = [None] * n
+        self._queued: list[tuple[int, np.random.Generator]] = []
+        self.n_undone = 0  # blocks drawn ahead and undone (an episode ended first)
+
+    def draw_ahead(
+        self, pool: Callable[[], ThreadPoolExecutor], workers: int, max_steps: int
+    ) -> None:
+        """Draw each env's next noise block ahead, in ``workers`` threads of ``pool()``.
+
+        Needs two banks. A block is drawn ahead when the env's current one is installed
+        (at a reset or a refill) and its episode, truncated at ``max_steps``, will use it
+        up; the refill that needs it then only switches banks. An env whose episode ends
+        first (a termination, a reset by the caller) gets its generator's state back
+        (:meth:`settle`, before its reset draws), so each generator gives the same numbers
+        in the same order as in a single environment. Each generator is drawn by one
+        thread at a time: a block is drawn ahead only after the previous one is in use.
+        """
+        if self._noise.shape[0] != 2:
+            raise ValueError("drawing ahead needs a SensorState with banks=2")
+        self._ahead = Ahead(pool, integer("workers", workers, low=1), max_steps)
+        _DRAWING_AHEAD.add(self)
 
     def _draw(self, i: int, rng: np.random.Generator) -> None:
         self._draw_many([i], [rng])
 
     def _draw_many(self, envs: Sequence[int], rngs: Sequence[np.random.Generator]) -> None:
+        """Draw a block into each env's current bank, now, in this thread."""
         block = np.empty((NOISE_BLOCK, 3))  # standard_normal needs a contiguous target
         for i, rng in zip(envs, rngs, strict=True):
             rng.standard_normal(out=block)
-            self._noise[:, i] = block.reshape(-1, NOISE_TILE, 3)
+            self._noise[self._bank[i], :, i] = block.reshape(-1, NOISE_TILE, 3)
             self._used[i] = 0
 
-    def refill(
-        self,
-        rng: Callable[[int], np.random.Generator],
-        pool: ThreadPoolExecutor | None = None,
-        threads: int = 1,
-    ) -> None:
-        """Draw a new noise block for every env that has used its block up.
+    def _draw_next(self, items: Sequence[tuple[int, np.random.Generator, int]]) -> None:
+        """Draw each env's next block into bank ``bank`` (a worker thread's job).
 
-        With ``threads`` = k > 1 (and a ``pool`` of k - 1 workers) the envs are shared
-        among k threads, this one included (numpy releases the GIL while it draws). Each
-        env's generator is drawn by one thread, in its own order, so the numbers do not
-        depend on k.
+        The blocks of :data:`MIN_SHARE` envs are drawn into one buffer and stored with
+        one copy per bank: each numpy call releases the GIL, and each return to Python
+        waits for it, so a job asks for it as seldom as it can.
         """
-        envs = [int(i) for i in np.flatnonzero(self._used >= NOISE_BLOCK)]
-        rngs = [rng(i) for i in envs]  # asked for here, in env order
-        shares = 1 if pool is None else threads
-        if shares == 1 or len(envs) < shares * MIN_SHARE:
-            self._draw_many(envs, rngs)
+        tiles = NOISE_BLOCK // NOISE_TILE
+        blocks = np.empty((MIN_SHARE, NOISE_BLOCK, 3))
+        for start in range(0, len(items), MIN_SHARE):
+            chunk = items[start : start + MIN_SHARE]
+            saved = []
+            for k, (_, rng, _) in enumerate(chunk):
+                saved.append(rng.bit_generator.state)
+                rng.standard_normal(out=blocks[k])
+            stored = blocks[: len(chunk)].reshape(len(chunk), tiles, NOISE_TILE, 3)
+            envs = np.array([i for i, _, _ in chunk])
+            banks = np.array([bank for _, _, bank in chunk])
+            for bank in (0, 1):
+                mine = banks == bank
+                if mine.any():
+                    self._noise[bank][:, envs[mine]] = stored[mine].swapaxes(0, 1)
+            for (i, rng, _), state in zip(chunk, saved, strict=True):
+                self._saved[i] = (rng, state)
+
+    def refill(self, rng: Callable[[int], np.random.Generator]) -> None:
+        """Give every env that has used its block up a new one.
+
+        ``rng(i)`` is env i's generator. A block drawn ahead is switched in; the others are
+        drawn now. With :meth:`draw_ahead`, the refilled envs' next blocks are queued.
+        """
+        envs = np.flatnonzero(self._used >= NOISE_BLOCK)
+        now = []
+        for i in envs.tolist():
+            job = self._job[i]
+            if job is not None:
+                job.result()  # a worker's error is raised here
+                self._job[i] = None
+            if self._saved[i] is not None:
+                self._saved[i] = None
+                self._bank[i] ^= 1
+                self._used[i] = 0
+            else:
+                now.append(i)
+        self._draw_many(now, [rng(i) for i in now])  # asked for here, in env order
+        if self._ahead is not None:
+            self.queue(envs, rng)
+
+    def queue(self, envs: Any, rng: Callable[[int], np.random.Generator]) -> None:
+        """Queue the next blocks of ``envs``, whose current ones were just installed, for
+        drawing ahead (those whose episodes will use them; :meth:`flush` starts them)."""
+        ahead = self._ahead
+        if ahead is None:
             return
-        cut = np.linspace(0, len(envs), shares + 1).astype(int)
-        parts = [(envs[a:b], rngs[a:b]) for a, b in pairwise(cut)]
-        others = [pool.submit(self._draw_many, *part) for part in parts[1:]]
-        self._draw_many(*parts[0])
-        for other in others:
-            other.result()
+        # The next refill of env i is in step t + 1 + (NOISE_BLOCK - used) of its episode.
+        envs = np.asarray(envs, dtype=np.int64)
+        due = self._t[envs] + 1 + (NOISE_BLOCK - self._used[envs])
+        self._queued += [(i, rng(i)) for i in envs[due <= ahead.max_steps].tolist()]
+
+    def flush(self) -> None:
+        """Start drawing the queued blocks, shared among the workers."""
+        ahead = self._ahead
+        if ahead is None or not self._queued:
+            return
+        items = [(i, g, 1 - int(self._bank[i])) for i, g in self._queued]
+        self._queued = []
+        shares = ahead.workers if len(items) >= ahead.workers * MIN_SHARE else 1
+        cut = np.linspace(0, len(items), shares + 1).astype(int)
+        pool = ahead.pool()
+        for a, b in pairwise(cut):
+            job = pool.submit(self._draw_next, items[a:b])
+            for i, _, _ in items[a:b]:
+                self._job[i] = job
+
+    def settle(self, i: int) -> None:
+        """Before env i's generator draws elsewhere (its reset): undo its block drawn ahead."""
+        self._queued = [item for item in self._queued if item[0] != i]
+        job = self._job[i]
+        if job is not None:
+            job.result()
+            self._job[i] = None
+        saved = self._saved[i]
+        if saved is not None:
+            rng, state = saved
+            rng.bit_generator.state = state
+            self._saved[i] = None
+            self.n_undone += 1
+
+    def wait(self) -> None:
+        """Wait until every block being drawn ahead is drawn."""
+        for job in set(self._job) - {None}:
+            job.result()
 
     def _angles(self, rows: NDArray[np.int64] | None, raw: Any, noise: Any) -> Any:
         """Measured angle deviations of the encoders: absolute, noisy, quantised, less nominal.
@@ -266,7 +370,7 @@ class SensorState:
         self._t[i] = 0
         self._draw(i, rng)
         rows = np.array([i])
-        noise = self._noise[0, i, 0] * self._sigma
+        noise = self._noise[self._bank[i], 0, i, 0] * self._sigma
         self._used[i] = 1
         angles = self._angles(rows, raw[None, :2], noise[None, :2])[0]
         self._last[i] = angles
@@ -275,21 +379,16 @@ class SensorState:
         return meas
 
     def step(
-        self,
-        raw: NDArray[np.float64],
-        rng: Callable[[int], np.random.Generator],
-        pool: ThreadPoolExecutor | None = None,
-        threads: int = 1,
+        self, raw: NDArray[np.float64], rng: Callable[[int], np.random.Generator]
     ) -> NDArray[np.float64]:
         """Measure every env after a step (raw: (n, 3)); returns the observed (n, 5).
 
-        ``rng(i)`` is env i's generator, asked for only when its noise block is used up
-        (``pool``, ``threads``: as :meth:`refill`).
+        ``rng(i)`` is env i's generator, asked for only when its noise block is used up.
         """
-        self.refill(rng, pool, threads)
+        self.refill(rng)
         used = self._used
         tile, row = np.divmod(used, NOISE_TILE)
-        noise = self._noise[tile, np.arange(raw.shape[0]), row] * self._sigma
+        noise = self._noise[self._bank, tile, np.arange(raw.shape[0]), row] * self._sigma
         used += 1
         self._t += 1
         angles = self._angles(None, raw[:, :2], noise[:, :2])
@@ -309,6 +408,30 @@ class SensorState:
 
     def load(self, i: int, other: SensorState) -> None:
         """Copy the state of a one-env instance into env ``i`` (after that env's reset)."""
-        self._noise[:, i] = other._noise[:, 0]
+        self._noise[self._bank[i], :, i] = other._noise[other._bank[0], :, 0]
         for name in ("_used", "_last", "_line", "_speed", "_h", "_t"):
             getattr(self, name)[i] = getattr(other, name)[0]
+
+
+@dataclass(frozen=True)
+class Ahead:
+    """How a :class:`SensorState` draws ahead: ``pool()`` (its threads), how many of them
+    share a job, and the episodes' truncation length."""
+
+    pool: Callable[[], ThreadPoolExecutor]
+    workers: int
+    max_steps: int
+
+
+#: The sensor states that draw ahead: before a fork, their jobs are waited for, so that a
+#: forked child holds no block half drawn (its parent's threads do not run in it).
+_DRAWING_AHEAD: weakref.WeakSet[SensorState] = weakref.WeakSet()
+
+
+def _settle_all() -> None:
+    for state in list(_DRAWING_AHEAD):
+        state.wait()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(before=_settle_all)

@@ -50,12 +50,15 @@ class SpurGearVectorEnv(VectorEnv):
         the same step, its last observation in ``infos["final_obs"]`` (mask
         ``infos["_final_obs"]``), as Stable-Baselines3 expects.
     threads : int
-        Threads that draw the sensors' noise blocks (``observation="sensors"``), this one
-        included (default 1). Each environment draws a block every 1024 steps, and at
-        1024 environments those draws are a third of the step's time; numpy releases the
-        GIL while it draws, so a second thread on a free core takes half of it. The
-        numbers do not depend on it (each environment's generator is drawn by one thread,
-        in its order).
+        Threads of the sensors' noise (``observation="sensors"``), this one included
+        (default 1). Each environment draws a block of noise every 1024 steps; at 1024
+        environments those draws are a third of the step's time. With ``threads`` > 1 the
+        other threads draw each environment's next block ahead while the current one is
+        used (numpy releases the GIL while it draws), so that on a free core the step no
+        longer waits for them. The numbers do not depend on it: each environment's
+        generator is drawn by one thread at a time, in its order, and a block drawn ahead
+        of an episode's end is undone (:meth:`SensorState.draw_ahead
+        <gear_env.envs.sensors.SensorState.draw_ahead>`).
     kernel : {"auto", "numba", "numpy"}
         How the torque step's elementwise work around its matrix product runs:
         ``"numba"`` compiled (:mod:`gear_env.envs.compiled_step`, the ``fast`` extra),
@@ -136,7 +139,10 @@ class SpurGearVectorEnv(VectorEnv):
         self._rate_limited = np.zeros(num_envs, dtype=np.int64)
         self._sensors = None
         if first.action_mode == "torque" and first.observation == "sensors":
-            self._sensors = SensorState(first.sensors, num_envs, first.sensor_scale)
+            banks = 1 if self.threads == 1 else 2
+            self._sensors = SensorState(first.sensors, num_envs, first.sensor_scale, banks)
+            if self.threads > 1:  # the other threads draw the next noise blocks ahead
+                self._sensors.draw_ahead(self._workers, self.threads - 1, max_episode_steps)
         self._phases = np.zeros(num_envs, dtype=np.int64)
         self._aligned: bool | None = None  # all envs in one phase (None: not known)
         self._any_done = False
@@ -180,6 +186,8 @@ class SpurGearVectorEnv(VectorEnv):
         self, i: int, seed: int | None, options: dict[str, Any] | None
     ) -> NDArray[np.float32]:
         env = self.envs[i]
+        if self._sensors is not None:
+            self._sensors.settle(i)  # no block drawn ahead of this reset's own draws
         obs, _ = env.reset(seed=seed, options=options)
         self._steps[i] = 0
         self._n_clipped[i] = 0
@@ -194,6 +202,7 @@ class SpurGearVectorEnv(VectorEnv):
             self._rate_limited[i] = 0
             if self._sensors is not None:
                 self._sensors.load(i, env._sensor_state)
+                self._sensors.queue([i], self._rng)
                 if self.kernel == "numba":
                     self._used_max = max(self._used_max, int(self._sensors._used[i]))
         return obs
@@ -227,6 +236,8 @@ class SpurGearVectorEnv(VectorEnv):
         self._needs_reset = True  # until every env is reset (a plant may still refuse)
         obs = np.stack([self._reset_env(i, s, o) for i, (s, o) in pairs])
         self._needs_reset = False
+        if self._sensors is not None:
+            self._sensors.flush()
         self._done[:] = False
         self._any_done = False
         if self.action_mode == "torque":
@@ -256,9 +267,11 @@ class SpurGearVectorEnv(VectorEnv):
         a = np.asarray(actions, dtype=np.float64)
         if a.shape != (self.num_envs, 1):
             raise ValueError(f"actions must have shape ({self.num_envs}, 1), got {a.shape}")
-        if self.kernel == "numba":
-            return self._autoreset(*self._step_compiled(a[:, 0]))
-        return self._autoreset(*self._step_numpy(a[:, 0]))
+        step = self._step_compiled if self.kernel == "numba" else self._step_numpy
+        out = self._autoreset(*step(a[:, 0]))
+        if self._sensors is not None:
+            self._sensors.flush()  # start drawing the blocks queued by refills and resets
+        return out
 
     def _step_numpy(self, a: NDArray[np.float64]) -> tuple[Any, ...]:
         """The torque step as numpy passes (``kernel="numpy"``); before the autoreset."""
@@ -297,9 +310,7 @@ class SpurGearVectorEnv(VectorEnv):
         obs = np.empty((self.num_envs, env0.context_slice.stop), dtype=np.float32)
         if self._sensors is not None:
             raw = y[:, lay.y_obs]
-            obs[:, :N_SENSORS] = self._sensors.step(
-                raw[:, :N_RAW], self._rng, self._workers(), self.threads
-            )
+            obs[:, :N_SENSORS] = self._sensors.step(raw[:, :N_RAW], self._rng)
             obs[:, N_SENSORS : env0.phase_slice.start] = raw[:, N_RAW:]
         else:
             obs[:, : lay.n_obs] = y[:, lay.y_obs]
@@ -338,7 +349,7 @@ class SpurGearVectorEnv(VectorEnv):
         s = self._sense_args
         sensing = self._sensors is not None
         if sensing and self._used_max >= NOISE_BLOCK:
-            s.refill(self._rng, self._workers(), self.threads)
+            s.refill(self._rng)
         env0 = self.envs[0]
         obs = np.empty((n, env0.context_slice.stop), dtype=np.float32)
         reward = np.empty(n)
@@ -374,6 +385,7 @@ class SpurGearVectorEnv(VectorEnv):
             cost,
             sensing,
             s._noise,
+            s._bank,
             s._sigma,
             s._used,
             s._speed,
@@ -503,5 +515,7 @@ class SpurGearVectorEnv(VectorEnv):
             env.close()
         pool = getattr(self, "_pool", None)
         if pool is not None and self._pool_pid == os.getpid():
+            if self._sensors is not None:
+                self._sensors.wait()
             pool.shutdown()
         self._pool = None
