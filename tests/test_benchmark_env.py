@@ -73,6 +73,42 @@ def test_lag_is_exact_against_an_independent_ode_solver():
         assert got[N_STATE] == pytest.approx(x[N_STATE], rel=1e-9, abs=1e-12)
 
 
+def test_a_plant_built_with_its_lag_equals_the_plant_without_and_pays_one_exponential(
+    monkeypatch,
+):
+    # One exponential per piece of [x; tau] gives both the plant's maps (its blocks) and
+    # the lag's; they equal the 12-state system's own to the exponential's rounding.
+    from gear_env.dynamics import propagation
+    from gear_env.envs.actuator import augment
+    from gear_env.envs.plant import plant
+
+    env = gym.make("SpurGearBenchmark-v0", mesh="potential_energy").unwrapped
+    env.reset(seed=3)
+    lagged = env.plant
+    args = (env.base_params, lagged.point, env.samples_per_mesh, env.max_torque, env.mesh)
+    plain = plant(*args, env.fault_of(lagged.point), None)
+    assert plain is not lagged
+    for name in ("step_state", "step_drift", "step_action"):
+        a, b = getattr(lagged, name), getattr(plain, name)
+        scale = np.abs(b).max(axis=tuple(range(b.ndim - 1)), keepdims=True)  # per column
+        np.testing.assert_allclose(a / scale, b / scale, rtol=0, atol=1e-11, err_msg=name)
+    # The orbit's periodic solve amplifies the maps' rounding through the slightly damped
+    # coupling mode (its eigenvalue over a period is near 1): the orbits' observations
+    # agree to 2e-8 here (2e-7 with a tooth fault), about a float32 observation's digit.
+    rows = lagged.linear_rows / env.scale[:, None]
+    np.testing.assert_allclose(lagged.orbit @ rows.T, plain.orbit @ rows.T, rtol=0, atol=1e-6)
+    calls = []
+    original = propagation.balanced_expm
+    monkeypatch.setattr(
+        propagation, "balanced_expm", lambda m: calls.append(m.shape) or original(m)
+    )
+    system = augment(lagged, env.actuator)
+    assert calls == []  # the lag's maps came with the plant's
+    np.testing.assert_array_equal(system.step_state[:, :N_STATE, :N_STATE], lagged.step_state)
+    with pytest.raises(ValueError, match="lag_rate"):
+        period_maps(plain.model, plain.mesh, 570.0, 32, 1, lag_rate=-1.0)
+
+
 def test_lag_torque_is_the_first_order_step_response():
     cutoff = 800.0
     env = gym.make("SpurGear-v0", actuator={"cutoff": cutoff}).unwrapped

@@ -15,6 +15,7 @@ expanded in one batched product (:func:`propagate`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
@@ -124,6 +125,13 @@ class PeriodMaps:
     period_meshes : int
         Mesh periods in one period of the maps (the mesh model's period: 1, or N1 with a
         faulted pinion tooth). Arrays indexed by sample have spm x period_meshes rows.
+    lag_rate : float or None
+        omega (1/s) of a first-order lag on the motor torque (``period_maps(lag_rate=)``),
+        or None.
+    lag_state, lag_input : ndarray or None, shapes (spm, 13, 13), (spm, 13, 3)
+        With a lag: Phi and Gamma of [x; tau] from sample j to j + 1, tau the lagged
+        motor torque (N m, tau' = omega (c - tau)), for the inputs (M1, M2, c) held over
+        the interval. The 12-state maps above are their blocks (the same exponentials).
     """
 
     mesh_frequency: float
@@ -142,6 +150,9 @@ class PeriodMaps:
     cum_input: NDArray[np.float64]
     cum_offset: NDArray[np.float64] | None
     period_meshes: int = 1
+    lag_rate: float | None = None
+    lag_state: NDArray[np.float64] | None = None
+    lag_input: NDArray[np.float64] | None = None
 
     @cached_property
     def piece_state(self) -> NDArray[np.float64]:
@@ -466,6 +477,7 @@ def period_maps(
     substeps: int = 1,
     interpolate: bool = False,
     offset: bool = True,
+    lag_rate: float | None = None,
 ) -> PeriodMaps:
     """Build (and cache) the exact maps of one period of the mesh model.
 
@@ -487,6 +499,13 @@ def period_maps(
     offset : bool
         Build ``cum_offset`` (only :func:`propagate` with an ``offset`` needs it; the
         environments do not).
+    lag_rate : float, optional
+        omega = 2 pi f_c (1/s) of a first-order lag between a torque command c and the
+        motor (the motor drive's current loop): the exponentials are those of the
+        13-state system [x; tau], x' = A(k) x + B (M1 + tau, M2), tau' = omega (c - tau),
+        with the inputs (M1, M2, c) held; the maps of x alone are its blocks, so one
+        exponential per piece gives both (``lag_state``, ``lag_input``). They equal the
+        12-state system's own to the exponential's rounding.
 
     Returns
     -------
@@ -500,6 +519,12 @@ def period_maps(
     piece_sample = np.minimum((mids * spm).astype(np.int64), n_samples - 1)
     durations = np.diff(breaks) / mesh_frequency
     b = model.input_matrix
+    state_matrix = model.state_matrix
+    if lag_rate is not None:
+        rate = float(lag_rate)
+        if not (math.isfinite(rate) and rate > 0.0):
+            raise ValueError(f"lag_rate must be a positive finite number, got {lag_rate!r}")
+        state_matrix, b = _lagged_system(model, rate)
     # Equal pieces differ in the last bits of their length: key on 1e-12 of a period.
     lengths = np.round(np.diff(breaks) * 1e12).astype(np.int64)
     if mesh.period > 1:
@@ -507,7 +532,7 @@ def period_maps(
     else:  # one mesh period: its samples do not repeat
         groups = (np.arange(n_samples), np.arange(n_samples))
     step_state, step_input, distinct_state, distinct_input, piece_index = sample_maps(
-        model.state_matrix,
+        state_matrix,
         b,
         levels,
         durations,
@@ -517,6 +542,13 @@ def period_maps(
         interpolate,
         groups,
     )
+    lag_state = lag_input = None
+    if lag_rate is not None:  # the plant's own maps are the blocks of x
+        lag_state, lag_input = step_state, step_input
+        step_state = np.ascontiguousarray(lag_state[:, :N_STATE, :N_STATE])
+        step_input = np.ascontiguousarray(lag_input[:, :N_STATE, :2])
+        distinct_state = np.ascontiguousarray(distinct_state[:, :N_STATE, :N_STATE])
+        distinct_input = np.ascontiguousarray(distinct_input[:, :N_STATE, :2])
     cum_state, cum_input, cum_offset = cumulative_maps(step_state, step_input, spm, offset)
     arrays = dict(
         breaks=breaks,
@@ -532,6 +564,8 @@ def period_maps(
         cum_state=cum_state,
         cum_input=cum_input,
         cum_offset=cum_offset,
+        lag_state=lag_state,
+        lag_input=lag_input,
     )
     for arr in arrays.values():
         if arr is not None:
@@ -540,8 +574,29 @@ def period_maps(
         mesh_frequency=float(mesh_frequency),
         samples_per_mesh=spm,
         period_meshes=int(mesh.period),
+        lag_rate=None if lag_rate is None else float(lag_rate),
         **arrays,
     )
+
+
+def _lagged_system(
+    model: GearboxModel, rate: float
+) -> tuple[Callable[[float], NDArray[np.float64]], NDArray[np.float64]]:
+    """k -> A of [x; tau] (13 x 13) and its input matrix for (M1, M2, c) (13 x 3)."""
+    n = N_STATE + 1
+    b = model.input_matrix  # (12, 2): motor and load torque
+    b_lag = np.zeros((n, 3))
+    b_lag[:N_STATE, :2] = b
+    b_lag[N_STATE, 2] = rate  # tau' = rate (c - tau)
+
+    def state_matrix(k: float) -> NDArray[np.float64]:
+        a = np.zeros((n, n))
+        a[:N_STATE, :N_STATE] = model.state_matrix(k)
+        a[:N_STATE, N_STATE] = b[:, 0]  # tau adds to the motor torque
+        a[N_STATE, N_STATE] = -rate
+        return a
+
+    return state_matrix, b_lag
 
 
 def propagate(

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gear_env.dynamics.propagation import period_maps, sample_maps
+from gear_env.dynamics.propagation import period_maps
 from gear_env.model.gearbox import N_STATE
 from gear_env.support.validation import InputError, integer, mapping, positive_number
 
@@ -141,46 +141,27 @@ class AugmentedSystem:
 
 
 def _lag_maps(plant: Any, cutoff: float) -> tuple[NDArray[np.float64], ...]:
-    """Exact maps of [x; tau] over each control period: (Phi, drift, command column)."""
+    """Exact maps of [x; tau] over each control period: (Phi, drift, command column).
+
+    The period maps with the lag (:func:`gear_env.dynamics.propagation.period_maps` with
+    ``lag_rate``): a plant built with this cutoff (:func:`gear_env.envs.plant.plant`)
+    was built from the same maps, so they come from the cache.
+    """
     point, model, mesh = plant.point, plant.model, plant.mesh
-    f = float(point.mesh_frequency)
-    maps = period_maps(  # the plant's own maps, from the cache (the same arguments)
+    maps = period_maps(
         model,
         mesh,
-        f,
+        float(point.mesh_frequency),
         plant.samples_per_mesh,
         mesh.default_substeps,
         interpolate=True,
         offset=False,
+        lag_rate=2.0 * math.pi * cutoff,
     )
-    omega = 2.0 * math.pi * cutoff
-    n = N_STATE + 1
-    b = model.input_matrix  # (12, 2): motor and load torque
-    u0 = model.nominal_input
-    b_aug = np.zeros((n, 2))
-    b_aug[:N_STATE, 0] = b @ u0  # the nominal torques, a constant unit input
-    b_aug[N_STATE, 1] = omega * plant.max_torque  # command +1 drives tau to max_torque
-
-    def state_matrix(k: float) -> NDArray[np.float64]:
-        a = np.zeros((n, n))
-        a[:N_STATE, :N_STATE] = model.state_matrix(k)
-        a[:N_STATE, N_STATE] = b[:, 0]  # tau adds to the motor torque
-        a[N_STATE, N_STATE] = -omega
-        return a
-
-    lengths = np.round(np.diff(maps.breaks) * 1e12).astype(np.int64)
-    step_state, step_input, *_ = sample_maps(
-        state_matrix,
-        b_aug,
-        maps.levels,
-        np.diff(maps.breaks) / f,
-        lengths,
-        maps.piece_sample,
-        maps.samples_per_period,
-        True,
-        (maps.sample_first, maps.sample_group),
-    )
-    return step_state, step_input[:, :, 0], step_input[:, :, 1]
+    lag_input = maps.lag_input  # (n_phases, 13, 3): M1, M2 and the command c, per N m
+    drift = lag_input[:, :, :2] @ model.nominal_input
+    command = lag_input[:, :, 2] * plant.max_torque  # action +1 commands max_torque
+    return maps.lag_state, drift, command
 
 
 def augment(plant: Any, actuator: Actuator) -> AugmentedSystem:

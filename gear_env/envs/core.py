@@ -329,6 +329,7 @@ class SpurGearTask(gym.Env):
                 self.nominal.mesh_frequency, self.nominal.load_torque, REFERENCE_CONTACT_RATIO
             ),
             transmission_error=False,  # the scales are v0's, with or without an error
+            lag=False,  # and with or without an actuator
         )
         self.scale = reference_scales(reference)
         self.y1_rms_ref = reference.y1_rms()
@@ -510,7 +511,11 @@ class SpurGearTask(gym.Env):
         return self._system
 
     # ------------------------------------------------------------------ helpers
-    def _plant(self, point: OperatingPoint, transmission_error: bool = True) -> Plant:
+    def _plant(
+        self, point: OperatingPoint, transmission_error: bool = True, lag: bool = True
+    ) -> Plant:
+        """The plant of ``point``, built with the actuator's lag (``lag=False``: without
+        it, as the observation scales' reference is) and the transmission error."""
         p = plant(
             self.base_params,
             point,
@@ -518,6 +523,7 @@ class SpurGearTask(gym.Env):
             self.max_torque,
             self.mesh,
             self.fault_of(point),
+            self.actuator.cutoff if lag else None,
         )
         if not transmission_error or self.transmission_error is None:
             return p

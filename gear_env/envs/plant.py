@@ -193,22 +193,27 @@ class OperatingPoint:
             raise ValueError(f"contact_ratio must be a finite number >= 1, got {eps!r}")
 
     def params(self, base: GearboxParams) -> GearboxParams:
-        """``base`` at this operating point (balanced torques: :meth:`GearboxParams.at_load`)."""
-        p = base.at_load(self.load_torque).replace(mesh_frequency=float(self.mesh_frequency))
-        if (self.mesh_stiffness_scale, self.damping_scale, self.bearing_stiffness_scale) == (
-            1.0,
-            1.0,
-            1.0,
-        ):
-            return p
+        """``base`` at this operating point (balanced torques: :meth:`GearboxParams.at_load`).
+
+        One :meth:`GearboxParams.replace` (one validation, a tenth of a reset's time each)
+        with the values :meth:`GearboxParams.at_load` and the scales give.
+        """
+        load = float(self.load_torque)
+        changes: dict[str, float] = {
+            "load_torque": load,
+            "motor_torque": load / base.gear_ratio,
+            "mesh_frequency": float(self.mesh_frequency),
+        }
         c = self.damping_scale
-        return p.replace(
-            youngs_modulus=p.youngs_modulus * self.mesh_stiffness_scale,
-            bearing_stiffness=p.bearing_stiffness * self.bearing_stiffness_scale,
-            bearing_damping=p.bearing_damping * c,
-            coupling_damping=p.coupling_damping * c,
-            mesh_damping_factor=p.mesh_damping_factor * c,
-        )
+        if (self.mesh_stiffness_scale, c, self.bearing_stiffness_scale) != (1.0, 1.0, 1.0):
+            changes.update(
+                youngs_modulus=base.youngs_modulus * self.mesh_stiffness_scale,
+                bearing_stiffness=base.bearing_stiffness * self.bearing_stiffness_scale,
+                bearing_damping=base.bearing_damping * c,
+                coupling_damping=base.coupling_damping * c,
+                mesh_damping_factor=base.mesh_damping_factor * c,
+            )
+        return base.replace(**changes)
 
 
 def _linear_observation(model: GearboxModel) -> NDArray[np.float64]:
@@ -294,6 +299,7 @@ def plant(
     max_torque: float,
     mesh: str = "rectangular",
     fault: ToothFault | None = None,
+    cutoff: float | None = None,
 ) -> Plant:
     """Build (and cache) the :class:`Plant` of an operating point.
 
@@ -313,11 +319,17 @@ def plant(
         base's own within 1e-4, else equal addenda with dedendum h_a + 0.25).
     fault : RootCrack or Spall, optional
         Pinion tooth fault (``mesh="potential_energy"`` only).
+    cutoff : float, optional
+        Cut-off (Hz) of the motor drive's current loop (:class:`~gear_env.envs.actuator.
+        Actuator`): the maps are built with the lag (``period_maps(lag_rate=)``), whose
+        blocks are the plant's, so the lag's maps (:func:`~gear_env.envs.actuator.augment`)
+        cost no exponential of their own. The plant's maps equal those built without it
+        to the exponential's rounding.
     """
-    # The maps are 12 x 12 to 14 x 14 products: BLAS threads only cost here (a faulted
+    # The maps are 12 x 12 to 16 x 16 products: BLAS threads only cost here (a faulted
     # reset took twice as long with two), so one thread (gear_env.support.blas).
     with single_thread():
-        return _build_plant(base, point, samples_per_mesh, max_torque, mesh, fault)
+        return _build_plant(base, point, samples_per_mesh, max_torque, mesh, fault, cutoff)
 
 
 def _build_plant(
@@ -327,6 +339,7 @@ def _build_plant(
     max_torque: float,
     mesh: str,
     fault: ToothFault | None,
+    cutoff: float | None = None,
 ) -> Plant:
     params = point.params(base)
     model = GearboxModel(params)
@@ -343,6 +356,7 @@ def _build_plant(
         k.default_substeps,
         interpolate=True,
         offset=False,
+        lag_rate=None if cutoff is None else 2.0 * math.pi * cutoff,
     )
     n = maps.samples_per_period
     u0 = model.nominal_input
