@@ -547,8 +547,8 @@ def period_maps(
         lag_state, lag_input = step_state, step_input
         step_state = np.ascontiguousarray(lag_state[:, :N_STATE, :N_STATE])
         step_input = np.ascontiguousarray(lag_input[:, :N_STATE, :2])
-        distinct_state = np.ascontiguousarray(distinct_state[:, :N_STATE, :N_STATE])
-        distinct_input = np.ascontiguousarray(distinct_input[:, :N_STATE, :2])
+        distinct_state = distinct_state[:, :N_STATE, :N_STATE]  # views: only piece_state
+        distinct_input = distinct_input[:, :N_STATE, :2]  # reads them
     cum_state, cum_input, cum_offset = cumulative_maps(step_state, step_input, spm, offset)
     arrays = dict(
         breaks=breaks,
