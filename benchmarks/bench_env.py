@@ -33,13 +33,14 @@ def steps_per_second(env: gym.Env, n: int) -> float:
 
 
 def vector_rate(n_envs: int, n_steps: int, env_id: str = "SpurGear-v0", **kw) -> float:
-    """Env-steps per second of the native vector env over ``n_steps`` steps after 1024.
+    """Env-steps per second of the native vector env over ``n_steps`` steps after 1025.
 
-    The 1024 warm-up steps cover a noise block of the sensors: the second bank, which
-    threads fill ahead, is then written once (its pages mapped), as in a long run. After
-    them, 2047 steps (1023) cover two whole noise blocks (one), each env drawing a new
-    block every 1024 steps, and end before the episodes' truncation at 4096 steps: the
-    rate of the step, resets apart (those are timed below).
+    The sensors draw a noise block at reset and at steps 1024, 2048, 3072, ... of an
+    episode. The 1025 warm-up steps hold the first refill: the second bank, which threads
+    fill ahead, is then written once (its pages mapped), as in a long run. The 2047 steps
+    after them (1023) hold the refills of steps 2048 and 3072 (2048): one per 1024 steps,
+    as in a long run, and end before the episodes' truncation at 4096 steps: the rate of
+    the step, resets apart (those are timed below).
     """
     venv = gym.make_vec(
         env_id,
@@ -52,7 +53,7 @@ def vector_rate(n_envs: int, n_steps: int, env_id: str = "SpurGear-v0", **kw) ->
     rng = np.random.default_rng(0)
     # Random torques of +-1 N m: large ones separate the teeth and the run measures resets.
     actions = rng.uniform(-0.04, 0.04, (8, n_envs, 1)).astype(np.float32)
-    for i in range(1024):
+    for i in range(1025):
         venv.step(actions[i % 8])
     t0 = time.perf_counter()
     for i in range(n_steps):
