@@ -247,17 +247,16 @@ class SensorState:
     def _draw_next(self, items: Sequence[tuple[int, np.random.Generator, int]]) -> None:
         """Draw each env's next block into bank ``bank`` (a worker thread's job).
 
-        The blocks of :data:`MIN_SHARE` envs are drawn into one buffer and stored with
-        one copy per bank: each numpy call releases the GIL, and each return to Python
-        waits for it, so a job asks for it as seldom as it can.
+        The generators' states were taken when the job was queued (:meth:`flush`). The
+        blocks of :data:`MIN_SHARE` envs are drawn into one buffer and stored with one
+        copy per bank: each numpy call releases the GIL and each return to Python waits
+        for it, so a job holds it as little and asks for it as seldom as it can.
         """
         tiles = NOISE_BLOCK // NOISE_TILE
         blocks = np.empty((MIN_SHARE, NOISE_BLOCK, 3))
         for start in range(0, len(items), MIN_SHARE):
             chunk = items[start : start + MIN_SHARE]
-            saved = []
             for k, (_, rng, _) in enumerate(chunk):
-                saved.append(rng.bit_generator.state)
                 rng.standard_normal(out=blocks[k])
             stored = blocks[: len(chunk)].reshape(len(chunk), tiles, NOISE_TILE, 3)
             envs = np.array([i for i, _, _ in chunk])
@@ -266,8 +265,6 @@ class SensorState:
                 mine = banks == bank
                 if mine.any():
                     self._noise[bank][:, envs[mine]] = stored[mine].swapaxes(0, 1)
-            for (i, rng, _), state in zip(chunk, saved, strict=True):
-                self._saved[i] = (rng, state)
 
     def refill(self, rng: Callable[[int], np.random.Generator]) -> None:
         """Give every env that has used its block up a new one.
@@ -310,6 +307,8 @@ class SensorState:
             return
         items = [(i, g, 1 - int(self._bank[i])) for i, g in self._queued]
         self._queued = []
+        for i, g, _ in items:  # the states to undo a draw with, taken here (see _draw_next)
+            self._saved[i] = (g, g.bit_generator.state)
         shares = ahead.workers if len(items) >= ahead.workers * MIN_SHARE else 1
         cut = np.linspace(0, len(items), shares + 1).astype(int)
         pool = ahead.pool()
