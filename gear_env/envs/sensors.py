@@ -238,26 +238,23 @@ class SensorState:
 
     def _draw_many(self, envs: Sequence[int], rngs: Sequence[np.random.Generator]) -> None:
         """Draw a block into each env's current bank, now, in this thread."""
-        block = np.empty((NOISE_BLOCK, 3))  # standard_normal needs a contiguous target
-        for i, rng in zip(envs, rngs, strict=True):
-            rng.standard_normal(out=block)
-            self._noise[self._bank[i], :, i] = block.reshape(-1, NOISE_TILE, 3)
-            self._used[i] = 0
+        self._draw_next([(i, g, int(self._bank[i])) for i, g in zip(envs, rngs, strict=True)])
+        self._used[list(envs)] = 0
 
     def _draw_next(self, items: Sequence[tuple[int, np.random.Generator, int]]) -> None:
-        """Draw each env's next block into bank ``bank`` (a worker thread's job).
+        """Draw a block for env ``i`` from ``rng`` into bank ``bank``, for each item (also a
+        worker thread's job of drawing ahead, whose states :meth:`flush` took).
 
-        The generators' states were taken when the job was queued (:meth:`flush`). The
-        blocks of :data:`MIN_SHARE` envs are drawn into one buffer and stored with one
+        The blocks of :data:`MIN_SHARE` envs are drawn into one buffer and stored with one
         copy per bank: each numpy call releases the GIL and each return to Python waits
-        for it, so a job holds it as little and asks for it as seldom as it can.
+        for it, so a worker holds it as little and asks for it as seldom as it can.
         """
         tiles = NOISE_BLOCK // NOISE_TILE
-        blocks = np.empty((MIN_SHARE, NOISE_BLOCK, 3))
+        blocks = np.empty((min(MIN_SHARE, len(items)), NOISE_BLOCK, 3))
         for start in range(0, len(items), MIN_SHARE):
             chunk = items[start : start + MIN_SHARE]
             for k, (_, rng, _) in enumerate(chunk):
-                rng.standard_normal(out=blocks[k])
+                rng.standard_normal(out=blocks[k])  # a C-contiguous block
             stored = blocks[: len(chunk)].reshape(len(chunk), tiles, NOISE_TILE, 3)
             envs = np.array([i for i, _, _ in chunk])
             banks = np.array([bank for _, _, bank in chunk])
