@@ -207,8 +207,9 @@ class SensorState:
         self._speed = np.zeros((n, 2))  # nominal motor and load speeds, rad/s
         self._h = np.zeros(n)  # control period, s
         self._t = np.zeros(n, dtype=np.int64)  # steps since reset
-        # Drawing ahead (draw_ahead): the job drawing env i's next block, and, once it is
-        # drawn, the generator and its state before the draw (to undo it).
+        # Drawing ahead (draw_ahead): the job drawing env i's next block into its other
+        # bank, and the generator with its state before that draw (to undo it); a kept
+        # state means a block drawn ahead, ready once the job is done.
         self._ahead: Ahead | None = None
         self._job: list[Future[None] | None] = [None] * n
         self._saved: list[tuple[np.random.Generator, dict[str, Any]] | None] = [None] * n
@@ -304,14 +305,17 @@ class SensorState:
             return
         items = [(i, g, 1 - int(self._bank[i])) for i, g in self._queued]
         self._queued = []
-        for i, g, _ in items:  # the states to undo a draw with, taken here (see _draw_next)
-            self._saved[i] = (g, g.bit_generator.state)
         shares = ahead.workers if len(items) >= ahead.workers * MIN_SHARE else 1
         cut = np.linspace(0, len(items), shares + 1).astype(int)
         pool = ahead.pool()
         for a, b in pairwise(cut):
-            job = pool.submit(self._draw_next, items[a:b])
-            for i, _, _ in items[a:b]:
+            part = items[a:b]
+            # the states to undo the draws with: taken before the worker draws, and kept
+            # only once the job exists (a refill switches banks where a state is kept)
+            states = [(g, g.bit_generator.state) for _, g, _ in part]
+            job = pool.submit(self._draw_next, part)
+            for (i, _, _), saved in zip(part, states, strict=True):
+                self._saved[i] = saved
                 self._job[i] = job
 
     def settle(self, i: int) -> None:
