@@ -19,6 +19,7 @@ import numpy as np
 
 import gear_env  # noqa: F401  (registers SpurGear-v0)
 from gear_env.envs import compiled_step
+from gear_env.envs.registration import DEFAULT_MAX_EPISODE_STEPS as DEFAULT_STEPS
 
 
 def steps_per_second(env: gym.Env, n: int) -> float:
@@ -63,6 +64,22 @@ def vector_rate(n_envs: int, n_steps: int, env_id: str = "SpurGear-v0", **kw) ->
     return rate
 
 
+def episode_rate(env_id: str, n_envs: int = 1024, n_episodes: int = 2, **kw) -> float:
+    """Env-steps per second of the native vector env over whole 2048-step episodes,
+    their resets included: with contexts drawn per episode every reset builds a plant."""
+    venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point", **kw)
+    venv.reset(seed=0)
+    actions = np.zeros((n_envs, 1), dtype=np.float32)
+    # NEXT_STEP autoreset: an episode's 2048 steps, then a step that resets (one reset
+    # per episode in the timing, the first one before it)
+    t0 = time.perf_counter()
+    for _ in range(n_episodes * (DEFAULT_STEPS + 1)):
+        venv.step(actions)
+    rate = n_envs * n_episodes * DEFAULT_STEPS / (time.perf_counter() - t0)
+    venv.close()
+    return rate
+
+
 def main() -> None:
     cart = max(steps_per_second(gym.make("CartPole-v1"), 20_000) for _ in range(3))
     gear = max(steps_per_second(gym.make("SpurGear-v0"), 20_000) for _ in range(3))
@@ -96,6 +113,15 @@ def main() -> None:
                 f"{shared / 1e6:.1f} M env-steps/s (target >= 10, {shared / cart:.0f}x "
                 f"CartPole), one point each {own / 1e6:.2f} M (target >= 1.5)"
             )
+
+    # What training sees: whole episodes, each reset building the plant of new contexts
+    # (1024 envs' resets in one step, as all episodes end together here).
+    for env_id in ("SpurGearBenchmark-v0", "SpurGearSensors-v0"):
+        rate = episode_rate(env_id)
+        print(
+            f"{env_id} vector env, 1024 envs, two whole episodes with their resets "
+            f"(contexts per env and episode): {rate / 1e6:.2f} M env-steps/s"
+        )
 
     env = gym.make(
         "SpurGear-v0", mesh_frequency_range=(200.0, 2000.0), contact_ratio_range=(1.6, 2.1)
