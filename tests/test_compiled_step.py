@@ -127,9 +127,10 @@ def test_compiled_step_refuses_a_non_finite_action_and_changes_nothing():
     [("numpy", 2, "NextStep"), ("numba", 2, "NextStep"), ("numba", 3, "SameStep")],
 )
 def test_noise_drawn_ahead_changes_no_number(kernel, threads, mode):
-    # Threads draw each env's next noise block ahead; the run crosses a block switched
-    # in from the other bank, episodes ended by separation and by truncation with a
-    # block drawn ahead (undone before the reset draws), and a reset with a new seed.
+    # Threads draw each env's next noise block ahead; the run crosses blocks switched in
+    # from the other bank, episodes ended by separation mid-block and by a reset with a
+    # new seed (their blocks drawn ahead are undone before the resets draw), and by
+    # truncation (none is drawn ahead of it).
     if kernel == "numba" and not compiled_step.available():
         pytest.skip("Numba not installed")
     n = 2 * MIN_SHARE + 3  # enough envs for two workers to share a job
