@@ -20,17 +20,22 @@ the frozen sets it is reported on. For each entry the command
    seeds with its 95 % bootstrap band) and a generalisation sweep (the score against
    the mesh frequency from 350 to 950 Hz, the training box being 450-750 Hz);
 5. publishes each seed's selected model as a run directory (``OUT/models/ENTRY/
-   seed_NNN``: ``model.zip``, ``vecnormalize.pkl``, ``config.yml``, ``selection.json``)
-   that ``spurgear evaluate`` and :func:`evaluate_published` load;
+   seed_NNN``: ``model.zip``, ``vecnormalize.npz``, ``config.yml``, ``selection.json``)
+   that ``spurgear evaluate`` and :func:`evaluate_published` load, and the folder's
+   SHA-256 manifest (``OUT/models/MANIFEST.json``), checked whenever one is loaded;
 6. writes ``OUT/agents.md`` and ``OUT/agents.json`` (every number per seed and
    episode, the wall time per seed, the command), ``OUT/agents_learning_curves.png`` and
    ``OUT/agents_speed_sweep.png``.
 
 ``OUT`` (default ``runs/results``) holds what is published, ``WORK`` (default
 ``runs/benchmark``) the training runs (checkpoints, TensorBoard logs), which are not.
+A folder that holds a table (``agents.json``) is replaced only by the command that made
+it, and only with ``force``.
 
 ``quick=True`` runs the same pipeline with 2 seeds, one PPO rollout (or 1000 SAC steps)
-each and 256-step report episodes: a test of the pipeline, not a result.
+each and 256-step report episodes: a test of the pipeline, not a result. Its folders are
+scratch ones by default (``runs/scratch/benchmark-quick`` and ``...-work``), never the
+published ones.
 """
 
 from __future__ import annotations
@@ -47,6 +52,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from agents.run_files import NORMALIZATION, has_normalization, write_manifest
 from agents.selection import SetJudge
 from agents.train import (
     HYPERPARAMS,
@@ -75,6 +81,7 @@ from gear_env.support.validation import InputError, integer
 __all__ = [
     "SPEC",
     "Entry",
+    "benchmark_folders",
     "evaluate_published",
     "load_spec",
     "run_benchmark",
@@ -301,8 +308,13 @@ def _publish(run: Path, target: Path, selection: bool = True) -> None:
     write_marker(tmp, "benchmark")
     shutil.copy2(run / "config.yml", tmp / "config.yml")
     shutil.copy2(run / "best" / "best_model.zip", tmp / "model.zip")
-    if (run / "best" / "vecnormalize.pkl").exists():
-        shutil.copy2(run / "best" / "vecnormalize.pkl", tmp / "vecnormalize.pkl")
+    if (run / "best" / NORMALIZATION).exists():
+        shutil.copy2(run / "best" / NORMALIZATION, tmp / NORMALIZATION)
+    elif has_normalization(run / "best"):
+        raise InputError(
+            f"{run / 'best'} holds pickled statistics: convert the run first "
+            f"(spurgear convert-run {run} --trust), then rerun"
+        )
     if selection:  # torque runs: the train-set choice (design runs: EvalCallback's)
         shutil.copy2(run / "best" / "selection.json", tmp / "selection.json")
     if target.exists():
@@ -586,23 +598,62 @@ def _markdown(summary: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: Default folders: (published, training runs), and those of a quick run.
+FOLDERS = (Path("runs/results"), Path("runs/benchmark"))
+QUICK_FOLDERS = (Path("runs/scratch/benchmark-quick"), Path("runs/scratch/benchmark-quick-work"))
+
+
+def benchmark_folders(
+    quick: bool, out: str | Path | None = None, work: str | Path | None = None
+) -> tuple[Path, Path]:
+    """(out, work) of a run: the given ones, else the defaults (quick: scratch ones)."""
+    folders = QUICK_FOLDERS if quick else FOLDERS
+    return (
+        folders[0] if out is None else Path(out),
+        folders[1] if work is None else Path(work),
+    )
+
+
+def _check_replace(out: Path, command: str, force: bool) -> None:
+    """Refuse to replace a table made by another command, or any table without force."""
+    path = out / "agents.json"
+    if not path.exists():
+        return
+    try:
+        made_by = json.loads(path.read_text()).get("command")
+    except (OSError, ValueError, AttributeError):
+        made_by = None
+    if made_by != command:
+        raise OutputExistsError(
+            f"{out} holds the table of `{made_by}`, not of `{command}`: it is replaced only "
+            "by the command that made it; choose another --out"
+        )
+    if not force:
+        raise OutputExistsError(
+            f"{out} holds the results of `{command}`; pass --force to replace them"
+        )
+
+
 def run_benchmark(
-    out: str | Path = "runs/results",
-    work: str | Path = "runs/benchmark",
+    out: str | Path | None = None,
+    work: str | Path | None = None,
     entries: list[str] | None = None,
     quick: bool = False,
     jobs: int = 1,
     address: str | None = None,
     spec: str | Path | None = None,
+    force: bool = False,
 ) -> Path:
     """Train, evaluate, aggregate and publish the table's entries; returns summary.md.
 
     Parameters
     ----------
-    out : path
-        Where the table, the figure and the models are published.
-    work : path
-        Where the training runs go; a rerun continues them.
+    out : path, optional
+        Where the table, the figure and the models are published (default
+        ``runs/results``; quick: ``runs/scratch/benchmark-quick``).
+    work : path, optional
+        Where the training runs go; a rerun continues them (default ``runs/benchmark``;
+        quick: ``runs/scratch/benchmark-quick-work``).
     entries : list of str, optional
         Names of the entries to run (default all).
     quick : bool
@@ -614,6 +665,8 @@ def run_benchmark(
         A Ray cluster to run the seeds on.
     spec : path, optional
         Another benchmark file (default ``agents/benchmark.toml``).
+    force : bool
+        Replace the table in ``out`` if this same command made it (else refused).
     """
     table = load_spec(spec)
     names = list(table) if entries is None else list(entries)
@@ -621,7 +674,7 @@ def run_benchmark(
         if name not in table:
             raise InputError(f"unknown benchmark entry {name!r}; known: {', '.join(table)}")
     jobs = integer("jobs", jobs, low=1)
-    out, work = Path(out), Path(work)
+    out, work = benchmark_folders(quick, out, work)
     steps = QUICK_STEPS if quick else None
     summary: dict[str, Any] = {
         "command": "spurgear benchmark"
@@ -634,6 +687,7 @@ def run_benchmark(
     # Created and marked (or checked) before the models go in; runs/results is an
     # `evaluate` folder, and this command's files there are its own.
     accept = ("benchmark", "evaluate")
+    _check_replace(out, summary["command"], force)
     with results_directory(out, "benchmark", accept=accept):
         pass
     curves, sweeps = {}, {}
@@ -694,6 +748,7 @@ def run_benchmark(
         }
         for run in runs:
             _publish(run, out / "models" / name / run.name)
+    write_manifest(out / "models")
     with results_directory(out, "benchmark", accept=accept) as write:
         write("agents_learning_curves.png", lambda p: _plot_curves(curves, p))
         write("agents_speed_sweep.png", lambda p: _plot_sweeps(sweeps, p))

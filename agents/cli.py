@@ -31,6 +31,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         resume=args.resume,
         progress_bar=not args.quiet and sys.stderr.isatty(),
         threads=args.threads,
+        trust=args.trust,
     )
     print(f"wrote {run}")
     return 0
@@ -84,22 +85,32 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         address=args.address,
         spec=args.spec,
+        force=args.force,
     )
     print(path.read_text())
     print(f"wrote {path}")
     return 0
 
 
-def _load_run(run: Path) -> Any:
+def _load_run(run: Path, trust: bool) -> Any:
     from agents.train import load_agent
 
-    return load_agent(run)
+    return load_agent(run, trust=trust)
 
 
-def _evaluate_run(run: Path, episodes: int, seed: int) -> Path:
+def _evaluate_run(run: Path, episodes: int, seed: int, trust: bool) -> Path:
     from agents.evaluate import evaluate_run
 
-    return evaluate_run(run, episodes=episodes, seed=seed)
+    return evaluate_run(run, episodes=episodes, seed=seed, trust=trust)
+
+
+def _cmd_convert_run(args: argparse.Namespace) -> int:
+    from agents.run_files import convert_run
+
+    for run in args.runs:
+        written = convert_run(run, trust=args.trust)
+        print(f"{run}: {len(written)} statistics files rewritten as npz")
+    return 0
 
 
 def add_commands(sub: Any) -> None:
@@ -117,12 +128,17 @@ def add_commands(sub: Any) -> None:
     tr.add_argument("--env", help="a registered gear_env id (e.g. SpurGearBenchmark-v0)")
     tr.add_argument("--timesteps", type=count(1), help="default: the hyperparameter file's")
     tr.add_argument("--n-envs", type=count(1), help="default: the hyperparameter file's")
-    tr.add_argument("--seed", type=count(0), default=0)
+    tr.add_argument("--seed", type=count(0), help="default 0; a resumed run keeps its own")
     tr.add_argument("--out", type=Path, default=Path("runs/agent"))
     tr.add_argument("--config", type=Path, help="rl-zoo3-format YAML (default: shipped)")
     tr.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
     tr.add_argument("--threads", type=count(1), default=1, help="torch threads (default 1)")
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
+    tr.add_argument(
+        "--trust",
+        action="store_true",
+        help="--resume: read checkpoint files only a pickle holds (older runs); they can run code",
+    )
     tr.set_defaults(func=_cmd_train)
 
     tu = sub.add_parser(
@@ -158,8 +174,19 @@ def add_commands(sub: Any) -> None:
         "bootstrap intervals, learning curves; OUT/agents.md, the selected models "
         "under OUT/models. A rerun continues. See docs/agents.md.",
     )
-    be.add_argument("--out", type=Path, default=Path("runs/results"), help="table, figure, models")
-    be.add_argument("--work", type=Path, default=Path("runs/benchmark"), help="the training runs")
+    be.add_argument(
+        "--out",
+        type=Path,
+        help="table, figure, models (default runs/results; --quick: runs/scratch/benchmark-quick)",
+    )
+    be.add_argument(
+        "--work",
+        type=Path,
+        help="the training runs (default runs/benchmark; --quick: runs/scratch/...-work)",
+    )
+    be.add_argument(
+        "--force", action="store_true", help="replace a table this same command made in --out"
+    )
     be.add_argument("--entries", help="comma-separated entry names (default all)")
     be.add_argument(
         "--quick", action="store_true", help="2 seeds, one rollout each: the pipeline only"
@@ -168,3 +195,15 @@ def add_commands(sub: Any) -> None:
     be.add_argument("--address", help="a Ray cluster for the seeds")
     be.add_argument("--spec", type=Path, help="another benchmark file (TOML)")
     be.set_defaults(func=_cmd_benchmark)
+
+    cv = sub.add_parser(
+        "convert-run",
+        help="rewrite a run's pickled statistics (vecnormalize*.pkl) as npz (agents)",
+        description="Runs written before the statistics became plain arrays hold "
+        "VecNormalize pickles, which can run code when read. This reads them once (pass "
+        "--trust only for runs you made or trust) and writes vecnormalize*.npz in their "
+        "place. See docs/reliability.md.",
+    )
+    cv.add_argument("runs", type=Path, nargs="+", help="spurgear train run directories")
+    cv.add_argument("--trust", action="store_true", help="required: the pickles are read")
+    cv.set_defaults(func=_cmd_convert_run)

@@ -8,9 +8,9 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import yaml
 
 import gear_env  # noqa: F401  (registers the environments)
+from agents.run_files import read_run_config
 from agents.train import load_agent
 from baselines.controllers import POLICIES
 from baselines.evaluate import contact_ratio_regret, evaluate, write_table
@@ -57,9 +57,15 @@ def plot_y1(policies: list[Any], path: Path, seed: int, steps: int = 320) -> Non
 
 
 def evaluate_run(
-    run: str | Path, episodes: int = 10, seed: int = 0, out: str | Path | None = None
+    run: str | Path,
+    episodes: int = 10,
+    seed: int = 0,
+    out: str | Path | None = None,
+    trust: bool = False,
 ) -> Path:
     """Evaluate a run's agent with the protocol, beside every baseline; returns the table.
+
+    ``trust``: see :func:`agents.train.load_agent`.
 
     Torque mode: :func:`baselines.evaluate.evaluate` for the agent and each controller
     on the same seeds, a table (Markdown and JSON) and ``y1_control.png``. Contact-ratio
@@ -68,11 +74,9 @@ def evaluate_run(
     from gear_env.support.atomic import results_directory
 
     run = Path(run)
-    if not (run / "config.yml").is_file():
-        raise InputError(f"{run} is not a spurgear train run (no config.yml)")
-    config = yaml.safe_load((run / "config.yml").read_text())
+    config = read_run_config(run)
     out = run if out is None else Path(out)
-    agent = load_agent(run)
+    agent = load_agent(run, trust=trust)
     if config["action_mode"] == "torque" and agent.env_id != "SpurGear-v0":
         raise InputError(
             f"{run} was trained on {agent.env_id}: score it on the frozen sets with "

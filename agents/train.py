@@ -5,15 +5,19 @@ A run directory holds everything needed to evaluate or resume::
 
     RUN/config.yml          resolved hyperparameters and settings
     RUN/model.zip           the final model
-    RUN/vecnormalize.pkl    its observation/reward normalisation statistics
-    RUN/checkpoints/        CheckpointCallback: model_<steps>_steps.zip and
-                            model_vecnormalize_<steps>_steps.pkl
+    RUN/vecnormalize.npz    its observation/reward normalisation statistics (plain
+                            arrays: agents.run_files)
+    RUN/checkpoints/        model_<steps>_steps.zip and
+                            model_vecnormalize_<steps>_steps.npz
     RUN/best/               the selected model and its statistics: torque mode, the best
                             score on the frozen ``train`` set (selection.json); contact-
                             ratio mode, EvalCallback's best
     RUN/eval/               EvalCallback's evaluations.npz, protocol metrics (JSON lines)
     RUN/tb/                 TensorBoard logs
     RUN/train.json          timesteps and wall time
+
+Loading a run unpickles nothing from it (:mod:`agents.run_files`); a run written before
+the statistics became npz is read only with ``trust=True``.
 """
 
 from __future__ import annotations
@@ -52,6 +56,16 @@ from stable_baselines3.common.vec_env import (
 )
 
 from agents.config import parse_expression, read_config, resolve_entry
+from agents.run_files import (
+    NORMALIZATION,
+    UntrustedFileError,
+    has_normalization,
+    load_model,
+    load_normalization,
+    read_run_config,
+    save_normalization,
+    verify_manifest,
+)
 from agents.vec_env import SpurGearVecEnv
 from gear_env.envs.registration import IDS
 from gear_env.support.atomic import (
@@ -309,7 +323,7 @@ class ProtocolMetrics(BaseCallback):
         self.model.save(self.best / "best_model.zip")
         vecnorm = unwrap_vec_normalize(self.training_env)
         if vecnorm is not None:
-            vecnorm.save(str(self.best / "vecnormalize.pkl"))
+            save_normalization(vecnorm, self.best / NORMALIZATION)
         record = {"timesteps": int(self.num_timesteps), "set": "train", **metrics}
         (self.best / "selection.json").write_text(json.dumps(record, indent=2) + "\n")
 
@@ -358,37 +372,57 @@ class AgentPolicy:
         return np.asarray(action)[0]
 
 
-def load_agent(run: str | Path, which: str = "model") -> AgentPolicy:
+def load_agent(run: str | Path, which: str = "model", trust: bool = False) -> AgentPolicy:
     """The agent of a run directory: ``which`` = ``"model"`` (final) or ``"best"`` (in
-    torque mode the checkpoint with the best score on the ``train`` set)."""
+    torque mode the checkpoint with the best score on the ``train`` set).
+
+    Nothing in the run is unpickled (:mod:`agents.run_files`): the model's pickled
+    settings are rebuilt from its ``config.yml``, the statistics are plain arrays. A run
+    inside a published folder is first checked against that folder's SHA-256 manifest.
+    ``trust=True`` reads what only a pickle holds (statistics of runs written before
+    the npz), with a warning.
+    """
     run = Path(run)
     if which not in ("model", "best"):
         raise InputError(f"which must be 'model' or 'best', got {which!r}")
-    config = yaml.safe_load((run / "config.yml").read_text())
-    cls = ALGOS[config["algo"]]
+    verify_manifest(run)
+    config = read_run_config(run)
+    algo = config["algo"]
+    if algo not in ALGOS:
+        raise InputError(f"{run / 'config.yml'}: algo must be one of {', '.join(ALGOS)}")
+    cls = ALGOS[algo]
     task = run_task(config)
-    if which == "best":
-        model_path, stats = run / "best" / "best_model.zip", run / "best" / "vecnormalize.pkl"
-    else:
-        model_path, stats = run / "model.zip", run / "vecnormalize.pkl"
+    hp = _run_hyperparams(run, config)
+    where = run / "best" if which == "best" else run
+    model_path = where / ("best_model.zip" if which == "best" else "model.zip")
     if not model_path.exists():
-        raise FileNotFoundError(f"{model_path} not found: is {run} a spurgear train run?")
-    model = cls.load(model_path, device="cpu")
+        raise InputError(f"{model_path} not found: is {run} a spurgear train run?")
     env_kwargs = _env_kwargs(config)
+    stack = hp.get("frame_stack")
+    shaped = make_env(task, 1, 0, None, env_kwargs=env_kwargs, frame_stack=stack)
+    spaces = (shaped.observation_space, shaped.action_space)
+    shaped.close()
+    model = load_model(cls, model_path, hyperparams=hp, spaces=spaces, trust=trust, device="cpu")
     vecnorm = None
-    if stats.exists():
+    if has_normalization(where):
         dummy = make_env(task, 1, 0, None, env_kwargs=env_kwargs)
-        vecnorm = VecNormalize.load(str(stats), dummy)
-        vecnorm.training = False
+        vecnorm = load_normalization(where / NORMALIZATION, dummy, training=False, trust=trust)
         vecnorm.norm_reward = False
     return AgentPolicy(
         model,
         vecnorm,
-        name=f"{config['algo']} agent",
+        name=f"{algo} agent",
         env_kwargs=env_kwargs,
         env_id=task.env_id,
-        frame_stack=config.get("hyperparams", {}).get("frame_stack"),
+        frame_stack=stack,
     )
+
+
+def _run_hyperparams(run: Path, config: dict[str, Any]) -> dict[str, Any]:
+    """A run's settings, resolved from its ``config.yml`` by the same grammar as a
+    hyperparameter file (data only)."""
+    where = f"{run / 'config.yml'}: hyperparams"
+    return resolve_entry(dict(config["hyperparams"]), where, _algo_parameters(config["algo"]))
 
 
 def run_task(config: dict[str, Any]) -> Task:
@@ -414,8 +448,21 @@ class _SaveNormalizeWithBest(BaseCallback):
     def _on_step(self) -> bool:
         vecnorm = unwrap_vec_normalize(self.training_env)
         if vecnorm is not None:
-            vecnorm.save(str(self.path))
+            save_normalization(vecnorm, self.path)
         return True
+
+
+class _Checkpoints(CheckpointCallback):
+    """SB3's checkpoints, with the statistics as npz (``model_vecnormalize_N_steps.npz``)
+    instead of VecNormalize's pickle."""
+
+    def _on_step(self) -> bool:
+        saving = self.n_calls % self.save_freq == 0
+        result = super()._on_step()
+        vecnorm = self.model.get_vec_normalize_env()
+        if saving and vecnorm is not None:
+            save_normalization(vecnorm, self._checkpoint_path("vecnormalize_", extension="npz"))
+        return result
 
 
 def _checkpoints(run: Path) -> list[tuple[int, Path, Path | None]]:
@@ -425,8 +472,9 @@ def _checkpoints(run: Path) -> list[tuple[int, Path, Path | None]]:
         m = re.fullmatch(r"model_(\d+)_steps\.zip", path.name)
         if m:
             steps = int(m.group(1))
-            stats = run / "checkpoints" / f"model_vecnormalize_{steps}_steps.pkl"
-            found.append((steps, path, stats if stats.exists() else None))
+            stats = run / "checkpoints" / f"model_vecnormalize_{steps}_steps.npz"
+            legacy = has_normalization(run / "checkpoints", stats.stem)
+            found.append((steps, path, stats if legacy else None))
     return sorted(found, key=lambda c: c[0], reverse=True)
 
 
@@ -449,8 +497,11 @@ def has_checkpoint(run: str | Path) -> bool:
 _DAMAGED = (zipfile.BadZipFile, EOFError, pickle.UnpicklingError, ValueError, KeyError, OSError)
 
 
-def _resume_from(run: Path, cls: Any, env: VecEnv, tb: str) -> tuple[Any, VecEnv, int]:
-    """Load the newest checkpoint that loads whole; older ones stand in for damaged ones."""
+def _resume_from(
+    run: Path, cls: Any, env: VecEnv, tb: str, hp: dict[str, Any], trust: bool
+) -> tuple[Any, VecEnv, int]:
+    """Load the newest checkpoint that loads whole; older ones stand in for damaged ones
+    (a file that would need unpickling is not damage: it is refused, unless trusted)."""
     candidates = _checkpoints(run)
     if not candidates:
         raise InputError(f"{run}: no checkpoint in {run / 'checkpoints'} to resume from")
@@ -460,10 +511,22 @@ def _resume_from(run: Path, cls: Any, env: VecEnv, tb: str) -> tuple[Any, VecEnv
             stacked = env.stacked_obs.n_stack if isinstance(env, VecFrameStack) else None
             inner = env.venv if stacked else env
             if stats is not None and isinstance(inner, VecNormalize):
-                venv = VecNormalize.load(str(stats), inner.venv)
+                venv = load_normalization(stats, inner.venv, training=True, trust=trust)
                 if stacked:
                     venv = VecFrameStack(venv, stacked)
-            model = cls.load(path, env=venv, device="cpu", tensorboard_log=tb)
+            spaces = (venv.observation_space, venv.action_space)
+            model = load_model(
+                cls,
+                path,
+                hyperparams=hp,
+                spaces=spaces,
+                trust=trust,
+                env=venv,
+                device="cpu",
+                tensorboard_log=tb,
+            )
+        except UntrustedFileError:
+            raise
         except _DAMAGED as exc:
             warnings.warn(
                 f"checkpoint {path.name} is damaged ({type(exc).__name__}: {exc}); "
@@ -516,7 +579,7 @@ def train(
     action_mode: str | None = None,
     timesteps: int | None = None,
     n_envs: int | None = None,
-    seed: int = 0,
+    seed: int | None = None,
     out: str | Path = "runs/agent",
     config: str | Path | None = None,
     resume: bool = False,
@@ -526,6 +589,7 @@ def train(
     on_evaluation: Callable[[int, dict[str, float]], object] | None = None,
     env_id: str | None = None,
     threads: int | None = 1,
+    trust: bool = False,
 ) -> Path:
     """Train an agent and write its run directory (see the module docstring).
 
@@ -537,8 +601,9 @@ def train(
         by default). With it: must be the id's mode if given.
     timesteps, n_envs : int, optional
         Override the hyperparameter file's ``n_timesteps`` and ``n_envs`` (each >= 1).
-    seed : int
-        Seeds the algorithm and the environments (environment i: seed + i), >= 0.
+    seed : int, optional
+        Seeds the algorithm and the environments (environment i: seed + i), >= 0;
+        default 0. A resumed run keeps its own (another one is refused).
     out : path
         Run directory. Refused if it holds anything, unless ``resume``.
     config : path, optional
@@ -559,6 +624,9 @@ def train(
         torch's intra-op threads for this process (default 1: the networks are small and
         a second thread is slower on these 2-core machines when runs share the cores;
         None leaves torch's setting).
+    trust : bool
+        On ``resume``: read checkpoints' statistics that only a pickle holds (runs written
+        before the npz files), with a warning (:mod:`agents.run_files`).
 
     Notes
     -----
@@ -574,11 +642,12 @@ def train(
         timesteps = integer("timesteps", timesteps, low=1)
     if n_envs is not None:
         n_envs = integer("n_envs", n_envs, low=1)
-    seed = integer("seed", seed, low=0)
+    if seed is not None:
+        seed = integer("seed", seed, low=0)
     if resume:
         if not _is_train_run(run):
             raise InputError(f"{run} is not a spurgear train run: nothing to resume")
-        settings = yaml.safe_load((run / "config.yml").read_text())
+        settings = read_run_config(run)
         if (settings.get("algo"), run_task(settings).env_id) != (algo, task.env_id):
             raise InputError(
                 f"{run} was trained with --algo {settings.get('algo')} --env "
@@ -589,6 +658,11 @@ def train(
         raw = dict(settings["hyperparams"])
         where = f"{run / 'config.yml'}: hyperparams"
         n_envs = int(settings["n_envs"]) if n_envs is None else n_envs
+        if seed is not None and seed != int(settings["seed"]):
+            raise InputError(
+                f"{run} was trained with --seed {settings['seed']}; a resumed run keeps "
+                f"its seed (drop --seed {seed}, or train a new run)"
+            )
         seed = int(settings["seed"])
         total = int(settings["timesteps"]) if timesteps is None else timesteps
     else:
@@ -600,6 +674,7 @@ def train(
             )
             raise OutputExistsError(f"{run} {what}")
         raw, where = _raw_entry(algo, task, config)
+        seed = 0 if seed is None else seed
     hp = resolve_entry(raw, where, _algo_parameters(algo))
     if n_envs is None:
         n_envs = int(hp.get("n_envs", 1))
@@ -634,7 +709,7 @@ def train(
             tb = str(run / "tb")
             done = 0
             if resume:
-                model, env, done = _resume_from(run, cls, env, tb)
+                model, env, done = _resume_from(run, cls, env, tb, hp, trust)
             else:
                 try:
                     model = cls(
@@ -725,16 +800,11 @@ def _learn(
         ),
         callback_on_new_best=None
         if torque
-        else _SaveNormalizeWithBest(run / "best" / "vecnormalize.pkl"),
+        else _SaveNormalizeWithBest(run / "best" / NORMALIZATION),
         verbose=0,
     )
     _load_evaluations(evaluation, run / "eval" / "evaluations.npz")
-    checkpoints = CheckpointCallback(
-        save_freq=freq,
-        save_path=str(run / "checkpoints"),
-        name_prefix="model",
-        save_vecnormalize=True,
-    )
+    checkpoints = _Checkpoints(freq, str(run / "checkpoints"), name_prefix="model")
     t0 = time.perf_counter()
     model.learn(
         total_timesteps=max(total - done, 0),
@@ -750,8 +820,8 @@ def _learn(
     model.save(run / "checkpoints" / f"model_{steps}_steps.zip")
     vecnorm = unwrap_vec_normalize(env)
     if vecnorm is not None:
-        vecnorm.save(str(run / "vecnormalize.pkl"))
-        vecnorm.save(str(run / "checkpoints" / f"model_vecnormalize_{steps}_steps.pkl"))
+        save_normalization(vecnorm, run / NORMALIZATION)
+        save_normalization(vecnorm, run / "checkpoints" / f"model_vecnormalize_{steps}_steps.npz")
     record = {"timesteps": steps, "wall_time_s": wall, "resumed_from": done}
     history = []
     if (run / "train.json").exists():

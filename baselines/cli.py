@@ -25,13 +25,13 @@ from gear_env.support.validation import InputError
 
 __all__ = ["RUN_EVALUATORS", "RUN_LOADERS", "add_commands"]
 
-#: ``evaluate(run_dir, episodes, seed) -> table path`` for ``spurgear evaluate RUN_DIR``,
+#: ``evaluate(run_dir, episodes, seed, trust) -> table path`` for ``spurgear evaluate RUN_DIR``,
 #: registered by the layers that train (the last one wins).
-RUN_EVALUATORS: list[Callable[[Path, int, int], Path]] = []
-#: ``load(run_dir) -> policy`` for ``spurgear evaluate RUN_DIR --set ...``: a policy with
+RUN_EVALUATORS: list[Callable[[Path, int, int, bool], Path]] = []
+#: ``load(run_dir, trust) -> policy`` for ``spurgear evaluate RUN_DIR --set ...``: a policy with
 #: ``name``, ``env_id`` (its registered task) and ``env_kwargs`` (its own arguments),
 #: registered by the layers that train (the last one wins).
-RUN_LOADERS: list[Callable[[Path], Any]] = []
+RUN_LOADERS: list[Callable[[Path, bool], Any]] = []
 
 
 #: File-name tags of the evaluated mesh models (others by their name): the default
@@ -169,7 +169,7 @@ def _evaluate_run_on_sets(args: argparse.Namespace) -> int:
             f"{args.policy} is a directory: evaluating a trained run needs the agents layer "
             "(pip install 'gear_env[agents]')"
         )
-    agent = RUN_LOADERS[-1](Path(args.policy))
+    agent = RUN_LOADERS[-1](Path(args.policy), args.trust)
     if args.env and args.env != agent.env_id:
         raise InputError(f"--env: the run was trained on {agent.env_id}; its sets run there")
     names = _set_baselines(agent.env_id)
@@ -222,7 +222,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
                 f"{args.policy} is a directory: evaluating a trained run needs the agents "
                 "layer (pip install 'gear_env[agents]')"
             )
-        path = RUN_EVALUATORS[-1](Path(args.policy), args.episodes, args.seed)
+        path = RUN_EVALUATORS[-1](Path(args.policy), args.episodes, args.seed, args.trust)
         print(path.read_text())
         print(f"wrote {path}")
         return 0
@@ -309,4 +309,9 @@ def add_commands(sub: Any) -> None:
         "(comma-separated; each gets a subfolder of --out when there are several)",
     )
     ev.add_argument("--out", type=Path, default=Path("runs/evaluate"))
+    ev.add_argument(
+        "--trust",
+        action="store_true",
+        help="a run directory: read files only a pickle holds (older runs); they can run code",
+    )
     ev.set_defaults(func=_cmd_evaluate)

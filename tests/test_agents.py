@@ -40,7 +40,7 @@ def test_torque_run_writes_everything(torque_run):
     for name in (
         "config.yml",
         "model.zip",
-        "vecnormalize.pkl",
+        "vecnormalize.npz",
         "train.json",
         "best/best_model.zip",
     ):
@@ -54,15 +54,12 @@ def test_torque_run_writes_everything(torque_run):
 
 
 def test_vecnormalize_statistics_survive_save_and_load(torque_run):
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    from agents.train import make_env
-
     agent = load_agent(torque_run)
-    stats = VecNormalize.load(str(torque_run / "vecnormalize.pkl"), make_env("torque", 1, 0, None))
-    np.testing.assert_array_equal(agent.vecnormalize.obs_rms.mean, stats.obs_rms.mean)
-    assert stats.obs_rms.count > 2000  # the statistics saw the training steps
-    assert not np.allclose(stats.obs_rms.var, 1.0)
+    with np.load(torque_run / "vecnormalize.npz", allow_pickle=False) as stats:
+        np.testing.assert_array_equal(agent.vecnormalize.obs_rms.mean, stats["obs_mean"])
+        assert stats["obs_count"] > 2000  # the statistics saw the training steps
+        assert not np.allclose(stats["obs_var"], 1.0)
+    assert not list(torque_run.rglob("*.pkl"))  # no pickle anywhere in a run
 
 
 def test_evaluation_of_an_agent_is_deterministic(torque_run):

@@ -1,13 +1,15 @@
 """The agents' benchmark: aggregation, selection on `train`, the quick pipeline end to end."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 pytest.importorskip("stable_baselines3")  # the [agents] extra
 
-from agents.benchmark import evaluate_published, load_spec, run_benchmark
+from agents.benchmark import benchmark_folders, evaluate_published, load_spec, run_benchmark
+from agents.run_files import verify_manifest
 from baselines.controllers import ZeroPolicy
 from baselines.scores import interquartile_mean, score_set, set_for_task, stratified_iqm
 from gear_env.envs.evaluation_sets import evaluation_set
@@ -122,11 +124,35 @@ def test_quick_benchmark_runs_end_to_end(tmp_path):
     rows = json.loads((table / "scores_heldout.json").read_text())["scores"]["ppo agent"]
     assert [r["score"] for r in rows] == [r["score"] for r in published]
     assert "fxlms" in (table / "scores_heldout.md").read_text()
-    # A rerun continues: no seed is trained again, and the summary is rewritten.
+    # A table is replaced only with --force, and only by the command that made it ...
+    with pytest.raises(FileExistsError, match="pass --force"):
+        run_benchmark(out, work, quick=True)
+    with pytest.raises(FileExistsError, match="replaced only by the command that made it"):
+        run_benchmark(out, work, quick=True, entries=["ppo_full_state"], force=True)
+    # ... a rerun continues: no seed is trained again, and the summary is rewritten.
     before = (work / "ppo_full_state" / "runs" / "seed_000" / "train.json").read_text()
-    run_benchmark(out, work, quick=True)
+    run_benchmark(out, work, quick=True, force=True)
     assert (work / "ppo_full_state" / "runs" / "seed_000" / "train.json").read_text() == before
+    assert verify_manifest(model)  # the models' manifest was written anew
+    # A published model changed afterwards no longer loads.
+    with (model / "config.yml").open("a") as fh:
+        fh.write("# edited\n")
+    with pytest.raises(InputError, match="does not match its SHA-256"):
+        evaluate_published(model, "heldout", steps=16)
     # A folder of someone else's in place of a published model is never replaced.
     (out / "models" / "ppo_full_state" / "seed_000" / ".spurgear-run.json").unlink()
     with pytest.raises(FileExistsError, match="not published by spurgear benchmark"):
-        run_benchmark(out, work, quick=True)
+        run_benchmark(out, work, quick=True, force=True)
+
+
+def test_a_quick_benchmark_never_writes_the_published_folders(tmp_path):
+    assert benchmark_folders(False) == (Path("runs/results"), Path("runs/benchmark"))
+    out, work = benchmark_folders(True)
+    assert "scratch" in out.parts and "scratch" in work.parts
+    # A published table (the full command's) is refused to a quick run before any work.
+    published = tmp_path / "results"
+    published.mkdir()
+    (published / "agents.json").write_text(json.dumps({"command": "spurgear benchmark"}))
+    with pytest.raises(FileExistsError, match="not of `spurgear benchmark --quick`"):
+        run_benchmark(published, tmp_path / "work", quick=True, force=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results"]

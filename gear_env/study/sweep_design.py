@@ -62,7 +62,7 @@ from gear_env.model.params import GearboxParams
 from gear_env.stiffness.registry import FAULTS, fault_from_dict, is_geometric, mesh_names
 from gear_env.stiffness.transmission_error import TipRelief
 from gear_env.study.sweeps import PRESETS, preset
-from gear_env.support.validation import InputError
+from gear_env.support.validation import InputError, positive_number, real_number
 
 __all__ = [
     "AXES",
@@ -520,10 +520,10 @@ def evaluate_point(spec: SweepSpec, values: Mapping[str, Any]) -> dict[str, floa
     if is_geometric(mesh) and eps is not None:
         base = equal_addenda(base, float(eps))
         eps = None
-    f = float(values.get("mesh_frequency", base.mesh_frequency))
+    f = positive_number("mesh_frequency", values.get("mesh_frequency", base.mesh_frequency))
     periods = base.pinion_teeth if fault is not None else 1
-    backlash = float(values.get("backlash", 0.0))
-    relief = float(values.get("tip_relief", 0.0))
+    backlash = real_number("backlash", values.get("backlash", 0.0), low=0.0)
+    relief = real_number("tip_relief", values.get("tip_relief", 0.0), low=0.0)
     te = None
     if relief > 0.0:
         pb = math.pi * base.module * math.cos(math.radians(base.pressure_angle_deg))
@@ -554,7 +554,11 @@ def evaluate_point(spec: SweepSpec, values: Mapping[str, Any]) -> dict[str, floa
     )
     m = sim.metrics()
     m.update(sim.contact_summary() if sim.contact is not None else NO_CONTACT)
-    return {k: m[k] for k in METRICS}
+    out = {k: m[k] for k in METRICS}
+    bad = [k for k, v in out.items() if not math.isfinite(v)]
+    if bad:
+        raise InputError(f"the model gives non-finite {', '.join(bad)} at this point")
+    return out
 
 
 def evaluate_batch(batch: Batch) -> dict[str, list[Any]]:

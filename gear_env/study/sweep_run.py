@@ -14,6 +14,14 @@ The sweep directory (see docs/scale-out.md):
     When every batch is in: all points in point order, one row each, streamed from the
     parts (never all in memory); ``parts/`` is then removed.
 
+Every part and the merged file carry, in their Parquet metadata, the SHA-256 of the
+spec they were computed for (:func:`spec_digest`) and, for a part, its batch number and
+first point. A rerun checks each part against the spec before it skips it, and the merge
+checks that every point is there exactly once: a part of another spec (``sweep.toml``
+edited: another sweep), a part copied over another or cut short is refused, naming the
+part and the command that repairs it. A point the model refuses is a row with its
+reason in ``error``, never the end of the sweep.
+
 A rerun of the same command skips the batches already written (resume after Ctrl-C, a
 killed driver or a crash); a different spec in the same directory is refused. The
 directory is created atomically with its spec and marker, and a directory this program
@@ -22,6 +30,8 @@ did not write is never touched. One run at a time per directory (a lock beside i
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import os
 import shutil
@@ -54,6 +64,7 @@ __all__ = [
     "load_spec",
     "read_sweep",
     "run_sweep",
+    "spec_digest",
     "sweep_schema",
 ]
 
@@ -74,6 +85,16 @@ def _pyarrow() -> Any:
     except ImportError:  # pragma: no cover - a core dependency
         raise InputError("spurgear sweep writes Parquet: pip install pyarrow") from None
     return pyarrow
+
+
+def spec_digest(spec: SweepSpec) -> str:
+    """The SHA-256 of a spec's canonical form: two specs are the same sweep if equal."""
+    text = json.dumps(spec.to_dict(), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+class DamagedSweepError(InputError):
+    """A file of a sweep directory does not hold what the spec says it should."""
 
 
 def sweep_schema(spec: SweepSpec) -> Any:
@@ -170,25 +191,81 @@ def _part(out: Path, index: int) -> Path:
     return out / PARTS / f"part-{index:08d}.parquet"
 
 
-def _done_batches(out: Path) -> set[int]:
+def _repair_hint(path: Path) -> str:
+    return (
+        f"remove it (rm {path}) and rerun the same spurgear sweep command, which computes "
+        "that batch again"
+    )
+
+
+def _check_part(path: Path, spec: SweepSpec, digest: str, index: int) -> None:
+    """Refuse a part that is not batch ``index`` of ``spec``, whole."""
+    pa = _pyarrow()
+    try:
+        meta = pa.parquet.read_schema(path).metadata or {}
+        points = pa.parquet.read_table(path, columns=["point"]).column("point").to_pylist()
+    except (OSError, pa.ArrowException) as exc:
+        raise DamagedSweepError(f"{path} is damaged ({exc}): {_repair_hint(path)}") from None
+    if meta.get(b"gear_env.spec_sha256", b"").decode() != digest:
+        raise DamagedSweepError(
+            f"{path} was computed for another spec than {path.parent.parent / SPEC_FILE} "
+            f"(was the spec edited? that is another sweep: --force starts it over); "
+            f"or {_repair_hint(path)}"
+        )
+    if meta.get(b"gear_env.batch", b"").decode() != str(index):
+        raise DamagedSweepError(
+            f"{path} holds batch {meta.get(b'gear_env.batch', b'?').decode()}, not {index} "
+            f"(copied over?): {_repair_hint(path)}"
+        )
+    if points != list(spec.batch_range(index)):
+        raise DamagedSweepError(
+            f"{path} holds {len(points)} rows, not the points "
+            f"{spec.batch_range(index).start}..{spec.batch_range(index).stop - 1} of batch "
+            f"{index}: {_repair_hint(path)}"
+        )
+
+
+def _done_batches(out: Path, spec: SweepSpec) -> set[int]:
+    """The batches whose parts are there and whole; refuses a damaged or foreign part."""
     parts = out / PARTS
-    done = set()
+    done: set[int] = set()
     if not parts.is_dir():
         return done
-    for p in parts.iterdir():
+    digest = spec_digest(spec)
+    for p in sorted(parts.iterdir()):
         if p.name.endswith(".tmp"):
             p.unlink()  # a write cut off by a kill: redone below
-        elif p.name.startswith("part-") and p.suffix == ".parquet":
-            done.add(int(p.stem.removeprefix("part-")))
+            continue
+        stem = p.stem.removeprefix("part-")
+        if not (p.name.startswith("part-") and p.suffix == ".parquet" and stem.isdigit()):
+            raise DamagedSweepError(
+                f"{p} is not a part of this sweep (parts are part-BBBBBBBB.parquet): move it "
+                "out of the sweep directory and rerun"
+            )
+        index = int(stem)
+        if index >= spec.n_batches:
+            raise DamagedSweepError(
+                f"{p} is batch {index}, but the spec has {spec.n_batches} batches: "
+                f"{_repair_hint(p)}"
+            )
+        _check_part(p, spec, digest, index)
+        done.add(index)
     return done
+
+
+def _metadata(spec: SweepSpec, **extra: Any) -> dict[bytes, bytes]:
+    items = {"spec_sha256": spec_digest(spec), **extra}
+    return {f"gear_env.{k}".encode(): str(v).encode() for k, v in items.items()}
 
 
 def _write_part(out: Path, spec: SweepSpec, index: int, columns: dict[str, list[Any]]) -> None:
     pa = _pyarrow()
-    table = pa.Table.from_pydict(columns, schema=sweep_schema(spec))
-    expected = len(spec.batch_range(index))
-    if table.num_rows != expected:
-        raise RuntimeError(f"batch {index} returned {table.num_rows} rows, expected {expected}")
+    schema = sweep_schema(spec).with_metadata(
+        _metadata(spec, batch=index, first_point=spec.batch_range(index).start)
+    )
+    table = pa.Table.from_pydict(columns, schema=schema)
+    if table.column("point").to_pylist() != list(spec.batch_range(index)):
+        raise RuntimeError(f"batch {index} returned other points than its own")
     path = _part(out, index)
     tmp = path.with_name(path.name + ".tmp")
     pa.parquet.write_table(table, tmp)
@@ -196,12 +273,22 @@ def _write_part(out: Path, spec: SweepSpec, index: int, columns: dict[str, list[
 
 
 def _merge(out: Path, spec: SweepSpec) -> int:
-    """Stream the parts, in batch order, into ``sweep.parquet``; the failed points."""
+    """Stream the parts, in batch order, into ``sweep.parquet``; the failed points.
+
+    Each part is checked first (:func:`_check_part`): every point exactly once."""
     pa = _pyarrow()
     tmp = out / f".{RESULT_FILE}.tmp"
+    digest = spec_digest(spec)
+    for index in range(spec.n_batches):
+        path = _part(out, index)
+        if not path.is_file():
+            raise DamagedSweepError(
+                f"{path} is missing: rerun the same spurgear sweep command to compute it"
+            )
+        _check_part(path, spec, digest, index)
     failed = 0
     schema = sweep_schema(spec)
-    with pa.parquet.ParquetWriter(tmp, schema) as writer:
+    with pa.parquet.ParquetWriter(tmp, schema.with_metadata(_metadata(spec))) as writer:
         for index in range(spec.n_batches):
             table = pa.parquet.read_table(_part(out, index), schema=schema)
             failed += _refused(table)
@@ -209,6 +296,24 @@ def _merge(out: Path, spec: SweepSpec) -> int:
     os.replace(tmp, out / RESULT_FILE)
     shutil.rmtree(out / PARTS)
     return failed
+
+
+def _check_result(out: Path, spec: SweepSpec) -> None:
+    """Refuse a merged file of another spec or of the wrong size."""
+    pa = _pyarrow()
+    path = out / RESULT_FILE
+    try:
+        meta = pa.parquet.read_schema(path).metadata or {}
+        rows = pa.parquet.read_metadata(path).num_rows
+    except (OSError, pa.ArrowException) as exc:
+        raise DamagedSweepError(
+            f"{path} is damaged ({exc}): rerun with --force to compute the sweep again"
+        ) from None
+    if meta.get(b"gear_env.spec_sha256", b"").decode() != spec_digest(spec) or rows != spec.size:
+        raise DamagedSweepError(
+            f"{path} holds {rows} rows of another spec than {out / SPEC_FILE} (was the spec "
+            "edited? that is another sweep): rerun with --force to compute it again"
+        )
 
 
 def read_sweep(path: str | os.PathLike[str], columns: Sequence[str] | None = None) -> Any:
@@ -298,10 +403,16 @@ def run_sweep(
     with TargetLock(out):
         marker = read_marker(out) or {}
         if marker.get("status") == "complete" and (out / RESULT_FILE).is_file():
+            _check_result(out, spec)
             failed = _refused(read_sweep(out, columns=["error"]))
             say(f"{out}: complete, {spec.size} points; nothing to compute")
             return SweepResult(out, spec.size, 0, failed, 0.0, executor.describe())
-        done = _done_batches(out)
+        if not (out / PARTS).is_dir():
+            # Marked complete, but its merged file was removed: compute it again.
+            say(f"{out}: {RESULT_FILE} is missing; computing the sweep again")
+            (out / PARTS).mkdir()
+            write_marker(out, _COMMAND, "running")
+        done = _done_batches(out, spec)
         todo = [Batch(spec, b) for b in range(spec.n_batches) if b not in done]
         if done:
             have = sum(len(spec.batch_range(b)) for b in done)
