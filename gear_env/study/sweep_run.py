@@ -316,6 +316,18 @@ def _check_result(out: Path, spec: SweepSpec) -> None:
         )
 
 
+def _consistent(out: Path, spec: SweepSpec) -> bool:
+    """True if what ``out`` holds was computed for ``spec`` (so resuming is safe)."""
+    try:
+        if (out / RESULT_FILE).is_file():
+            _check_result(out, spec)
+        else:
+            _done_batches(out, spec)
+    except DamagedSweepError:
+        return False
+    return True
+
+
 def read_sweep(path: str | os.PathLike[str], columns: Sequence[str] | None = None) -> Any:
     """The results of a sweep directory as a pyarrow Table, in point order.
 
@@ -363,9 +375,9 @@ def run_sweep(
     spec : SweepSpec
     out : path
         The sweep directory. A new path is created; a sweep directory of the same spec
-        is resumed; one of another spec is refused unless ``force`` (then replaced by a
-        new sweep, the old one removed only once the new one exists). Anything else is
-        refused.
+        is resumed; one of another spec, or whose parts were computed for another, is
+        refused unless ``force`` (then replaced by a new sweep, the old one removed only
+        once the new one exists). Anything else is refused.
     executor : Executor, optional
         Where the batches run (default :class:`LocalExecutor`); kept open.
     quiet : bool
@@ -388,13 +400,13 @@ def run_sweep(
     executor = executor or LocalExecutor()
     say = log or (lambda message: None)
     if out.exists() and _is_sweep(out):
-        old = load_spec(out / SPEC_FILE)
-        if old.to_dict() != spec.to_dict():
-            if not force:
-                raise OutputExistsError(
-                    f"{out} holds another sweep ({out / SPEC_FILE}); choose another --out, "
-                    "or pass --force to replace it"
-                )
+        same = load_spec(out / SPEC_FILE).to_dict() == spec.to_dict()
+        if not same and not force:
+            raise OutputExistsError(
+                f"{out} holds another sweep ({out / SPEC_FILE}); choose another --out, "
+                "or pass --force to replace it"
+            )
+        if force and not (same and _consistent(out, spec)):
             _check_disk(out, spec)
             _create(out, spec, replace=True)
     else:
