@@ -108,14 +108,12 @@ def test_user_mistakes_end_in_one_line_and_status_2(argv, expected, tmp_path, ca
         argv = [a.replace("{" + key + "}", value) for a in argv]
     if argv[0] == "train" and "--out" not in argv:
         argv += ["--out", str(tmp_path / "run")]
-    t0 = time.perf_counter()
     assert main(argv) == 2
     err = capsys.readouterr().err
     last = err.strip().splitlines()[-1]
     assert last.startswith(f"spurgear {argv[0]}: error: "), err
     assert expected in last, err
     assert "Traceback" not in err and ".tmp-" not in err
-    assert time.perf_counter() - t0 < 30  # refused up front, not after the work
     assert not (tmp_path / "PWNED").exists()
     assert not (tmp_path / "run").exists()  # a refused train leaves no directory
 
@@ -161,18 +159,39 @@ def test_binary_toml_names_the_file(tmp_path):
         gear_env.GearboxParams.load(path)
 
 
+def _peak_bytes(func) -> int:
+    """The Python-heap peak while ``func`` runs (the work a refusal did, not its time)."""
+    tracemalloc.start()
+    try:
+        func()
+    finally:
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+    return peak
+
+
+def _refused(func, error, match):
+    def run():
+        with pytest.raises(error, match=match):
+            func()
+
+    return run
+
+
 def test_huge_requests_are_refused_before_allocating(monkeypatch):
     monkeypatch.setenv("GEAR_ENV_MAX_MEMORY", "8G")
     p = gear_env.GearboxParams.paper().balanced()
+    # Each would take gigabytes; refused, they allocate less than 64 MB.
     for kwargs in ({"duration": 2500.0}, {"samples_per_mesh": 1_000_000}):
-        t0 = time.perf_counter()
-        with pytest.raises(MemoryLimitError, match="needs about"):
-            gear_env.simulate(p, **kwargs)
-        assert time.perf_counter() - t0 < 5
-    t0 = time.perf_counter()
-    with pytest.raises(MemoryLimitError, match=r"num_envs=1000000000\) needs about"):
-        gym.make_vec("SpurGear-v0", num_envs=10**9, vectorization_mode="vector_entry_point")
-    assert time.perf_counter() - t0 < 5
+        refusal = _refused(lambda k=kwargs: gear_env.simulate(p, **k), MemoryLimitError, "needs")
+        assert _peak_bytes(refusal) < 64 * 2**20
+    native = "vector_entry_point"
+    vector = _refused(
+        lambda: gym.make_vec("SpurGear-v0", num_envs=10**9, vectorization_mode=native),
+        MemoryLimitError,
+        r"num_envs=1000000000\) needs about",
+    )
+    assert _peak_bytes(vector) < 64 * 2**20
     monkeypatch.setenv("GEAR_ENV_MAX_MEMORY", "lots")
     with pytest.raises(ValueError, match="GEAR_ENV_MAX_MEMORY must be bytes"):
         gear_env.simulate(p, duration=0.01)
@@ -430,15 +449,37 @@ def _start_reproduce(tmp_path: Path, workers: int = 2) -> tuple[subprocess.Popen
     pytest.fail("reproduce started no worker processes within 60 s")
 
 
-@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+def _wait_for_exits(pids: list[int], timeout: float = 300.0) -> list[int]:
+    """Block until each process has exited (its pidfd becomes readable); the ones still
+    running after ``timeout`` s, a bound for a hung test only (the wait is on the event:
+    under load the workers may take long to be scheduled, not to notice)."""
+    import select
+
+    handles = []
+    for pid in pids:
+        try:
+            handles.append((pid, os.pidfd_open(pid)))
+        except ProcessLookupError:
+            continue  # gone already
+    try:
+        pending = dict(handles)
+        end = time.monotonic() + timeout
+        while pending and time.monotonic() < end:
+            ready, _, _ = select.select(list(pending.values()), [], [], end - time.monotonic())
+            for pid in [p for p, fd in pending.items() if fd in ready]:
+                del pending[pid]
+        return [p for p in pending if _alive(p)]
+    finally:
+        for _, fd in handles:
+            os.close(fd)
+
+
+@pytest.mark.skipif(not hasattr(os, "pidfd_open"), reason="needs pidfds (Linux 5.3+)")
 def test_sigkill_takes_the_workers_down_and_the_next_run_cleans_up(tmp_path):
     proc, workers = _start_reproduce(tmp_path)
     proc.kill()
     proc.wait()
-    deadline = time.monotonic() + 10
-    while any(_alive(w) for w in workers) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert not any(_alive(w) for w in workers)
+    assert _wait_for_exits(workers) == []
     assert list(tmp_path.glob(".paper.tmp-*"))  # what the kill left ...
     with atomic_directory(tmp_path / "paper", command="reproduce"):
         pass

@@ -407,8 +407,10 @@ def _signals_deferred() -> Iterator[None]:
 def _init_worker(parent: int) -> None:
     """Pool worker initialiser: one BLAS thread, Ctrl-C left to the parent, die with it.
 
-    A worker whose parent is killed (SIGKILL included) notices within
-    :data:`ORPHAN_POLL_S` that it was re-parented and exits.
+    A worker whose parent is killed (SIGKILL included) exits as soon as the kernel
+    reports the parent's end: a thread blocks on a pidfd of the parent (Linux 5.3+),
+    which becomes readable when it exits. Where pidfds are missing, the thread polls
+    every :data:`ORPHAN_POLL_S` for the re-parenting instead.
     """
     import signal
     import threading
@@ -417,10 +419,21 @@ def _init_worker(parent: int) -> None:
 
     threadpool_limits(1)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        handle = os.pidfd_open(parent)
+    except (AttributeError, OSError):
+        handle = None
+    if os.getppid() != parent:  # the parent died before the pidfd was opened
+        os._exit(1)
 
     def watch() -> None:
-        while os.getppid() == parent:
-            time.sleep(ORPHAN_POLL_S)
+        if handle is not None:
+            import select
+
+            select.select([handle], [], [])
+        else:  # pragma: no cover - kernels before 5.3, other systems
+            while os.getppid() == parent:
+                time.sleep(ORPHAN_POLL_S)
         os._exit(1)
 
     threading.Thread(target=watch, name="orphan-watch", daemon=True).start()
