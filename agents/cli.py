@@ -37,17 +37,31 @@ def _cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Seeds one ``tune seeds`` may ask for: each is a whole training run.
+MAX_SEEDS = 10_000
+
+
 def _seeds(text: str) -> list[int]:
-    """``0,1,5`` or ``0:10`` (0 to 9)."""
+    """``0,1,5`` or ``0:10`` (0 to 9): distinct integers >= 0, at most :data:`MAX_SEEDS`."""
     import argparse
 
     try:
         if ":" in text:
             low, high = (int(t) for t in text.split(":"))
-            return list(range(low, high))
-        return [int(t) for t in text.split(",")]
+            seeds: range | list[int] = range(low, high)
+        else:
+            seeds = [int(t) for t in text.split(",")]
     except ValueError:
         raise argparse.ArgumentTypeError(f"seeds are A,B,C or LOW:HIGH, got {text!r}") from None
+    if len(seeds) == 0:
+        raise argparse.ArgumentTypeError(f"{text!r} names no seed (LOW:HIGH runs LOW..HIGH-1)")
+    if len(seeds) > MAX_SEEDS:
+        raise argparse.ArgumentTypeError(
+            f"{len(seeds):,} seeds, more than {MAX_SEEDS:,} training runs: ask for fewer"
+        )
+    if min(seeds) < 0 or len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(f"seeds must be distinct integers >= 0, got {text!r}")
+    return list(seeds)
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:

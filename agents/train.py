@@ -75,6 +75,7 @@ from gear_env.support.atomic import (
     read_marker,
     write_marker,
 )
+from gear_env.support.budget import check_time
 from gear_env.support.validation import InputError, integer
 
 __all__ = [
@@ -680,6 +681,8 @@ def train(
         n_envs = int(hp.get("n_envs", 1))
     if not resume:
         total = int(timesteps if timesteps is not None else hp.get("n_timesteps", 100_000))
+    # SB3 on these tasks: 1-3 k steps/s on a core; 10 k/s bounds the time from below.
+    check_time(1e-4 * total, f"--timesteps {total}", "fewer --timesteps (or a cluster: tune)")
     normalize = hp.get("normalize", False)
     algo_kwargs = {k: v for k, v in hp.items() if k not in _NOT_ALGO_KEYS}
     env_kwargs = dict(hp.get("env_kwargs") or {})

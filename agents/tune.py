@@ -42,11 +42,12 @@ import yaml
 from agents.train import (
     finished_run,
     has_checkpoint,
+    load_hyperparams,
     load_raw_hyperparams,
     resolve_task,
     train,
 )
-from gear_env.study.executors import RayExecutor
+from gear_env.study.executors import RayExecutor, check_ray_address
 from gear_env.support.validation import InputError, integer
 
 __all__ = ["KINDS", "METRIC", "SEARCH_SPACES", "run_trials"]
@@ -198,6 +199,12 @@ def run_trials(
         timesteps = integer("timesteps", timesteps, low=1)
     import optuna  # noqa: F401  (the [distributed] extra: refused before anything is written)
     import ray  # noqa: F401
+
+    # Refused here, before Ray starts or the directory exists: a bad file, a dead address.
+    load_hyperparams(algo, task.env_id, config)
+    cluster = address or os.environ.get("RAY_ADDRESS")
+    if cluster:
+        check_ray_address(cluster)
 
     out = Path(out).resolve()
     state = out / _EXPERIMENT

@@ -15,6 +15,7 @@ from gear_env.cli import (
     add_fault_options,
     add_params_options,
     check_out,
+    check_time,
     count,
     fault_from_args,
     number,
@@ -209,6 +210,20 @@ def _print_score(env_id: str, set_name: str, name: str, items: list[Any]) -> Non
     )
 
 
+#: Seconds an episode of 2048 steps takes a classical controller at least (measured 0.1 s).
+SECONDS_PER_EPISODE = 0.05
+
+
+def _check_episodes(args: argparse.Namespace, policies: int) -> None:
+    steps = args.steps or 2048
+    check_time(
+        "evaluate",
+        SECONDS_PER_EPISODE * args.episodes * policies * steps / 2048,
+        f"--episodes {args.episodes} of {steps} steps for {policies} policies",
+        "fewer --episodes or --steps",
+    )
+
+
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from baselines.controllers import POLICIES
     from baselines.evaluate import RANDOM_OPERATING_POINTS, evaluate, write_table
@@ -217,6 +232,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     if args.eval_set is not None:
         return _cmd_evaluate_sets(args)
     if Path(args.policy).is_dir():
+        _check_episodes(args, 6)
         if not RUN_EVALUATORS:
             raise InputError(
                 f"{args.policy} is a directory: evaluating a trained run needs the agents "
@@ -232,6 +248,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             f"got {args.policy!r}"
         )
     names = list(POLICIES) if args.policy == "all" else [args.policy]
+    _check_episodes(args, len(names))
     env_kwargs = dict(RANDOM_OPERATING_POINTS) if args.random_operating_points else {}
     fault = fault_from_args(args, args.mesh)
     if args.mesh != "rectangular":

@@ -21,6 +21,7 @@ __all__ = [
     "add_fault_options",
     "add_params_options",
     "check_out",
+    "check_time",
     "count",
     "fault_from_args",
     "main",
@@ -87,6 +88,19 @@ def params_from_args(args: argparse.Namespace):
         return GearboxParams.load(args.params)
     p = GearboxParams.paper()
     return p.balanced() if args.preset == "balanced" else p
+
+
+def check_time(command: str, seconds: float, what: str, hint: str = "") -> None:
+    """Refuse a request estimated beyond the time budget; say the estimate of a long one.
+
+    ``seconds`` is a lower bound of the wall time (:mod:`gear_env.support.budget`).
+    """
+    from gear_env.support.budget import check_time as check
+    from gear_env.support.budget import describe_seconds
+
+    check(seconds, what, hint)
+    if seconds > 60.0:
+        print(f"spurgear {command}: {what}: at least {describe_seconds(seconds)}", file=sys.stderr)
 
 
 def check_out(args: argparse.Namespace, command: str) -> None:
@@ -284,6 +298,13 @@ def _cmd_speed_sweep(args: argparse.Namespace) -> int:
         p = p.replace(mesh_damping_factor=args.mesh_damping_factor)
     if not 0 < args.low < args.high:
         raise ValueError(f"--low {args.low} must be below --high {args.high}")
+    # Measured: 2.3 ms a point and mesh period (both sweeps, both directions).
+    check_time(
+        "speed-sweep",
+        2e-3 * args.points * (args.settle + args.measure),
+        f"--points {args.points} x {args.settle + args.measure} mesh periods",
+        "fewer --points, or shorter --settle/--measure",
+    )
     freqs = np.linspace(args.low, args.high, args.points)
     te = None
     if args.tip_relief > 0:

@@ -95,6 +95,28 @@ CLI_CASES = [
     (["train", "--config", "{unknown.yml}"], "n_epochz: unknown setting"),
     (["train", "--config", "{refused.yml}"], "refused by PPO"),
     (["train", "--config", "{list.yml}"], "must hold a mapping of environment ids"),
+    # Bounded requests: refused on their estimate, before any work.
+    (["train", "--timesteps", "1e12"], "--timesteps 1000000000000 would take at least"),
+    (["speed-sweep", "--points", "1e9", "--out", "{tmp}/ss"], "would take at least 12.7 years"),
+    (["evaluate", "all", "--episodes", "1e12"], "would take at least"),
+    (["tune", "seeds", "--seeds", "0:1000000000000", "--out", "{tmp}/t"], "more than 10,000"),
+    (["tune", "seeds", "--seeds", "5:5", "--out", "{tmp}/t"], "names no seed"),
+    (["tune", "seeds", "--config", "{unknown.yml}", "--out", "{tmp}/t"], "n_epochz: unknown"),
+    (["tune", "seeds", "--address", "127.0.0.1:1", "--out", "{tmp}/t"], "no Ray cluster at"),
+    (
+        [
+            "sweep",
+            "--axis",
+            "contact_ratio=1.6:1.7:2",
+            "--executor",
+            "ray",
+            "--address",
+            "ray://127.0.0.1:1",
+            "--out",
+            "{tmp}/sw",
+        ],
+        "no Ray cluster at ray://127.0.0.1:1",
+    ),
     (["train", "--config", "{tmp}/missing.yml"], "No such file or directory"),
 ]
 
@@ -116,6 +138,8 @@ def test_user_mistakes_end_in_one_line_and_status_2(argv, expected, tmp_path, ca
     assert "Traceback" not in err and ".tmp-" not in err
     assert not (tmp_path / "PWNED").exists()
     assert not (tmp_path / "run").exists()  # a refused train leaves no directory
+    for made in ("ss", "t", "sw"):  # nor a refused sweep or experiment
+        assert not (tmp_path / made).exists()
 
 
 def test_existing_out_is_refused_before_the_simulation(tmp_path, capsys):
@@ -142,6 +166,14 @@ def _api_cases():
         (lambda: gear_env.addendum_for_contact_ratio("p", 1.7), "params must be a GearboxParams"),
         (lambda: gear_env.GearboxParams.from_dict([1, 2]), "must be a mapping"),
         (lambda: gym.make("SpurGear-v0", contact_ratio=50.0), "<= 3.8812"),
+        (
+            lambda: gear_env.simulate(p, mesh="fourier", substeps=10**7),
+            r"10000000 substeps each\) needs about",
+        ),
+        (
+            lambda: gym.make("SpurGear-v0", control_periods_per_mesh=10**6),
+            r"control_periods_per_mesh=1000000 \(1000000 maps per period\) needs about",
+        ),
     ]
 
 
@@ -150,6 +182,40 @@ def test_bad_values_are_refused_naming_them(case):
     func, message = _api_cases()[case]
     with pytest.raises(ValueError, match=message):
         func()
+
+
+def test_more_jobs_than_cores_warn():
+    from gear_env.study.executors import OversubscribedWarning, ProcessExecutor
+
+    with pytest.warns(OversubscribedWarning, match=f"more than the {os.cpu_count()} cores"):
+        ProcessExecutor((os.cpu_count() or 1) + 1).close()
+
+
+def test_a_dead_cluster_address_is_refused_within_its_timeout():
+    import socket
+
+    from gear_env.study.executors import check_ray_address
+
+    # A listening socket that never accepts: the connection is queued, not refused ...
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        server.listen(0)
+        check_ray_address(f"127.0.0.1:{server.getsockname()[1]}", timeout=5.0)
+    # ... a closed port is refused at once, and an address that drops packets (TEST-NET,
+    # RFC 5737) times out after the bound, both as one InputError.
+    for address in (f"127.0.0.1:{_closed_port()}", "ray://192.0.2.1:10001"):
+        with pytest.raises(ValueError, match="no Ray cluster at"):
+            check_ray_address(address, timeout=0.5)
+    with pytest.raises(ValueError, match="HOST:PORT"):
+        check_ray_address("nonsense")
+
+
+def _closed_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 def test_binary_toml_names_the_file(tmp_path):
@@ -203,6 +269,7 @@ def test_huge_requests_are_refused_before_allocating(monkeypatch):
         {"duration": 2.0},
         {"duration": 0.5, "samples_per_mesh": 512},
         {"duration": 0.1, "mesh": "fourier", "n_harmonics": 2000},
+        {"duration": 0.02, "mesh": "fourier", "n_harmonics": 20, "substeps": 64},
         pytest.param({"duration": 0.005, "method": "radau"}, marks=pytest.mark.slow),
     ],
 )
@@ -217,7 +284,9 @@ def test_memory_estimate_bounds_the_measured_peak(kwargs):
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
-    estimate = simulation_memory(sim.t.size, sim.samples_per_mesh, kwargs.get("mesh") == "fourier")
+    fourier = kwargs.get("mesh") == "fourier"
+    substeps = kwargs.get("substeps", sim.mesh.default_substeps)
+    estimate = simulation_memory(sim.t.size, sim.samples_per_mesh, fourier, substeps)
     assert peak <= estimate
     if "mesh" not in kwargs and "method" not in kwargs:
         assert estimate < 3 * peak  # an estimate, not a wild guess

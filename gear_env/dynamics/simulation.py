@@ -538,11 +538,19 @@ def simulate(
     n_steps = math.floor(duration * f * spm + 1e-9)
     if n_steps < 1:
         raise ValueError(f"duration {duration} s is shorter than one sample at {f} Hz x {spm}")
+    if method != "exact" and substeps is not None:
+        raise ValueError("substeps applies to method='exact' only")
+    sub = model_k.default_substeps if substeps is None else substeps
+    integer("substeps", sub, low=1)
     check_memory(
         simulation_memory(
-            n_steps + 1, spm * model_k.period, isinstance(model_k, FourierMeshStiffness)
+            n_steps + 1,
+            spm * model_k.period,
+            isinstance(model_k, FourierMeshStiffness),
+            int(sub) if method == "exact" else 1,
         ),
-        f"a run of {duration:g} s at {f:g} Hz x {spm} samples per mesh ({n_steps + 1} samples)",
+        f"a run of {duration:g} s at {f:g} Hz x {spm} samples per mesh ({n_steps + 1} samples"
+        + (f", {sub} substeps each)" if method == "exact" and sub > 1 else ")"),
         "shorten the duration or lower samples_per_mesh (the steady-state metrics need only "
         "a few mesh periods: initial_state='periodic')",
     )
@@ -556,10 +564,6 @@ def simulate(
         raise ValueError(f"settle_time must be in [0, duration), got {settle_time!r}")
     u = model.nominal_input
     options: dict[str, Any] = {}
-    if method != "exact" and substeps is not None:
-        raise ValueError("substeps applies to method='exact' only")
-    sub = model_k.default_substeps if substeps is None else substeps
-    integer("substeps", sub, low=1)
     law = ContactLaw(backlash, as_transmission_error(transmission_error))
     if not law.is_linear:
         return _simulate_contact(
@@ -680,9 +684,14 @@ BYTES_PER_SAMPLE = 400
 BYTES_PER_PERIOD_SAMPLE = 8192
 #: Fixed temporaries of the Fourier series (its chunks of phases x harmonics).
 FOURIER_TEMPORARIES = 2**26
+#: Bytes per extra substep piece of one mesh period (its exponential, break and level;
+#: measured 3.5 kB with tracemalloc at 64 x 64 pieces of the Fourier model).
+BYTES_PER_SUBSTEP = 4096
 
 
-def simulation_memory(n_samples: int, period_samples: int, fourier: bool = False) -> int:
+def simulation_memory(
+    n_samples: int, period_samples: int, fourier: bool = False, substeps: int = 1
+) -> int:
     """Upper bound of the peak bytes of :func:`simulate` and the metrics of its result.
 
     Parameters
@@ -693,9 +702,13 @@ def simulation_memory(n_samples: int, period_samples: int, fourier: bool = False
         Samples in one period of the mesh model (samples_per_mesh, times N1 with a fault).
     fourier : bool
         The Fourier model adds its fixed temporaries.
+    substeps : int
+        Constant pieces per sample of a smooth stiffness: each beyond the first adds a
+        piece's exponential and its breaks, :data:`BYTES_PER_SUBSTEP`.
     """
     extra = FOURIER_TEMPORARIES if fourier else 0
-    return n_samples * BYTES_PER_SAMPLE + period_samples * BYTES_PER_PERIOD_SAMPLE + extra
+    pieces = period_samples * (substeps - 1) * BYTES_PER_SUBSTEP
+    return n_samples * BYTES_PER_SAMPLE + period_samples * BYTES_PER_PERIOD_SAMPLE + extra + pieces
 
 
 def default_atol(model: GearboxModel, k: float, rtol: float) -> NDArray[np.float64]:

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gear_env.dynamics.contact import DRIVE, ContactLaw, ContactStepper, period_map
+from gear_env.dynamics.simulation import simulation_memory
 from gear_env.envs.actuator import Actuator, AugmentedSystem, augment
 from gear_env.envs.plant import (
     N_LINEAR,
@@ -40,6 +41,7 @@ from gear_env.stiffness.registry import ToothFault, fault_from_dict, is_geometri
 from gear_env.stiffness.transmission_error import TipRelief, TransmissionError
 from gear_env.stiffness.transmission_error import transmission_error as as_transmission_error
 from gear_env.support.blas import single_thread
+from gear_env.support.memory import check_memory
 from gear_env.support.validation import InputError, integer, mapping, positive_number, real_number
 
 __all__ = ["CONTEXTS", "OBSERVATION_BOUND", "RESET_OPTIONS", "UNCERTAINTIES", "SpurGearTask"]
@@ -147,6 +149,20 @@ def _faults(value: Any) -> tuple[ToothFault, ...]:
     if len(set(kinds)) != len(kinds):
         raise InputError(f"the faults drawn per episode must be of distinct kinds, got {kinds}")
     return tuple(faults)
+
+
+#: Constant pieces per control period at most (the registry's models: 1, 8 or 16).
+_MAX_SUBSTEPS = 16
+
+
+def _check_map_memory(samples_per_mesh: int, periods: int) -> None:
+    """Refuse a task whose one-period maps cannot fit, before a reset builds them."""
+    samples = samples_per_mesh * periods
+    check_memory(
+        simulation_memory(0, samples, substeps=_MAX_SUBSTEPS),
+        f"control_periods_per_mesh={samples_per_mesh} ({samples} maps per period)",
+        "lower control_periods_per_mesh (the registered ids use 64)",
+    )
 
 
 class SpurGearTask(gym.Env):
@@ -279,6 +295,7 @@ class SpurGearTask(gym.Env):
                 f"a tooth fault needs mesh={' or '.join(map(repr, mesh_names(fault=True)))}"
             )
         self.mesh = mesh
+        _check_map_memory(self.samples_per_mesh, params.pinion_teeth if faults else 1)
         #: The first (or only) fault: the nominal point's.
         self.fault = fault
         #: The faults one of which each episode has, by kind (drawn uniformly when several).

@@ -32,6 +32,7 @@ import multiprocessing
 import os
 import sys
 import time
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
@@ -143,6 +144,7 @@ class ProcessExecutor(Executor):
     def __init__(self, jobs: int):
         if int(jobs) < 1:
             raise InputError(f"jobs must be at least 1, got {jobs!r}")
+        warn_oversubscribed(int(jobs))
         super().__init__(int(jobs))
         self._pool: ProcessPoolExecutor | None = None
 
@@ -264,6 +266,52 @@ def _import_ray() -> Any:
     return ray
 
 
+class OversubscribedWarning(UserWarning):
+    """More workers were asked for than the machine has cores."""
+
+
+def warn_oversubscribed(jobs: int) -> None:
+    """Warn when ``jobs`` workers on this machine exceed its cores (they share them)."""
+    cores = os.cpu_count() or 1
+    if jobs > cores:
+        warnings.warn(
+            f"--jobs {jobs} is more than the {cores} cores of this machine: the workers "
+            "share them, each slower, with more memory in use",
+            OversubscribedWarning,
+            stacklevel=3,
+        )
+
+
+#: Seconds a Ray address has to accept a TCP connection before it is called dead.
+RAY_CONNECT_TIMEOUT_S = 10.0
+
+
+def check_ray_address(address: str, timeout: float = RAY_CONNECT_TIMEOUT_S) -> None:
+    """Refuse, within ``timeout`` s, a cluster address where nothing accepts a connection.
+
+    ``ray.init`` waits without end on a ``host:port`` with nothing behind it (and a
+    ``ray://`` address fails after half a minute with a traceback); a TCP connection is
+    tried first. ``auto`` and ``local`` are left to Ray, which answers them at once.
+    """
+    import socket
+
+    if address in ("auto", "local"):
+        return
+    target = address.removeprefix("ray://")
+    host, sep, port = target.rpartition(":")
+    if not sep or not port.isdigit() or not host:
+        raise InputError(f"a Ray address is HOST:PORT or ray://HOST:PORT, got {address!r}")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout):
+            pass
+    except OSError as exc:
+        why = "no answer" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+        raise InputError(
+            f"no Ray cluster at {address} ({why} within {timeout:g} s): start one "
+            "(ray start --head), or leave out --address for an in-process Ray"
+        ) from None
+
+
 def _ray_call(func: Callable[[T], R], task: T) -> R:
     """Body of every Ray task: ``func(task)`` with BLAS on one thread."""
     with single_thread():
@@ -306,6 +354,9 @@ class RayExecutor(Executor):
             }
             if address is None:
                 kwargs["num_cpus"] = int(jobs) if jobs else (os.cpu_count() or 1)
+                warn_oversubscribed(kwargs["num_cpus"])
+            else:
+                check_ray_address(address)
             ray.init(address=address, **kwargs)
             self._owned = True
         super().__init__(max(1, int(ray.cluster_resources().get("CPU", 1))))
