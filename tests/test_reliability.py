@@ -170,6 +170,19 @@ def _api_cases():
             lambda: gear_env.simulate(p, mesh="fourier", substeps=10**7),
             r"10000000 substeps each\) needs about",
         ),
+        # Physics the exact maps cannot resolve, and a context outside the observation box.
+        (
+            lambda: gear_env.simulate(p.replace(coupling_stiffness=1e25)),
+            "beyond the 1e[+]09 the exact maps resolve",
+        ),
+        (
+            lambda: gear_env.simulate(p.replace(pinion_mass=1e-15, gear_mass=1e-15)),
+            "beyond the 1e[+]09 the exact maps resolve",
+        ),
+        (
+            lambda: gym.make("SpurGearBenchmark-v0").reset(options={"mesh_frequency": 1e12}),
+            "observed as 6.67e[+]09, outside the observation bound",
+        ),
         (
             lambda: gym.make("SpurGear-v0", control_periods_per_mesh=10**6),
             r"control_periods_per_mesh=1000000 \(1000000 maps per period\) needs about",

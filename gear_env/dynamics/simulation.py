@@ -564,6 +564,8 @@ def simulate(
         raise ValueError(f"settle_time must be in [0, duration), got {settle_time!r}")
     u = model.nominal_input
     options: dict[str, Any] = {}
+    if method == "exact":
+        check_reach(model, model_k, 1.0 / (f * spm))
     law = ContactLaw(backlash, as_transmission_error(transmission_error))
     if not law.is_linear:
         return _simulate_contact(
@@ -598,6 +600,7 @@ def simulate(
     if method != "exact":
         rtol, atol = _tolerances(model, model_k, rtol, atol, options)
         states = _solve_scipy(model, model_k, f, t, x0, u, _SCIPY_METHODS[method], rtol, atol)
+    _check_finite(states, method)
     return Simulation(
         params=params,
         mesh=model_k,
@@ -609,6 +612,43 @@ def simulate(
         settle_time=settle,
         solver_options=options,
     )
+
+
+#: The largest |eigenvalue| x sample period the exact maps are trusted at. The scaling and
+#: squaring of a 12 x 12 exponential loses accuracy as the norm grows: with the masses
+#: scaled down (the paper's preset at 570 Hz x 64 has 3.8e4), y1's RMS stayed within 4e-5
+#: of its limit up to 5e9, was 0.7 % off at 5e11 and wrong beyond 5e13. 1e9 is a factor 5
+#: below the first deviation seen and 2.6e4 above the preset.
+MAX_RATE_STEP = 1e9
+
+
+def check_reach(model: GearboxModel, mesh: MeshStiffness, dt: float) -> None:
+    """Refuse parameters whose fastest mode the exact maps cannot resolve at step ``dt``.
+
+    Raises
+    ------
+    InputError
+        If the spectral radius of the state matrix at the stiffest mesh, times ``dt``,
+        exceeds :data:`MAX_RATE_STEP` (too light a mass or too stiff a spring for the
+        step: lower the step or use ``method="radau"``).
+    """
+    with np.errstate(all="ignore"):
+        poles = np.linalg.eigvals(model.state_matrix(max(mesh.extremes())))
+    rate = float(np.max(np.abs(poles)))
+    if not math.isfinite(rate) or rate * dt > MAX_RATE_STEP:
+        raise InputError(
+            f"the fastest mode of these parameters ({rate:.3g} 1/s) times the sample period "
+            f"({dt:.3g} s) is {rate * dt:.3g}, beyond the {MAX_RATE_STEP:.0e} the exact maps "
+            "resolve (a mass near zero or a stiffness near infinity?): check the parameters"
+        )
+
+
+def _check_finite(states: NDArray[np.float64], method: str) -> None:
+    if not np.all(np.isfinite(states)):
+        raise InputError(
+            f"the {method} solution is not finite: the parameters make the model diverge "
+            "numerically (check masses, stiffnesses and damping)"
+        )
 
 
 def _tolerances(
@@ -660,6 +700,7 @@ def _simulate_contact(
             run = solve_contact_scipy(
                 model, mesh, law, f, spm, sub, x0, n_steps, u, _SCIPY_METHODS[method], rtol, atol
             )
+    _check_finite(run.states, method)
     return Simulation(
         params=params,
         mesh=mesh,

@@ -438,14 +438,15 @@ class SpurGearTask(gym.Env):
         """
         out = np.empty(len(self.observed_contexts))
         for i, name in enumerate(self.observed_contexts):
-            value = float(getattr(point, name))
-            rng = self.ranges[name]
-            if rng is not None and rng[1] > rng[0]:
-                out[i] = 2.0 * (value - rng[0]) / (rng[1] - rng[0]) - 1.0
-            else:
-                ref = float(getattr(self.nominal, name))
-                out[i] = (value - ref) / ref
+            out[i] = self._context_feature(name, float(getattr(point, name)))
         return out
+
+    def _context_feature(self, name: str, value: float) -> float:
+        rng = self.ranges[name]
+        if rng is not None and rng[1] > rng[0]:
+            return 2.0 * (value - rng[0]) / (rng[1] - rng[0]) - 1.0
+        ref = float(getattr(self.nominal, name))
+        return (value - ref) / ref
 
     def known_point(self) -> OperatingPoint:
         """The current point as a controller can know it: the observed contexts at their
@@ -806,6 +807,14 @@ class SpurGearTask(gym.Env):
             if self.options_inside_ranges and rng is not None:
                 # The observation is the point's place in the ranges: stay inside.
                 real_number(what, options[key], low=rng[0], high=rng[1])
+            if key in self.observed_contexts:
+                feature = self._context_feature(key, options[key])
+                if not abs(feature) <= OBSERVATION_BOUND:
+                    raise InputError(
+                        f"{what} = {options[key]:g} is observed as {feature:.3g}, outside the "
+                        f"observation bound {OBSERVATION_BOUND:g}: it lies too far from the "
+                        "task's range"
+                    )
         return options
 
     def render(self) -> NDArray[np.uint8] | None:
