@@ -364,3 +364,35 @@ def test_backlash_and_tip_relief_are_axes_and_their_contact_metrics_columns():
     assert cols["gap_fraction"][0] == 0.0 and cols["impacts_per_mesh"][0] == 0.0
     assert cols["gap_fraction"][1] > 0.3 and cols["impacts_per_mesh"][1] == pytest.approx(1.0)
     assert spec.to_dict()["tip_relief_length"] == 0.8
+
+
+def _instance_processes(driver: int) -> list[int]:
+    from gear_env.study.ray_watchdog import session_processes
+
+    return session_processes(driver, "")
+
+
+@pytest.mark.skipif(not hasattr(os, "pidfd_open"), reason="needs pidfds (Linux 5.3+)")
+@pytest.mark.parametrize("how", ["SIGKILL", "SIGTERM"])
+def test_a_killed_ray_sweep_takes_its_ray_down(tmp_path, how):
+    pytest.importorskip("ray")
+    from gear_env.study.ray_watchdog import GRACE_S
+
+    out = tmp_path / "s"
+    cmd = _sweep_cmd(out)
+    cmd[cmd.index("local")] = "ray"
+    proc = subprocess.Popen([*cmd, "--jobs", "2"], stderr=subprocess.PIPE, text=True)
+    _wait_for_parts(out, 2, proc)
+    ray_processes = _instance_processes(proc.pid)
+    assert len(ray_processes) >= 4  # the GCS, the raylet, the agents, the workers
+    proc.send_signal(getattr(signal, how))
+    _, err = proc.communicate(timeout=120)
+    if how == "SIGTERM":  # the command's own cleanup: one line, status 143
+        assert proc.returncode == 143 and err.strip().splitlines() == [
+            "spurgear sweep: terminated"
+        ]
+    # Waited on the processes' ends (pidfds); the bound only catches a hang. Without the
+    # watchdog the agents and idle workers outlived a SIGKILL by 60 s.
+    from test_reliability import _wait_for_exits
+
+    assert _wait_for_exits(ray_processes, timeout=10 * GRACE_S + 30) == []

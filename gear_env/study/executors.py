@@ -266,6 +266,64 @@ def _import_ray() -> Any:
     return ray
 
 
+@contextmanager
+def _sigterm_kept() -> Iterator[None]:
+    """Keep this process's SIGTERM handler across ``ray.init``, which replaces it with
+    ``sys.exit(15)`` (an exit status 15 and a crash dump instead of the command's own
+    cleanup, status 143 and one line)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGTERM)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+@contextmanager
+def _marked_children(mark: bool) -> Iterator[None]:
+    """While Ray starts its processes here, mark them as this driver's (their environment
+    inherits :data:`~gear_env.study.ray_watchdog.DRIVER_VARIABLE`), for the watchdog."""
+    from gear_env.study.ray_watchdog import DRIVER_VARIABLE
+
+    if not mark:
+        yield
+        return
+    previous = os.environ.get(DRIVER_VARIABLE)
+    os.environ[DRIVER_VARIABLE] = str(os.getpid())
+    try:
+        yield
+    finally:
+        if previous is None:
+            os.environ.pop(DRIVER_VARIABLE, None)
+        else:
+            os.environ[DRIVER_VARIABLE] = previous
+
+
+def _start_watchdog(ray: Any) -> Any:
+    """Start :mod:`gear_env.study.ray_watchdog` for the instance just started here (None
+    where it cannot run: not Linux, or Ray does not say its session directory)."""
+    import subprocess
+
+    try:
+        session = ray._private.worker.global_worker.node.get_session_dir_path()
+    except AttributeError:  # pragma: no cover - another Ray's internals
+        return None
+    if not hasattr(os, "pidfd_open") or not session:
+        return None  # pragma: no cover - not Linux
+    return subprocess.Popen(
+        [sys.executable, "-m", "gear_env.study.ray_watchdog", str(os.getpid()), session],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+
+
 class OversubscribedWarning(UserWarning):
     """More workers were asked for than the machine has cores."""
 
@@ -343,6 +401,7 @@ class RayExecutor(Executor):
         ray = _import_ray()
         self._ray = ray
         self._owned = False
+        self._watchdog: Any = None
         if not ray.is_initialized():
             address = address or os.environ.get("RAY_ADDRESS") or None
             kwargs: dict[str, Any] = {
@@ -357,8 +416,11 @@ class RayExecutor(Executor):
                 warn_oversubscribed(kwargs["num_cpus"])
             else:
                 check_ray_address(address)
-            ray.init(address=address, **kwargs)
+            with _sigterm_kept(), _marked_children(address is None):
+                ray.init(address=address, **kwargs)
             self._owned = True
+            if address is None:
+                self._watchdog = _start_watchdog(ray)
         super().__init__(max(1, int(ray.cluster_resources().get("CPU", 1))))
         self._remote = ray.remote(num_cpus=1, max_retries=RAY_MAX_RETRIES)(_ray_call)
 
@@ -384,6 +446,10 @@ class RayExecutor(Executor):
         if self._owned and self._ray.is_initialized():
             self._ray.shutdown()
         self._owned = False
+        if self._watchdog is not None:
+            self._watchdog.terminate()
+            self._watchdog.wait()
+            self._watchdog = None
 
     def describe(self) -> str:
         where = "this machine" if self._owned and not os.environ.get("RAY_ADDRESS") else "cluster"
