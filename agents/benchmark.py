@@ -50,9 +50,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
-from agents.run_files import NORMALIZATION, has_normalization, write_manifest
+from agents.run_files import (
+    NORMALIZATION,
+    has_normalization,
+    read_run_config,
+    write_manifest,
+)
 from agents.selection import SetJudge
 from agents.train import (
     HYPERPARAMS,
@@ -698,7 +702,7 @@ def run_benchmark(
         root = work / name
         _train_seeds(entry, root, seeds, timesteps, jobs, address)
         runs = [root / "runs" / f"seed_{s:03d}" for s in seeds]
-        config = yaml.safe_load((runs[0] / "config.yml").read_text())
+        config = read_run_config(runs[0])
         common = {
             "title": entry.title,
             "algo": entry.algo,
@@ -769,7 +773,7 @@ def evaluate_published(model_dir: str | Path, set_name: str = "heldout", steps: 
     from agents.train import run_task
 
     model_dir = Path(model_dir)
-    config = yaml.safe_load((model_dir / "config.yml").read_text())
+    config = read_run_config(model_dir)
     agent = load_agent(model_dir, "model")
     judge = SetJudge(set_name, run_task(config).env_id, agent.env_kwargs, steps=steps)
     return judge.scores(agent)

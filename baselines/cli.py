@@ -68,7 +68,7 @@ def _cmd_modal(args: argparse.Namespace) -> int:
 
         plt = pyplot()
 
-        with atomic_directory(args.out, replace=args.overwrite, command="modal") as out:
+        with atomic_directory(args.out, replace=args.force, command="modal") as out:
             with (out / "modal.csv").open("w", newline="") as fh:
                 w = csv.DictWriter(fh, fieldnames=list(rows[0]), lineterminator="\n")
                 w.writeheader()
@@ -286,7 +286,9 @@ def add_commands(sub: Any) -> None:
     add_params_options(mod)
     mod.add_argument("--contact-ratio", type=number(), default=1.6456)
     mod.add_argument("--out", type=Path, help="write modal.csv and figures here")
-    mod.add_argument("--overwrite", action="store_true")
+    mod.add_argument(
+        "--force", "--overwrite", action="store_true", help="replace a completed run in --out"
+    )
     mod.set_defaults(func=_cmd_modal)
 
     ev = sub.add_parser("evaluate", help="the evaluation protocol for a controller")

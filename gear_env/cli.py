@@ -108,7 +108,7 @@ def check_out(args: argparse.Namespace, command: str) -> None:
     if args.out is not None:
         from gear_env.support.atomic import prepare_output
 
-        prepare_output(args.out, command, replace=args.overwrite)
+        prepare_output(args.out, command, replace=args.force)
 
 
 def add_params_options(parser: argparse.ArgumentParser) -> None:
@@ -179,7 +179,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     for key, value in metrics.items():
         print(f"{key:<{width}}  {value:.6g}")
     if args.out is not None:
-        out = sim.save(args.out, overwrite=args.overwrite, plot=True)
+        out = sim.save(args.out, overwrite=args.force, plot=True)
         print(f"wrote {out}")
     return 0
 
@@ -242,7 +242,7 @@ def _cmd_stiffness(args: argparse.Namespace) -> int:
         from gear_env.support.atomic import atomic_directory
 
         plt = pyplot()
-        with atomic_directory(args.out, replace=args.overwrite, command="stiffness") as out:
+        with atomic_directory(args.out, replace=args.force, command="stiffness") as out:
             write_csv(out / "mesh_stiffness.csv", mesh_rows)
             write_csv(out / "single_pair.csv", pair_rows)
             p.save(out / "params.toml")
@@ -350,8 +350,15 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     from gear_env.study.executors import make_executor, ray_available
     from gear_env.study.sweep_design import CATEGORICAL, DESIGNS, MODES, SweepSpec, parse_axis
-    from gear_env.study.sweep_figures import plot_heatmap
-    from gear_env.study.sweep_run import SPEC_FILE, load_spec, read_sweep, run_sweep
+    from gear_env.study.sweep_figures import check_heatmap, plot_heatmap
+    from gear_env.study.sweep_run import (
+        SPEC_FILE,
+        check_target,
+        load_spec,
+        read_sweep,
+        run_sweep,
+    )
+    from gear_env.support.validation import InputError
 
     options = {
         "design": args.design,
@@ -380,6 +387,18 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             f"give the sweep with --axis NAME=LOW:HIGH:NUM (or --spec FILE.toml); "
             f"designs {', '.join(DESIGNS)}, modes {', '.join(MODES)}"
         )
+    maps = args.heatmap or []
+    numeric = [n for n in spec.names if n not in CATEGORICAL]
+    if not maps and len(numeric) >= 2:
+        maps = [f"{numeric[0]},{numeric[1]}"]
+    figures = []
+    for text in maps:
+        parts = [t.strip() for t in text.split(",")]
+        if len(parts) not in (2, 3):
+            raise InputError(f"--heatmap is X,Y or X,Y,METRIC, got {text!r}")
+        figures.append((*parts, "y1_rms")[:3])
+        check_heatmap(spec, *figures[-1], reduce=args.reduce)  # before the sweep runs
+    check_target(spec, args.out, force=args.force)  # and before Ray starts
     executor = args.executor
     if executor is None and (args.address or os.environ.get("RAY_ADDRESS")):
         executor = "ray"
@@ -405,16 +424,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             raise
     if result.computed:
         say(f"{result.computed} points in {result.seconds:.1f} s: {result.rate:.0f} points/s")
-    maps = args.heatmap or []
-    numeric = [n for n in spec.names if n not in CATEGORICAL]
-    if not maps and len(numeric) >= 2:
-        maps = [f"{numeric[0]},{numeric[1]}"]
-    figures = []
-    for text in maps:
-        parts = [t.strip() for t in text.split(",")]
-        if len(parts) not in (2, 3):
-            raise ValueError(f"--heatmap is X,Y or X,Y,METRIC, got {text!r}")
-        figures.append((*parts, "y1_rms")[:3])
     # Only the columns the figures draw (a large sweep's every metric would not fit).
     needed = {name for figure in figures for name in figure}
     table = read_sweep(args.out, columns=needed) if figures else None
@@ -452,7 +461,12 @@ def _build_parser() -> argparse.ArgumentParser:
     add_fault_options(sim)
     sim.add_argument("--method", choices=("exact", "bdf", "radau", "lsoda"), default="exact")
     sim.add_argument("--out", type=Path, help="directory to write (refused if it exists)")
-    sim.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
+    sim.add_argument(
+        "--force",
+        "--overwrite",
+        action="store_true",
+        help="replace --out if it is a completed simulate run (--overwrite: the old name)",
+    )
     sim.set_defaults(func=_cmd_simulate)
 
     stf = sub.add_parser(
@@ -472,7 +486,9 @@ def _build_parser() -> argparse.ArgumentParser:
         help="tooth root: the rack-generated fillet (default) or the radial flank (before 0.3)",
     )
     stf.add_argument("--out", type=Path, help="write CSV tables, params and a figure here")
-    stf.add_argument("--overwrite", action="store_true")
+    stf.add_argument(
+        "--force", "--overwrite", action="store_true", help="replace a completed run in --out"
+    )
     stf.set_defaults(func=_cmd_stiffness)
 
     rep = sub.add_parser(

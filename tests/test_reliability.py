@@ -51,6 +51,7 @@ def _configs(tmp: Path) -> dict[str, Path]:
         "unknown.yml": "SpurGear-v0:\n  n_epochz: 3\n",
         "refused.yml": "SpurGear-v0:\n  batch_size: 1\n  n_timesteps: 64\n",
         "list.yml": "- 1\n- 2\n",
+        "fault3.toml": "fault = 3\n[axes]\ncontact_ratio = [1.6]\n",
     }
     out = {}
     for name, text in texts.items():
@@ -95,6 +96,19 @@ CLI_CASES = [
     (["train", "--config", "{unknown.yml}"], "n_epochz: unknown setting"),
     (["train", "--config", "{refused.yml}"], "refused by PPO"),
     (["train", "--config", "{list.yml}"], "must hold a mapping of environment ids"),
+    (["sweep", "--spec", "{fault3.toml}", "--out", "{tmp}/sw"], "fault must be a mapping"),
+    (
+        [
+            "sweep",
+            *("--axis", "contact_ratio=1.6:1.7:2", "--axis", "mesh_frequency=500,600"),
+            *("--heatmap", "contact_ratio,nope", "--executor", "local", "--out", "{tmp}/sw"),
+        ],
+        "'nope' is not an axis of the sweep",  # before the sweep, not after it
+    ),
+    (
+        ["sweep", "--axis", "contact_ratio=1.6:1.7:2", "--executor", "ray", "--out", "{tmp}"],
+        "refusing to mix a new run into it (--force replaces only such runs)",
+    ),
     # Bounded requests: refused on their estimate, before any work.
     (["train", "--timesteps", "1e12"], "--timesteps 1000000000000 would take at least"),
     (["speed-sweep", "--points", "1e9", "--out", "{tmp}/ss"], "would take at least 12.7 years"),
@@ -170,6 +184,10 @@ def _api_cases():
             lambda: gear_env.simulate(p, mesh="fourier", substeps=10**7),
             r"10000000 substeps each\) needs about",
         ),
+        (
+            lambda: _reset(gym.make("SpurGear-v0")).step(np.array([object()], dtype=object)),
+            "action must be numbers, got an array of dtype object",
+        ),
         # Physics the exact maps cannot resolve, and a context outside the observation box.
         (
             lambda: gear_env.simulate(p.replace(coupling_stiffness=1e25)),
@@ -188,6 +206,11 @@ def _api_cases():
             r"control_periods_per_mesh=1000000 \(1000000 maps per period\) needs about",
         ),
     ]
+
+
+def _reset(env):
+    env.reset(seed=0)
+    return env
 
 
 @pytest.mark.parametrize("case", range(len(_api_cases())))

@@ -134,3 +134,12 @@ def test_points_the_model_refuses_are_rows_with_their_reason(tmp_path):
     meta = pq.read_schema(tmp_path / "s" / "sweep.parquet").metadata
     assert meta[b"gear_env.spec_sha256"].decode() == spec_digest(spec)
     assert isinstance(pa.__version__, str)
+
+
+def test_a_sweep_creates_the_parents_of_its_directory(tmp_path):
+    from gear_env.cli import main
+
+    out = tmp_path / "runs" / "sweeps" / "first"
+    argv = ["sweep", "--axis", "contact_ratio=1.6:1.7:2", "--executor", "local", "--quiet"]
+    assert main([*argv, "--out", str(out)]) == 0
+    assert read_sweep(out).num_rows == 2

@@ -22,7 +22,7 @@ from gear_env.envs.plant import N_LINEAR
 from gear_env.envs.sensors import N_RAW, N_SENSORS
 from gear_env.envs.spaces import BoundedBox
 from gear_env.model.gearbox import N_STATE, TH_B, Y1
-from gear_env.support.validation import InputError
+from gear_env.support.validation import InputError, real_array
 
 __all__ = ["TorqueControlEnv"]
 
@@ -164,12 +164,12 @@ class TorqueControlEnv(SpurGearTask):
         return obs
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        a = np.asarray(action, dtype=np.float64)
+        a = real_array("action", action)
         if a.shape != (1,):
-            raise ValueError(f"action must have shape (1,), got shape {a.shape}")
+            raise InputError(f"action must have shape (1,), got shape {a.shape}")
         value = float(a[0])
         if not math.isfinite(value):
-            raise ValueError(f"action must be finite, got {value!r}")
+            raise InputError(f"action must be finite, got {value!r}")
         clipped = not -1.0 <= value <= 1.0
         if clipped:
             value = min(max(value, -1.0), 1.0)

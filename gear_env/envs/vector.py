@@ -17,7 +17,7 @@ from gear_env.envs import compiled_step
 from gear_env.envs.sensors import N_RAW, N_SENSORS, NOISE_BLOCK, SensorState
 from gear_env.envs.spur_gear import DEFAULT_MAX_EPISODE_STEPS, SpurGearEnv
 from gear_env.support.memory import check_memory
-from gear_env.support.validation import InputError, integer
+from gear_env.support.validation import InputError, integer, real_array
 
 __all__ = ["SpurGearVectorEnv"]
 
@@ -264,7 +264,7 @@ class SpurGearVectorEnv(VectorEnv):
             raise ResetNeeded("call reset() before step() (and after a reset that failed)")
         if self.action_mode == "contact_ratio":
             return self._step_contact_ratio(actions)
-        a = np.asarray(actions, dtype=np.float64)
+        a = real_array("actions", actions)
         if a.shape != (self.num_envs, 1):
             raise ValueError(f"actions must have shape ({self.num_envs}, 1), got {a.shape}")
         step = self._step_compiled if self.kernel == "numba" else self._step_numpy

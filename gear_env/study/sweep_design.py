@@ -62,7 +62,7 @@ from gear_env.model.params import GearboxParams
 from gear_env.stiffness.registry import FAULTS, fault_from_dict, is_geometric, mesh_names
 from gear_env.stiffness.transmission_error import TipRelief
 from gear_env.study.sweeps import PRESETS, preset
-from gear_env.support.validation import InputError, positive_number, real_number
+from gear_env.support.validation import InputError, mapping, positive_number, real_number
 
 __all__ = [
     "AXES",
@@ -335,7 +335,8 @@ class SweepSpec:
         if self.batch_size is not None and not _whole(self.batch_size, 1):
             raise InputError(f"batch_size must be an integer >= 1, got {self.batch_size!r}")
         fault = {}
-        for kind, settings in dict(self.fault).items():
+        for kind, settings in mapping("fault", self.fault).items():
+            settings = mapping(f"fault.{kind}", settings)
             if kind not in FAULT_DEFAULTS:
                 raise InputError(
                     f"fault settings are for {', '.join(FAULT_DEFAULTS)}, got {kind!r}"

@@ -9,6 +9,7 @@ reduced in each cell by ``reduce`` (the worst case ``max`` by default, or ``min`
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +18,7 @@ from numpy.typing import NDArray
 
 from gear_env.study.report_io import METRICS as METRIC_LABELS
 from gear_env.study.sweep_design import CATEGORICAL, SweepSpec
+from gear_env.study.sweep_run import sweep_schema
 from gear_env.support.plotting import pyplot, save_figure
 from gear_env.support.validation import InputError
 
@@ -32,6 +34,33 @@ AXIS_UNITS = {
     "backlash": "m",
     "tip_relief": "m",
 }
+
+
+def check_heatmap(
+    spec: SweepSpec,
+    x: str,
+    y: str,
+    metric: str,
+    reduce: str = "max",
+    columns: Sequence[str] | None = None,
+) -> None:
+    """Refuse a heat map the sweep cannot draw (checked before the sweep runs).
+
+    ``columns``: the table's (default the columns the spec's results will have).
+    """
+    if columns is None:
+        columns = sweep_schema(spec).names
+    for name in (x, y):
+        if name not in spec.names:
+            raise InputError(f"{name!r} is not an axis of the sweep ({', '.join(spec.names)})")
+        if name in CATEGORICAL:
+            raise InputError(f"{name!r} names categories; a heat map needs numeric axes")
+    if x == y:
+        raise InputError("a heat map needs two different axes")
+    if metric not in columns or metric in ("point", "error", *CATEGORICAL):
+        raise InputError(f"{metric!r} is not a metric of the sweep")
+    if reduce not in REDUCTIONS:
+        raise InputError(f"reduce must be one of {', '.join(REDUCTIONS)}, got {reduce!r}")
 
 
 def heatmap_grid(
@@ -58,17 +87,7 @@ def heatmap_grid(
     bins : int
         Cells per axis of a random design (>= 2).
     """
-    for name in (x, y):
-        if name not in spec.names:
-            raise InputError(f"{name!r} is not an axis of the sweep ({', '.join(spec.names)})")
-        if name in CATEGORICAL:
-            raise InputError(f"{name!r} names categories; a heat map needs numeric axes")
-    if x == y:
-        raise InputError("a heat map needs two different axes")
-    if metric not in table.column_names or metric in ("point", "error", *CATEGORICAL):
-        raise InputError(f"{metric!r} is not a metric of the sweep")
-    if reduce not in REDUCTIONS:
-        raise InputError(f"reduce must be one of {', '.join(REDUCTIONS)}, got {reduce!r}")
+    check_heatmap(spec, x, y, metric, reduce, table.column_names)
     xs = np.asarray(table.column(x).to_numpy(), dtype=float)
     ys = np.asarray(table.column(y).to_numpy(), dtype=float)
     vs = np.asarray(table.column(metric).to_numpy(zero_copy_only=False), dtype=float)

@@ -53,6 +53,7 @@ from gear_env.support.atomic import (
     OutputExistsError,
     TargetLock,
     atomic_directory,
+    prepare_output,
     read_marker,
     write_marker,
 )
@@ -61,6 +62,7 @@ from gear_env.support.validation import InputError
 __all__ = [
     "SPEC_FILE",
     "SweepResult",
+    "check_target",
     "load_spec",
     "read_sweep",
     "run_sweep",
@@ -179,7 +181,8 @@ def _check_disk(out: Path, spec: SweepSpec) -> None:
     """Refuse a sweep whose results cannot fit on the disk (parts and merged file)."""
     cells = spec.size * (len(sweep_schema(spec)) + 1)
     need = 2 * cells * _BYTES_PER_CELL
-    free = shutil.disk_usage(out.parent if not out.exists() else out).free
+    existing = next(p for p in (out, *out.parents) if p.exists())  # the parents may be new
+    free = shutil.disk_usage(existing).free
     if need > free:
         raise InputError(
             f"the sweep's {spec.size:,} points need up to {need / 1e9:.3g} GB on disk "
@@ -357,6 +360,23 @@ def _refused(table: Any) -> int:
     import pyarrow.compute as pc
 
     return int(pc.sum(pc.not_equal(table.column("error"), "")).as_py() or 0)
+
+
+def check_target(spec: SweepSpec, out: str | os.PathLike[str], force: bool = False) -> None:
+    """Refuse ``out`` for ``spec`` now, before an executor starts: what :func:`run_sweep`
+    would refuse (another sweep without ``force``, a directory that is not a sweep, too
+    little disk), and an unwritable parent."""
+    out = Path(out)
+    if out.exists() and _is_sweep(out):
+        same = load_spec(out / SPEC_FILE).to_dict() == spec.to_dict()
+        if not same and not force:
+            raise OutputExistsError(
+                f"{out} holds another sweep ({out / SPEC_FILE}); choose another --out, "
+                "or pass --force to replace it"
+            )
+        return
+    prepare_output(out, _COMMAND)
+    _check_disk(out, spec)
 
 
 def run_sweep(

@@ -186,18 +186,23 @@ def _rename_noreplace(src: Path, dst: Path) -> None:
 
 
 def _refusal(target: Path, command: str, replace: bool) -> str | None:
-    """Why ``target`` may not be written now, or None."""
+    """Why ``target`` may not be written now, or None (the hint names a flag only where
+    the flag would help)."""
     if not os.path.lexists(target):
         return None
-    if not replace:
-        return f"{target} exists; refusing to mix a new run into it (pass --force to replace it)"
     if is_completed_run(target, command):
-        return None
+        if replace:
+            return None
+        return (
+            f"{target} exists: a completed `spurgear {command}` run; pass --force to replace "
+            "it (in Python: overwrite=True to Simulation.save, force=True to reproduce)"
+        )
     if target.is_symlink() or not target.is_dir():
-        return f"{target} exists and is not a directory; --force replaces only a completed run"
+        return f"{target} exists and is not a directory; choose another --out"
     return (
         f"{target} exists and is not a completed `spurgear {command}` run (no {MARKER}); "
-        "--force replaces only those: move it away or choose another --out"
+        "refusing to mix a new run into it (--force replaces only such runs): move it "
+        "away or choose another --out"
     )
 
 

@@ -17,6 +17,7 @@ __all__ = [
     "integer",
     "mapping",
     "positive_number",
+    "real_array",
     "real_number",
 ]
 
@@ -114,6 +115,20 @@ def integer(
     if not ok:
         raise InputError(f"{name} must be {wanted}, got {value!r}")
     return int(value)
+
+
+def real_array(name: str, value: Any) -> Any:
+    """``value`` as a float64 numpy array if it holds real numbers (ints or floats), else
+    :class:`InputError` naming its type (objects, strings, booleans)."""
+    import numpy as np
+
+    try:
+        array = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged nesting
+        raise InputError(f"{name} must be an array of numbers: {exc}") from None
+    if array.dtype.kind not in "iuf":
+        raise InputError(f"{name} must be numbers, got an array of dtype {array.dtype}")
+    return array.astype(np.float64, copy=False)
 
 
 def mapping(name: str, value: Any) -> Mapping[str, Any]:
