@@ -117,13 +117,18 @@ IDS: tuple[tuple[str, int, dict], ...] = (
 
 
 def register_envs() -> None:
-    """Register the package's ids (:data:`IDS`), once."""
+    """Register the package's ids (:data:`IDS`), once.
+
+    An id with backlash has no vector entry point (the native vector env does not step
+    the contact law): ``gym.make_vec(id, n)`` then builds Gymnasium's ``SyncVectorEnv``.
+    """
     for env_id, steps, kwargs in IDS:
         if env_id not in registry:
+            native = float(kwargs.get("backlash", 0.0)) == 0.0
             register(
                 id=env_id,
                 entry_point="gear_env.envs.spur_gear:SpurGearEnv",
-                vector_entry_point="gear_env.envs.vector:SpurGearVectorEnv",
+                vector_entry_point="gear_env.envs.vector:SpurGearVectorEnv" if native else None,
                 max_episode_steps=steps,
                 kwargs=dict(kwargs),
             )
