@@ -96,7 +96,8 @@ def test_contact_ratio_mode_end_to_end(tmp_path):
 
     class Oracle:
         def act(self, obs, info):
-            return env.unwrapped.brute_force(info["operating_point"])["best_action"]
+            point = env.unwrapped.point_from_info(info)
+            return env.unwrapped.brute_force(point)["best_action"]
 
     class First:
         def act(self, obs, info):

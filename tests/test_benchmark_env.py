@@ -179,7 +179,8 @@ def test_ideal_actuator_is_v0():
 def test_contexts_are_drawn_shown_and_settable():
     env = gym.make("SpurGearBenchmark-v0").unwrapped
     obs, info = env.reset(seed=3)
-    point = info["operating_point"]
+    point = env.operating_point
+    assert env.point_from_info(info) == point  # info holds it as numbers
     lo, hi = BENCHMARK["mesh_frequency_range"]
     assert lo <= point.mesh_frequency <= hi
     for name in ("mesh_stiffness_scale", "bearing_stiffness_scale"):
@@ -193,13 +194,13 @@ def test_contexts_are_drawn_shown_and_settable():
     # set exactly (even outside the training ranges) for evaluation
     options = dict(mesh_frequency=833.0, load_torque=30.0, damping_scale=1.0)
     obs, info = env.reset(seed=0, options=options)
-    assert info["operating_point"].mesh_frequency == 833.0
+    assert env.operating_point.mesh_frequency == 833.0
     assert obs[-2] == pytest.approx(2 * (833.0 - lo) / (hi - lo) - 1, rel=1e-6)
     # the scales reach the plant
-    p = info["operating_point"].params(env.base_params)
+    p = env.operating_point.params(env.base_params)
     assert (
         p.youngs_modulus
-        == env.base_params.youngs_modulus * info["operating_point"].mesh_stiffness_scale
+        == env.base_params.youngs_modulus * env.operating_point.mesh_stiffness_scale
     )
     with pytest.raises(InputError, match="damping_scale"):
         env.reset(options={"damping_scale": -1.0})
@@ -429,14 +430,14 @@ def test_interpolated_piece_maps_equal_the_direct_exponentials():
 
 def test_fault_size_is_a_context_drawn_set_and_hidden():
     env = gym.make("SpurGearFault-v0").unwrapped
-    _, info = env.reset(seed=1)
-    size = info["operating_point"].fault_size
+    env.reset(seed=1)
+    size = env.operating_point.fault_size
     assert 0.5e-3 <= size <= 3.0e-3
     assert env.observation_space.shape == (19,)  # + sin/cos of the pinion's revolution
     minima = []
     for depth in (0.5e-3, 3.0e-3):
-        _, info = env.reset(seed=0, options={"fault_size": depth})
-        assert info["operating_point"].fault_size == depth
+        env.reset(seed=0, options={"fault_size": depth})
+        assert env.operating_point.fault_size == depth
         minima.append(env.plant.stiffness.min())
     assert minima[1] < minima[0]  # the deeper crack is the softer tooth
     # the nominal point carries the env's own fault size; the known point hides a drawn one
@@ -461,18 +462,21 @@ def test_fault_kind_is_drawn_per_episode_and_settable():
     seen = {}
     for seed in range(12):
         _, info = env.reset(seed=seed)
-        point = info["operating_point"]
+        point = env.operating_point
+        assert env.point_from_info(info) == point
         kind = env.plant.mesh.description["fault"]["kind"]
         assert {"crack": "RootCrack", "spall": "Spall"}[point.fault_kind] == kind
         assert 0.5e-3 <= point.fault_size <= 2.5e-3
         seen.setdefault(point.fault_kind, []).append(seed)
     assert set(seen) == {"crack", "spall"}  # both kinds drawn (3 and 9 of 12 here)
     # determinism: a seed gives the same kind and size
-    first = env.reset(seed=3)[1]["operating_point"]
-    assert env.reset(seed=3)[1]["operating_point"] == first
+    env.reset(seed=3)
+    first = env.operating_point
+    env.reset(seed=3)
+    assert env.operating_point == first
     # set exactly for evaluation, with its size; the spall lowers only the Hertzian term
     _, info = env.reset(seed=0, options={"fault_kind": "spall", "fault_size": 2e-3})
-    assert info["operating_point"].fault_kind == "spall"
+    assert env.operating_point.fault_kind == "spall"
     assert env.plant.mesh.description["fault"] == {
         "kind": "Spall",
         "length": 2e-3,
@@ -494,7 +498,8 @@ def test_fault_kind_is_drawn_per_episode_and_settable():
         gym.make("SpurGearFault-v0", **TWO_FAULTS, observed_contexts=["fault_kind"])
     # one fault: no kind drawn, the random streams (and the registered id) unchanged
     one = gym.make("SpurGearFault-v0").unwrapped
-    assert one.reset(seed=1)[1]["operating_point"].fault_kind is None
+    one.reset(seed=1)
+    assert one.operating_point.fault_kind is None
     _no_warnings(check_env, gym.make("SpurGearFault-v0", **TWO_FAULTS).unwrapped)
 
 

@@ -139,20 +139,20 @@ def test_determinism_under_a_seed_and_randomised_operating_points():
     runs = []
     for _ in range(2):
         env = gym.make("SpurGear-v0", **kw)
-        obs, info = env.reset(seed=7)
+        obs, _ = env.reset(seed=7)
         traj = [obs]
         env.action_space.seed(7)
         for _ in range(50):
             obs, *_ = env.step(env.action_space.sample())
             traj.append(obs)
-        runs.append((np.array(traj), info["operating_point"]))
+        runs.append((np.array(traj), env.unwrapped.operating_point))
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
     assert runs[0][1] == runs[1][1]
     point = runs[0][1]
     assert 400 <= point.mesh_frequency <= 900 and 1.6 <= point.contact_ratio <= 1.9
     env = gym.make("SpurGear-v0", **kw)
-    _, info = env.reset(seed=7, options={"mesh_frequency": 650.0, "contact_ratio": 1.7})
-    assert info["operating_point"].mesh_frequency == 650.0
+    env.reset(seed=7, options={"mesh_frequency": 650.0, "contact_ratio": 1.7})
+    assert env.unwrapped.operating_point.mesh_frequency == 650.0
 
 
 def test_speed_stays_bounded_under_a_sustained_full_torque():

@@ -732,17 +732,48 @@ class SpurGearTask(gym.Env):
     def _state(self) -> NDArray[np.float64]:
         return self._z[:N_STATE]
 
+    @property
+    def operating_point(self) -> OperatingPoint:
+        """The episode's operating point: every context, hidden ones included."""
+        return self._point
+
     def _info(self, **extra: Any) -> dict[str, Any]:
+        point = self._point
         info = {
             "state": self._z[:N_STATE].copy(),
             "phase": self._phase,
-            "operating_point": self._point,
+            # Numbers only (vectorising libraries stack info entries): the contexts in
+            # CONTEXTS order, 0 for the size of no fault; the fault's kind as its index
+            # among the environment's faults (-1: none). The object: operating_point.
+            "operating_point": np.array(
+                [
+                    0.0 if getattr(point, k) is None else float(getattr(point, k))
+                    for k in CONTEXTS
+                ]
+            ),
+            "fault_kind": self._fault_index(point),
             "n_clipped": self._n_clipped,
         }
         if not self.actuator.ideal:
             info.update(self._actuator_info())
         info.update(extra)
         return info
+
+    def point_from_info(self, info: Mapping[str, Any]) -> OperatingPoint:
+        """The :class:`OperatingPoint` an ``info`` of this environment describes (its
+        ``operating_point`` array and ``fault_kind`` index)."""
+        values = dict(zip(CONTEXTS, (float(v) for v in info["operating_point"]), strict=True))
+        if not self.faults:
+            values["fault_size"] = None
+        index = int(info["fault_kind"])
+        kind = tuple(self.faults)[index] if len(self.faults) > 1 else None
+        return OperatingPoint(**values, fault_kind=kind if index >= 0 else None)
+
+    def _fault_index(self, point: OperatingPoint) -> int:
+        if not self.faults:
+            return -1
+        kinds = tuple(self.faults)
+        return 0 if point.fault_kind is None else kinds.index(point.fault_kind)
 
     def _actuator_info(self) -> dict[str, Any]:
         return {
