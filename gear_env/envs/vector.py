@@ -474,24 +474,28 @@ class SpurGearVectorEnv(VectorEnv):
         shape = (self.num_envs, *self.single_action_space.shape)
         if a.shape != shape:
             raise ValueError(f"actions must have shape {shape}, got {a.shape}")
-        out = [env.step(a[i]) for i, env in enumerate(self.envs)]
+        # Next-step autoreset: an environment that ended last step is reset, not stepped,
+        # as SyncVectorEnv does (a step would draw an operating point of its own).
+        same_step = self.autoreset_mode == AutoresetMode.SAME_STEP
+        restart = set() if same_step else {int(i) for i in np.flatnonzero(self._done)}
+        out = [None if i in restart else env.step(a[i]) for i, env in enumerate(self.envs)]
+        for i in restart:
+            out[i] = (self._reset_env(i, None, None), 0.0, False, False, {"y1_rms": 0.0})
         obs = np.stack([o[0] for o in out])
         reward = np.array([o[1] for o in out])
         self._steps += 1
+        self._steps[list(restart)] = 0  # a reset is not a step of the new episode
         terminated = np.zeros(self.num_envs, dtype=bool)
         truncated = self._steps >= self.max_episode_steps
         infos: dict[str, Any] = {"y1_rms": np.array([o[4]["y1_rms"] for o in out])}
-        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+        if same_step:
             if truncated.any():
                 infos["final_obs"] = obs.copy()
                 infos["_final_obs"] = truncated.copy()
                 for i in np.flatnonzero(truncated):
                     obs[i] = self._reset_env(int(i), None, None)
             return obs, reward, terminated, truncated, infos
-        restart = np.flatnonzero(self._done)
         for i in restart:
-            obs[i] = self._reset_env(int(i), None, None)
-            reward[i] = 0.0
             truncated[i] = False
         self._done = terminated | truncated
         self._any_done = bool(self._done.any())
