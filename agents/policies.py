@@ -25,6 +25,8 @@ import gymnasium as gym
 import torch as th
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
+from gear_env.support.validation import InputError
+
 __all__ = ["PhaseLinearExtractor"]
 
 
@@ -58,7 +60,7 @@ class PhaseLinearExtractor(BaseFeaturesExtractor):
         )
         need = n_linear + n_phases + n_context
         if observation_space.shape[0] < need:
-            raise ValueError(
+            raise InputError(
                 f"the observation has {observation_space.shape[0]} entries, fewer than "
                 f"n_linear + n_phases + n_context = {need}"
             )

@@ -243,7 +243,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         print(f"wrote {path}")
         return 0
     if args.policy not in (*POLICIES, "all"):
-        raise ValueError(
+        raise InputError(
             f"policy must be a run directory or one of {', '.join(POLICIES)}, all; "
             f"got {args.policy!r}"
         )

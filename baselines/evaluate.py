@@ -23,6 +23,7 @@ from scipy import stats
 import gear_env  # noqa: F401  (registers SpurGear-v0)
 from baselines.controllers import Policy, ZeroPolicy
 from gear_env.model.gearbox import Y1
+from gear_env.support.validation import InputError
 
 __all__ = [
     "RANDOM_OPERATING_POINTS",
@@ -117,10 +118,10 @@ def evaluate(
         Shorter episodes than the registered 2048.
     """
     if episodes < 2:
-        raise ValueError(f"episodes must be at least 2, got {episodes!r}")
+        raise InputError(f"episodes must be at least 2, got {episodes!r}")
     env_kwargs = dict(env_kwargs or {})
     if env_kwargs.get("action_mode", "torque") != "torque":
-        raise ValueError("the controllers act in torque mode")
+        raise InputError("the controllers act in torque mode")
     runs = _run(policy, episodes, seed, env_kwargs, max_episode_steps)
     if isinstance(policy, ZeroPolicy):
         opens = runs

@@ -23,6 +23,7 @@ from gear_env.model.gearbox import (
 )
 from gear_env.model.params import GearboxParams
 from gear_env.stiffness.registry import mesh_stiffness_model
+from gear_env.support.validation import InputError
 
 __all__ = ["INPUTS", "OUTPUTS", "ModalAnalysis", "averaged_system", "modal_analysis"]
 
@@ -59,7 +60,7 @@ def averaged_system(
     else:
         k_m = float(mean_stiffness)
         if not (np.isfinite(k_m) and k_m > 0):
-            raise ValueError(f"mean_stiffness must be a positive finite number, got {k_m!r}")
+            raise InputError(f"mean_stiffness must be a positive finite number, got {k_m!r}")
     a = model.state_matrix(k_m)
     delta_s = model.mesh_deflection(model.static_state(k_m))
     minv = np.diag(1.0 / np.diag(model.mass_matrix))

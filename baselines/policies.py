@@ -6,6 +6,7 @@ from typing import Any
 
 from baselines.controllers import POLICIES, Policy
 from baselines.output_feedback import OUTPUT_POLICIES
+from gear_env.support.validation import InputError
 
 __all__ = ["ALL_POLICIES", "make_policy"]
 
@@ -18,5 +19,5 @@ def make_policy(name: str, **kwargs: Any) -> Policy:
     """A controller by name: the full-state ``zero``, ``lqr``, ``feedforward``,
     ``periodic-lqr``, or the output-feedback ``lqg``, ``fxlms``."""
     if name not in ALL_POLICIES:
-        raise ValueError(f"unknown policy {name!r}; known: {', '.join(ALL_POLICIES)}")
+        raise InputError(f"unknown policy {name!r}; known: {', '.join(ALL_POLICIES)}")
     return ALL_POLICIES[name](**kwargs)

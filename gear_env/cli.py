@@ -16,6 +16,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from gear_env.support.validation import InputError
+
 __all__ = [
     "add_executor_options",
     "add_fault_options",
@@ -192,14 +194,14 @@ def fault_from_args(args: argparse.Namespace, mesh: str):
     crack = args.crack_depth is not None
     spall = args.spall_length is not None or args.spall_width is not None
     if crack and spall:
-        raise ValueError("give a crack (--crack-depth) or a spall (--spall-*), not both")
+        raise InputError("give a crack (--crack-depth) or a spall (--spall-*), not both")
     if mesh not in mesh_names(fault=True) and (crack or spall):
-        raise ValueError("tooth faults need --mesh potential_energy")
+        raise InputError("tooth faults need --mesh potential_energy")
     if crack:
         return RootCrack(args.crack_depth * 1e-3, args.crack_angle)
     if spall:
         if args.spall_length is None or args.spall_width is None:
-            raise ValueError("a spall needs both --spall-length and --spall-width")
+            raise InputError("a spall needs both --spall-length and --spall-width")
         centre = None if args.spall_centre is None else args.spall_centre * 1e-3
         return Spall(args.spall_length * 1e-3, args.spall_width * 1e-3, centre)
     return None
@@ -297,7 +299,7 @@ def _cmd_speed_sweep(args: argparse.Namespace) -> int:
     if args.mesh_damping_factor is not None:
         p = p.replace(mesh_damping_factor=args.mesh_damping_factor)
     if not 0 < args.low < args.high:
-        raise ValueError(f"--low {args.low} must be below --high {args.high}")
+        raise InputError(f"--low {args.low} must be below --high {args.high}")
     # Measured: 2.3 ms a point and mesh period (both sweeps, both directions).
     check_time(
         "speed-sweep",
@@ -374,16 +376,16 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     given = {k: v for k, v in options.items() if v is not None}
     if args.spec is not None:
         if args.axis or given:
-            raise ValueError("--spec gives the whole sweep: do not add --axis or design options")
+            raise InputError("--spec gives the whole sweep: do not add --axis or design options")
         spec = load_spec(args.spec)
     elif args.axis:
         spec = SweepSpec(axes=tuple(parse_axis(a) for a in args.axis), **given)
     elif (args.out / SPEC_FILE).is_file():
         if given:
-            raise ValueError(f"resuming {args.out}: its {SPEC_FILE} gives the sweep; no options")
+            raise InputError(f"resuming {args.out}: its {SPEC_FILE} gives the sweep; no options")
         spec = load_spec(args.out / SPEC_FILE)
     else:
-        raise ValueError(
+        raise InputError(
             f"give the sweep with --axis NAME=LOW:HIGH:NUM (or --spec FILE.toml); "
             f"designs {', '.join(DESIGNS)}, modes {', '.join(MODES)}"
         )
@@ -614,9 +616,9 @@ def _user_error(exc: BaseException) -> str | None:
         return f"{name}: {exc.strerror or exc}"
     if isinstance(exc, tomllib.TOMLDecodeError | UnicodeDecodeError):
         return f"not a valid TOML file: {exc}"
-    if isinstance(exc, ValueError):
+    if isinstance(exc, InputError):
         return str(exc)
-    return None
+    return None  # any other ValueError is a bug: its traceback is kept
 
 
 def main(argv: Sequence[str] | None = None) -> int:

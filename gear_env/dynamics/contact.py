@@ -45,6 +45,7 @@ from gear_env.dynamics.propagation import balanced_expm, compose_pieces, periodi
 from gear_env.model.gearbox import N_DOF, N_STATE, GearboxModel
 from gear_env.stiffness.base import MeshStiffness
 from gear_env.stiffness.transmission_error import TransmissionError
+from gear_env.support.validation import InputError
 
 __all__ = [
     "BACK",
@@ -89,12 +90,12 @@ class ContactLaw:
     def __post_init__(self) -> None:
         b = self.backlash
         if isinstance(b, bool) or not isinstance(b, (int, float)) or not math.isfinite(b):
-            raise ValueError(f"backlash must be a finite number of metres, got {b!r}")
+            raise InputError(f"backlash must be a finite number of metres, got {b!r}")
         if b < 0:
-            raise ValueError(f"backlash must be >= 0 (the total gap, m), got {b!r}")
+            raise InputError(f"backlash must be >= 0 (the total gap, m), got {b!r}")
         te = self.transmission_error
         if te is not None and not isinstance(te, TransmissionError):
-            raise ValueError(f"transmission_error must be a TransmissionError, got {te!r}")
+            raise InputError(f"transmission_error must be a TransmissionError, got {te!r}")
         object.__setattr__(self, "backlash", float(b))
 
     @property

@@ -25,6 +25,7 @@ from gear_env.dynamics.propagation import period_maps, zoh_map
 from gear_env.dynamics.simulation import Simulation
 from gear_env.model.gearbox import N_DOF
 from gear_env.support.blas import single_thread
+from gear_env.support.validation import InputError
 
 __all__ = ["EnergyBalance", "energy_balance"]
 
@@ -82,7 +83,7 @@ def energy_balance(sim: Simulation, n_nodes: int = 12) -> EnergyBalance:
     EnergyBalance
     """
     if sim.method != "exact":
-        raise ValueError(f"energy_balance needs a method='exact' simulation, got {sim.method!r}")
+        raise InputError(f"energy_balance needs a method='exact' simulation, got {sim.method!r}")
     with single_thread():
         return _energy_balance(sim, n_nodes)
 

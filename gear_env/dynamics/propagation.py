@@ -27,6 +27,7 @@ from scipy.linalg.lapack import dgebal
 
 from gear_env.model.gearbox import N_STATE, GearboxModel
 from gear_env.stiffness.base import MeshStiffness
+from gear_env.support.validation import InputError
 
 __all__ = [
     "PeriodMaps",
@@ -523,7 +524,7 @@ def period_maps(
     if lag_rate is not None:
         rate = float(lag_rate)
         if not (math.isfinite(rate) and rate > 0.0):
-            raise ValueError(f"lag_rate must be a positive finite number, got {lag_rate!r}")
+            raise InputError(f"lag_rate must be a positive finite number, got {lag_rate!r}")
         state_matrix, b = _lagged_system(model, rate)
     # Equal pieces differ in the last bits of their length: key on 1e-12 of a period.
     lengths = np.round(np.diff(breaks) * 1e12).astype(np.int64)
@@ -634,7 +635,7 @@ def propagate(
     cum_drift = maps.cum_input @ u  # (spm + 1, 12)
     if offset is not None:
         if maps.cum_offset is None:
-            raise ValueError(
+            raise InputError(
                 "these maps were built without their offset maps (period_maps(offset=False)):"
                 " build them with offset=True to propagate with an offset"
             )

@@ -181,7 +181,7 @@ class Simulation:
         and in back-side contact), from the exact event instants. All zero for a run
         that never separates; needs ``contact``."""
         if self.contact is None:
-            raise ValueError("a linear-mesh run has no contact events")
+            raise InputError("a linear-mesh run has no contact events")
         mask = self.steady
         first = int(np.flatnonzero(mask)[0])
         # The window: its samples' intervals, a whole number of periods of the mesh model.
@@ -220,7 +220,7 @@ class Simulation:
         if name in STATE_NAMES:
             return self.states[:, STATE_NAMES.index(name)]
         known = ", ".join([*SIGNALS, *STATE_NAMES])
-        raise ValueError(f"unknown signal {name!r}; known: {known}")
+        raise InputError(f"unknown signal {name!r}; known: {known}")
 
     @property
     def steady(self) -> NDArray[np.bool_]:
@@ -233,7 +233,7 @@ class Simulation:
         n = self.t.size - first
         n -= n % (spm * self.mesh.period)
         if n == 0:
-            raise ValueError(
+            raise InputError(
                 f"the steady-state window (from {self.settle_time} s) holds no whole period "
                 f"of the mesh model ({self.mesh.period} mesh periods); run longer"
             )
@@ -491,7 +491,7 @@ def simulate(
         On any invalid argument, naming it.
     """
     if not isinstance(params, GearboxParams):
-        raise ValueError(f"params must be a GearboxParams, got {type(params).__name__}")
+        raise InputError(f"params must be a GearboxParams, got {type(params).__name__}")
     f = positive_number(
         "mesh_frequency", params.mesh_frequency if mesh_frequency is None else mesh_frequency
     )
@@ -499,15 +499,15 @@ def simulate(
     integer("samples_per_mesh", samples_per_mesh, low=2)
     spm = int(samples_per_mesh)
     if method not in METHODS:
-        raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+        raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     if isinstance(mesh, MeshStiffness):
         if contact_ratio is not None and contact_ratio != mesh.contact_ratio:
-            raise ValueError(
+            raise InputError(
                 f"contact_ratio {contact_ratio!r} contradicts the mesh model's "
                 f"{mesh.contact_ratio!r}; pass one of them"
             )
         if fault is not None:
-            raise ValueError("fault applies to a mesh given by name; the model object has its own")
+            raise InputError("fault applies to a mesh given by name; the model object has its own")
         model_k = mesh
     else:
         eps = geometric_contact_ratio(params) if contact_ratio is None else contact_ratio
@@ -515,7 +515,7 @@ def simulate(
     model = GearboxModel(params)
     if isinstance(initial_state, str):
         if initial_state not in ("static", "periodic"):
-            raise ValueError(
+            raise InputError(
                 f"initial_state must be 'static', 'periodic' or an array, got {initial_state!r}"
             )
         x0 = model.static_state(model_k.mean)
@@ -537,9 +537,9 @@ def simulate(
             raise InputError(f"initial_state must be finite; not finite: {', '.join(bad)}")
     n_steps = math.floor(duration * f * spm + 1e-9)
     if n_steps < 1:
-        raise ValueError(f"duration {duration} s is shorter than one sample at {f} Hz x {spm}")
+        raise InputError(f"duration {duration} s is shorter than one sample at {f} Hz x {spm}")
     if method != "exact" and substeps is not None:
-        raise ValueError("substeps applies to method='exact' only")
+        raise InputError("substeps applies to method='exact' only")
     sub = model_k.default_substeps if substeps is None else substeps
     integer("substeps", sub, low=1)
     check_memory(
@@ -561,7 +561,7 @@ def simulate(
     else:
         settle = float(settle_time)
     if not 0.0 <= settle < duration:
-        raise ValueError(f"settle_time must be in [0, duration), got {settle_time!r}")
+        raise InputError(f"settle_time must be in [0, duration), got {settle_time!r}")
     u = model.nominal_input
     options: dict[str, Any] = {}
     if method == "exact":

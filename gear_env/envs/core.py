@@ -121,9 +121,9 @@ def _range(name: str, value: Any, lower: float) -> tuple[float, float] | None:
     try:
         lo, hi = (float(v) for v in value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a (low, high) pair, got {value!r}") from None
+        raise InputError(f"{name} must be a (low, high) pair, got {value!r}") from None
     if not (math.isfinite(lo) and math.isfinite(hi) and lower <= lo <= hi):
-        raise ValueError(f"{name} must satisfy {lower} <= low <= high (finite), got {value!r}")
+        raise InputError(f"{name} must satisfy {lower} <= low <= high (finite), got {value!r}")
     return lo, hi
 
 
@@ -222,15 +222,15 @@ class SpurGearTask(gym.Env):
         if params is None:
             params = GearboxParams.paper().balanced()
         if not isinstance(params, GearboxParams):
-            raise ValueError(f"params must be a GearboxParams, got {type(params).__name__}")
+            raise InputError(f"params must be a GearboxParams, got {type(params).__name__}")
         if isinstance(load_damping, bool) or not isinstance(load_damping, numbers.Real):
-            raise ValueError(f"load_damping must be a number, got {load_damping!r}")
+            raise InputError(f"load_damping must be a number, got {load_damping!r}")
         if not (math.isfinite(load_damping) and load_damping >= 0):
-            raise ValueError(f"load_damping must be finite and >= 0, got {load_damping!r}")
+            raise InputError(f"load_damping must be finite and >= 0, got {load_damping!r}")
         spm = control_periods_per_mesh
         integer("control_periods_per_mesh", spm, low=2)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
+            raise InputError(
                 f"render_mode must be one of human, rgb_array, None, got {render_mode!r}"
             )
         weights = (
@@ -609,7 +609,7 @@ class SpurGearTask(gym.Env):
         for name, values in asked.items():
             bad = [v for v in values if not v < limit]
             if bad:
-                raise ValueError(
+                raise InputError(
                     f"{name} {bad} out of reach of the geometry with mesh={self.mesh!r}: "
                     f"interference from contact ratio {limit:.4f} (equal addenda; "
                     "gear_env.stiffness.potential_energy.reachable_contact_ratio)"

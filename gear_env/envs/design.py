@@ -101,20 +101,20 @@ class DesignSelectionEnv(SpurGearTask):
         a = np.asarray(action)
         if self.design_space == "continuous":
             if a.shape not in ((), (1,)) or not np.issubdtype(a.dtype, np.floating):
-                raise ValueError(f"action must be one number in [-1, 1], got {action!r}")
+                raise InputError(f"action must be one number in [-1, 1], got {action!r}")
             value = float(a.reshape(()))
             if not math.isfinite(value):
-                raise ValueError(f"action must be finite, got {value!r}")
+                raise InputError(f"action must be finite, got {value!r}")
             if not -1.0 <= value <= 1.0:
                 value = min(max(value, -1.0), 1.0)
                 self._n_clipped += 1
             lo, hi = self.design_bounds
             return lo + 0.5 * (value + 1.0) * (hi - lo), None
         if a.shape not in ((), (1,)) or not np.issubdtype(a.dtype, np.integer):
-            raise ValueError(f"action must be an integer index, got {action!r}")
+            raise InputError(f"action must be an integer index, got {action!r}")
         index = int(a.reshape(()))
         if not 0 <= index < len(self.contact_ratios):
-            raise ValueError(f"action must be in [0, {len(self.contact_ratios)}), got {index}")
+            raise InputError(f"action must be in [0, {len(self.contact_ratios)}), got {index}")
         return self.contact_ratios[index], index
 
     def _reset(

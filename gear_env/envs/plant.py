@@ -22,6 +22,7 @@ from gear_env.stiffness.base import MeshStiffness
 from gear_env.stiffness.faults import ToothFault
 from gear_env.stiffness.registry import mesh_stiffness_model
 from gear_env.support.blas import single_thread
+from gear_env.support.validation import InputError
 
 if TYPE_CHECKING:
     from gear_env.envs.actuator import AugmentedSystem
@@ -179,18 +180,18 @@ class OperatingPoint:
 
     def __post_init__(self) -> None:
         if self.fault_kind is not None and not isinstance(self.fault_kind, str):
-            raise ValueError(f"fault_kind must be a fault kind name, got {self.fault_kind!r}")
+            raise InputError(f"fault_kind must be a fault kind name, got {self.fault_kind!r}")
         if self.fault_size is not None:
             v = self.fault_size
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"fault_size must be a positive finite number, got {v!r}")
+                raise InputError(f"fault_size must be a positive finite number, got {v!r}")
         for name in ("mesh_frequency", "load_torque", *SCALES):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+                raise InputError(f"{name} must be a positive finite number, got {value!r}")
         eps = self.contact_ratio
         if not (isinstance(eps, (int, float)) and math.isfinite(eps) and eps >= 1.0):
-            raise ValueError(f"contact_ratio must be a finite number >= 1, got {eps!r}")
+            raise InputError(f"contact_ratio must be a finite number >= 1, got {eps!r}")
 
     def params(self, base: GearboxParams) -> GearboxParams:
         """``base`` at this operating point (balanced torques: :meth:`GearboxParams.at_load`).
@@ -411,7 +412,7 @@ def reference_scales(reference: Plant) -> NDArray[np.float64]:
     for i in (3, 4, 10):
         scale[i] = shift[i]
     if not np.all(scale > 0):
-        raise ValueError(
+        raise InputError(
             "the reference operating point has no open-loop vibration to scale by "
             f"(contact ratio {reference.point.contact_ratio}); pick a non-integer one"
         )

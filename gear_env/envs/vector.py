@@ -84,14 +84,14 @@ class SpurGearVectorEnv(VectorEnv):
         **kwargs: Any,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
-            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+            raise InputError(f"num_envs must be a positive integer, got {num_envs!r}")
         if not isinstance(max_episode_steps, int) or max_episode_steps < 1:
-            raise ValueError(
+            raise InputError(
                 f"max_episode_steps must be a positive integer, got {max_episode_steps!r}"
             )
         mode = AutoresetMode(autoreset_mode)
         if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
-            raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode!r}")
+            raise InputError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode!r}")
         self.autoreset_mode = mode
         self.threads = integer("threads", threads, low=1, high=64)
         self._pool: ThreadPoolExecutor | None = None
@@ -104,7 +104,7 @@ class SpurGearVectorEnv(VectorEnv):
             )
         self.metadata = {**self.metadata, "autoreset_mode": mode}
         if kwargs.get("render_mode") is not None:
-            raise ValueError("the vector environment does not render; use SpurGearEnv")
+            raise InputError("the vector environment does not render; use SpurGearEnv")
         self.num_envs = num_envs
         self.max_episode_steps = max_episode_steps
         first = SpurGearEnv(**kwargs)
@@ -223,13 +223,13 @@ class SpurGearVectorEnv(VectorEnv):
         else:
             seeds = list(seed)
             if len(seeds) != self.num_envs:
-                raise ValueError(f"seed list must have {self.num_envs} entries, got {len(seeds)}")
+                raise InputError(f"seed list must have {self.num_envs} entries, got {len(seeds)}")
         if options is None or isinstance(options, dict):
             per_env = [options] * self.num_envs
         else:
             per_env = list(options)
             if len(per_env) != self.num_envs:
-                raise ValueError(f"options list must have {self.num_envs} entries")
+                raise InputError(f"options list must have {self.num_envs} entries")
         for i, (s, o) in enumerate(zip(seeds, per_env, strict=True)):
             self.envs[i].check_reset(s, o)  # all checked before any env changes
         pairs = enumerate(zip(seeds, per_env, strict=True))
@@ -266,7 +266,7 @@ class SpurGearVectorEnv(VectorEnv):
             return self._step_contact_ratio(actions)
         a = real_array("actions", actions)
         if a.shape != (self.num_envs, 1):
-            raise ValueError(f"actions must have shape ({self.num_envs}, 1), got {a.shape}")
+            raise InputError(f"actions must have shape ({self.num_envs}, 1), got {a.shape}")
         step = self._step_compiled if self.kernel == "numba" else self._step_numpy
         out = self._autoreset(*step(a[:, 0]))
         if self._sensors is not None:
@@ -276,7 +276,7 @@ class SpurGearVectorEnv(VectorEnv):
     def _step_numpy(self, a: NDArray[np.float64]) -> tuple[Any, ...]:
         """The torque step as numpy passes (``kernel="numpy"``); before the autoreset."""
         if not np.all(np.isfinite(a)):
-            raise ValueError("actions must be finite (got NaN or inf)")
+            raise InputError("actions must be finite (got NaN or inf)")
         clipped = np.abs(a) > 1.0
         if clipped.any():
             a = np.clip(a, -1.0, 1.0)
@@ -344,7 +344,7 @@ class SpurGearVectorEnv(VectorEnv):
             lay.z_action,
         )
         if not ok:
-            raise ValueError("actions must be finite (got NaN or inf)")
+            raise InputError("actions must be finite (got NaN or inf)")
         y = self._advance(self._phases, self._aligned)
         s = self._sense_args
         sensing = self._sensors is not None
@@ -473,7 +473,7 @@ class SpurGearVectorEnv(VectorEnv):
         a = np.asarray(actions)
         shape = (self.num_envs, *self.single_action_space.shape)
         if a.shape != shape:
-            raise ValueError(f"actions must have shape {shape}, got {a.shape}")
+            raise InputError(f"actions must have shape {shape}, got {a.shape}")
         # Next-step autoreset: an environment that ended last step is reset, not stepped,
         # as SyncVectorEnv does (a step would draw an operating point of its own).
         same_step = self.autoreset_mode == AutoresetMode.SAME_STEP

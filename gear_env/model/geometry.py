@@ -227,7 +227,7 @@ def check_geometry(params: ToothedPair) -> None:
     """Raise :class:`ValueError` listing every problem of :func:`geometry_problems`."""
     problems = geometry_problems(params)
     if problems:
-        raise ValueError("infeasible gear geometry: " + "; ".join(problems))
+        raise InputError("infeasible gear geometry: " + "; ".join(problems))
 
 
 def max_contact_ratio(params: ToothedPair) -> tuple[float, float]:

@@ -554,7 +554,7 @@ def pair_compliance(
     u = np.atleast_1d(np.asarray(position, dtype=float))
     eps = geometry(params).contact_ratio
     if np.any(u < -1e-12) or np.any(u > eps + 1e-12):
-        raise ValueError(f"contact position must be in [0, eps = {eps:.6f}] base pitches")
+        raise InputError(f"contact position must be in [0, eps = {eps:.6f}] base pitches")
     start, pitch, line = path_of_contact(params)
     pinion, gear = tooth_profiles(params, root)
     d1 = start + u * pitch
@@ -790,7 +790,7 @@ def potential_energy_mesh(
     (19, '1.826e+08')
     """
     if not isinstance(nodes_per_pitch, int) or nodes_per_pitch < 8:
-        raise ValueError(f"nodes_per_pitch must be an integer >= 8, got {nodes_per_pitch!r}")
+        raise InputError(f"nodes_per_pitch must be an integer >= 8, got {nodes_per_pitch!r}")
     if root not in ROOT_FORMS:
         raise InputError(f"root must be one of {', '.join(ROOT_FORMS)}, got {root!r}")
     # The curve depends on the teeth and the material only, and is proportional to

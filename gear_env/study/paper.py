@@ -9,6 +9,7 @@ and 9.56 x 10^9 for the maximum stiffness at eps = 1.8856 and 1.9456, where Tabl
 from __future__ import annotations
 
 from gear_env.model.seed import CONTACT_RATIOS, MESH_FREQUENCIES
+from gear_env.support.validation import InputError
 
 __all__ = [
     "CONTACT_RATIOS",
@@ -55,4 +56,4 @@ def published_table(mesh_frequency: float) -> dict[float, tuple[float, float]]:
         return TABLE_2
     if mesh_frequency == 833.0:
         return TABLE_3
-    raise ValueError(f"the seed publishes tables at 570 and 833 Hz only, not {mesh_frequency!r}")
+    raise InputError(f"the seed publishes tables at 570 and 833 Hz only, not {mesh_frequency!r}")

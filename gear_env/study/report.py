@@ -38,6 +38,7 @@ from gear_env.study.sweeps import (
 from gear_env.support.atomic import atomic_directory, prepare_output
 from gear_env.support.blas import single_thread
 from gear_env.support.plotting import pyplot, save_figure
+from gear_env.support.validation import InputError
 
 __all__ = ["FINE_CONTACT_RATIOS", "METRICS", "SPEED_SWEEP", "reproduce"]
 
@@ -595,21 +596,21 @@ def reproduce(
     """
     target = prepare_output(out, "reproduce", replace=force)
     if not duration > 0:
-        raise ValueError(f"duration must be positive, got {duration!r}")
+        raise InputError(f"duration must be positive, got {duration!r}")
     missing = [f for f in MESH_FREQUENCIES if f not in speed_sweep]
     if missing:
-        raise ValueError(f"speed_sweep must include the seed's frequencies, missing {missing}")
+        raise InputError(f"speed_sweep must include the seed's frequencies, missing {missing}")
     if len(fine_contact_ratios) < 2 or min(fine_contact_ratios) < 1.0:
-        raise ValueError("fine_contact_ratios needs at least 2 contact ratios, all >= 1")
+        raise InputError("fine_contact_ratios needs at least 2 contact ratios, all >= 1")
     if (
         isinstance(geometric_points, bool)
         or not isinstance(geometric_points, int)
         or (geometric_points < 2)
     ):
-        raise ValueError(f"geometric_points must be an integer >= 2, got {geometric_points!r}")
+        raise InputError(f"geometric_points must be an integer >= 2, got {geometric_points!r}")
     jobs = (os.cpu_count() or 1) if jobs is None else int(jobs)
     if jobs < 1:
-        raise ValueError(f"jobs must be at least 1, got {jobs!r}")
+        raise InputError(f"jobs must be at least 1, got {jobs!r}")
     # One BLAS thread everywhere, in this process and in the workers: the numbers
     # then do not depend on the machine's core count, on --jobs or on the executor.
     with (

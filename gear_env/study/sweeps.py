@@ -22,6 +22,7 @@ from gear_env.model.params import GearboxParams
 from gear_env.stiffness.registry import DEFAULT_N_HARMONICS, mesh_stiffness_model
 from gear_env.study.executors import Executor, ProcessExecutor, progress_bar
 from gear_env.study.paper import published_table
+from gear_env.support.validation import InputError
 
 __all__ = [
     "PRESETS",
@@ -48,7 +49,7 @@ def preset(name: str) -> GearboxParams:
         return GearboxParams.paper()
     if name == "balanced":
         return GearboxParams.paper().balanced()
-    raise ValueError(f"preset must be one of {', '.join(PRESETS)}, got {name!r}")
+    raise InputError(f"preset must be one of {', '.join(PRESETS)}, got {name!r}")
 
 
 def run_parallel(
