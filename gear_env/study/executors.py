@@ -402,7 +402,10 @@ class RayExecutor(Executor):
         self._ray = ray
         self._owned = False
         self._watchdog: Any = None
+        if address:  # asked for by name: refused if dead, even beside a running instance
+            check_ray_address(address)
         if not ray.is_initialized():
+            named = bool(address)
             address = address or os.environ.get("RAY_ADDRESS") or None
             kwargs: dict[str, Any] = {
                 "include_dashboard": False,
@@ -414,7 +417,7 @@ class RayExecutor(Executor):
             if address is None:
                 kwargs["num_cpus"] = int(jobs) if jobs else (os.cpu_count() or 1)
                 warn_oversubscribed(kwargs["num_cpus"])
-            else:
+            elif not named:  # RAY_ADDRESS (a named address was probed above)
                 check_ray_address(address)
             with _sigterm_kept(), _marked_children(address is None):
                 ray.init(address=address, **kwargs)
