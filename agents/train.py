@@ -474,8 +474,8 @@ def _checkpoints(run: Path) -> list[tuple[int, Path, Path | None]]:
         if m:
             steps = int(m.group(1))
             stats = run / "checkpoints" / f"model_vecnormalize_{steps}_steps.npz"
-            legacy = has_normalization(run / "checkpoints", stats.stem)
-            found.append((steps, path, stats if legacy else None))
+            present = has_normalization(run / "checkpoints", stats.stem)  # npz or pkl
+            found.append((steps, path, stats if present else None))
     return sorted(found, key=lambda c: c[0], reverse=True)
 
 

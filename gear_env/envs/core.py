@@ -737,21 +737,26 @@ class SpurGearTask(gym.Env):
         """The episode's operating point: every context, hidden ones included."""
         return self._point
 
-    def _info(self, **extra: Any) -> dict[str, Any]:
+    def _point_numbers(self) -> tuple[NDArray[np.float64], int]:
+        """The episode's point as ``info`` carries it (made once per point, read-only)."""
         point = self._point
+        cached = getattr(self, "_numbers", None)
+        if cached is None or cached[0] is not point:
+            values = np.array([float(getattr(point, k) or 0.0) for k in CONTEXTS])
+            values.flags.writeable = False
+            cached = self._numbers = (point, values, self._fault_index(point))
+        return cached[1], cached[2]
+
+    def _info(self, **extra: Any) -> dict[str, Any]:
+        # Numbers only (vectorising libraries stack info entries): the contexts in CONTEXTS
+        # order, 0 for the size of no fault; the fault's kind as its index among the
+        # environment's faults (-1: none). The object: operating_point.
+        values, fault_kind = self._point_numbers()
         info = {
             "state": self._z[:N_STATE].copy(),
             "phase": self._phase,
-            # Numbers only (vectorising libraries stack info entries): the contexts in
-            # CONTEXTS order, 0 for the size of no fault; the fault's kind as its index
-            # among the environment's faults (-1: none). The object: operating_point.
-            "operating_point": np.array(
-                [
-                    0.0 if getattr(point, k) is None else float(getattr(point, k))
-                    for k in CONTEXTS
-                ]
-            ),
-            "fault_kind": self._fault_index(point),
+            "operating_point": values,
+            "fault_kind": fault_kind,
             "n_clipped": self._n_clipped,
         }
         if not self.actuator.ideal:
