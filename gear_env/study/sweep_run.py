@@ -368,15 +368,21 @@ def check_target(spec: SweepSpec, out: str | os.PathLike[str], force: bool = Fal
     little disk), and an unwritable parent."""
     out = Path(out)
     if out.exists() and _is_sweep(out):
-        same = load_spec(out / SPEC_FILE).to_dict() == spec.to_dict()
-        if not same and not force:
-            raise OutputExistsError(
-                f"{out} holds another sweep ({out / SPEC_FILE}); choose another --out, "
-                "or pass --force to replace it"
-            )
+        _same_spec(out, spec, force)
         return
     prepare_output(out, _COMMAND)
     _check_disk(out, spec)
+
+
+def _same_spec(out: Path, spec: SweepSpec, force: bool) -> bool:
+    """Whether the sweep in ``out`` is ``spec``'s; another one is refused without force."""
+    same = load_spec(out / SPEC_FILE).to_dict() == spec.to_dict()
+    if not same and not force:
+        raise OutputExistsError(
+            f"{out} holds another sweep ({out / SPEC_FILE}); choose another --out, "
+            "or pass --force to replace it"
+        )
+    return same
 
 
 def run_sweep(
@@ -420,12 +426,7 @@ def run_sweep(
     executor = executor or LocalExecutor()
     say = log or (lambda message: None)
     if out.exists() and _is_sweep(out):
-        same = load_spec(out / SPEC_FILE).to_dict() == spec.to_dict()
-        if not same and not force:
-            raise OutputExistsError(
-                f"{out} holds another sweep ({out / SPEC_FILE}); choose another --out, "
-                "or pass --force to replace it"
-            )
+        same = _same_spec(out, spec, force)
         if force and not (same and _consistent(out, spec)):
             _check_disk(out, spec)
             _create(out, spec, replace=True)
