@@ -360,7 +360,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         read_sweep,
         run_sweep,
     )
-    from gear_env.support.validation import InputError
 
     options = {
         "design": args.design,
