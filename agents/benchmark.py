@@ -770,10 +770,6 @@ def _json(value: Any) -> Any:
 
 def evaluate_published(model_dir: str | Path, set_name: str = "heldout", steps: int | None = None):
     """The scores of a published model (``OUT/models/ENTRY/seed_NNN``) on a frozen set."""
-    from agents.train import run_task
-
-    model_dir = Path(model_dir)
-    config = read_run_config(model_dir)
-    agent = load_agent(model_dir, "model")
-    judge = SetJudge(set_name, run_task(config).env_id, agent.env_kwargs, steps=steps)
+    agent = load_agent(model_dir, "model")  # checks the folder's manifest first
+    judge = SetJudge(set_name, agent.env_id, agent.env_kwargs, steps=steps)
     return judge.scores(agent)

@@ -105,35 +105,32 @@ def read_run_config(run: str | os.PathLike[str]) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------- model.zip
-def _check_archive(path: Path) -> None:
-    """Refuse what is not a zip, or would decompress to more than the caps allow."""
+def _read_data(path: Path) -> dict[str, Any]:
+    """The ``data`` member of a model archive as JSON, after refusing what is not a zip or
+    would decompress to more than the caps allow (one opening of the archive)."""
     try:
         with zipfile.ZipFile(path) as archive:
             infos = archive.infolist()
+            total = sum(i.file_size for i in infos)
+            if total > MAX_ARCHIVE_BYTES:
+                raise InputError(
+                    f"{path} decompresses to {total / 2**20:.0f} MiB, more than the "
+                    f"{MAX_ARCHIVE_BYTES / 2**20:.0f} MiB a model may hold: refused"
+                )
+            for info in infos:
+                if info.file_size > MAX_COMPRESSION_RATIO * max(info.compress_size, 1024):
+                    raise InputError(
+                        f"{path}: member {info.filename} decompresses {info.file_size} "
+                        f"bytes from {info.compress_size} (a zip bomb?): refused"
+                    )
+            check_memory(total, f"loading {path}")
+            if "data" not in {i.filename for i in infos}:
+                raise InputError(f"{path} holds no 'data' member: not an SB3 model")
+            raw = archive.read("data")
     except zipfile.BadZipFile:
         raise InputError(f"{path} is not a zip archive (damaged or not an SB3 model)") from None
     except OSError as exc:
         raise InputError(f"cannot read {path}: {exc.strerror}") from None
-    total = sum(i.file_size for i in infos)
-    if total > MAX_ARCHIVE_BYTES:
-        raise InputError(
-            f"{path} decompresses to {total / 2**20:.0f} MiB, more than the "
-            f"{MAX_ARCHIVE_BYTES / 2**20:.0f} MiB a model may hold: refused"
-        )
-    for info in infos:
-        if info.file_size > MAX_COMPRESSION_RATIO * max(info.compress_size, 1024):
-            raise InputError(
-                f"{path}: member {info.filename} decompresses {info.file_size} bytes from "
-                f"{info.compress_size} (a zip bomb?): refused"
-            )
-    check_memory(total, f"loading {path}")
-    if "data" not in {i.filename for i in infos}:
-        raise InputError(f"{path} holds no 'data' member: not an SB3 model")
-
-
-def _read_data(path: Path) -> dict[str, Any]:
-    with zipfile.ZipFile(path) as archive:
-        raw = archive.read("data")
     try:
         data = json.loads(raw.decode())
     except (UnicodeDecodeError, ValueError) as exc:
@@ -217,7 +214,6 @@ def load_model(
         do not fit the run's settings.
     """
     path = Path(path)
-    _check_archive(path)
     data = _read_data(path)
     stand_ins = _stand_ins(cls, hyperparams, spaces)
     custom: dict[str, Any] = {}

@@ -555,28 +555,12 @@ def _start_reproduce(tmp_path: Path, workers: int = 2) -> tuple[subprocess.Popen
 
 
 def _wait_for_exits(pids: list[int], timeout: float = 300.0) -> list[int]:
-    """Block until each process has exited (its pidfd becomes readable); the ones still
-    running after ``timeout`` s, a bound for a hung test only (the wait is on the event:
-    under load the workers may take long to be scheduled, not to notice)."""
-    import select
+    """The processes still running once each has exited or ``timeout`` s passed: a bound
+    for a hung test only (the wait is on the exits, pidfds: under load the workers may
+    take long to be scheduled, not to notice)."""
+    from gear_env.study.ray_watchdog import wait_for_exits
 
-    handles = []
-    for pid in pids:
-        try:
-            handles.append((pid, os.pidfd_open(pid)))
-        except ProcessLookupError:
-            continue  # gone already
-    try:
-        pending = dict(handles)
-        end = time.monotonic() + timeout
-        while pending and time.monotonic() < end:
-            ready, _, _ = select.select(list(pending.values()), [], [], end - time.monotonic())
-            for pid in [p for p, fd in pending.items() if fd in ready]:
-                del pending[pid]
-        return [p for p in pending if _alive(p)]
-    finally:
-        for _, fd in handles:
-            os.close(fd)
+    return [p for p in wait_for_exits(pids, timeout) if _alive(p)]
 
 
 @pytest.mark.skipif(not hasattr(os, "pidfd_open"), reason="needs pidfds (Linux 5.3+)")

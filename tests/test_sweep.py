@@ -376,7 +376,7 @@ def _instance_processes(driver: int) -> list[int]:
 @pytest.mark.parametrize("how", ["SIGKILL", "SIGTERM"])
 def test_a_killed_ray_sweep_takes_its_ray_down(tmp_path, how):
     pytest.importorskip("ray")
-    from gear_env.study.ray_watchdog import GRACE_S
+    from gear_env.study.ray_watchdog import GRACE_S, wait_for_exits
 
     out = tmp_path / "s"
     cmd = _sweep_cmd(out)
@@ -393,6 +393,4 @@ def test_a_killed_ray_sweep_takes_its_ray_down(tmp_path, how):
         ]
     # Waited on the processes' ends (pidfds); the bound only catches a hang. Without the
     # watchdog the agents and idle workers outlived a SIGKILL by 60 s.
-    from test_reliability import _wait_for_exits
-
-    assert _wait_for_exits(ray_processes, timeout=10 * GRACE_S + 30) == []
+    assert wait_for_exits(ray_processes, timeout=10 * GRACE_S + 30) == []

@@ -26,7 +26,7 @@ import sys
 import time
 from pathlib import Path
 
-__all__ = ["DRIVER_VARIABLE", "GRACE_S", "session_processes", "watch"]
+__all__ = ["DRIVER_VARIABLE", "GRACE_S", "session_processes", "wait_for_exits", "watch"]
 
 #: Seconds Ray's processes get to exit after SIGTERM before they are killed.
 GRACE_S = 2.0
@@ -55,9 +55,9 @@ def session_processes(driver: int, session_dir: str) -> list[int]:
     return found
 
 
-def _wait_exits(pids: list[int], timeout: float) -> list[int]:
-    """Wait until ``pids`` have exited (their pidfds readable) or ``timeout`` passed;
-    the ones still running."""
+def wait_for_exits(pids: list[int], timeout: float) -> list[int]:
+    """Wait until ``pids`` have exited (their pidfds become readable: an event, not a
+    poll) or ``timeout`` s passed; the ones still running."""
     handles = {}
     for pid in pids:
         try:
@@ -95,7 +95,7 @@ def watch(driver: int, session_dir: str) -> None:
         os.close(handle)
     pids = session_processes(driver, session_dir)
     _signal(pids, signal.SIGTERM)
-    _signal(_wait_exits(pids, GRACE_S), signal.SIGKILL)
+    _signal(wait_for_exits(pids, GRACE_S), signal.SIGKILL)
 
 
 def main(argv: list[str]) -> int:
