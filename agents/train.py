@@ -67,7 +67,7 @@ from agents.run_files import (
     verify_manifest,
 )
 from agents.vec_env import SpurGearVecEnv
-from gear_env.envs.registration import IDS
+from gear_env.envs.registration import IDS, action_mode_of
 from gear_env.support.atomic import (
     OutputExistsError,
     TargetLock,
@@ -145,11 +145,11 @@ def resolve_task(action_mode: str | None = None, env_id: str | None = None) -> T
         if mode not in ENV_IDS:
             raise InputError(f"action_mode must be one of {', '.join(ENV_IDS)}, got {mode!r}")
         env_id = ENV_IDS[mode]
-    ids = [name for name, _, _ in IDS]
+    ids = [entry.env_id for entry in IDS]
     if env_id not in ids:
         raise InputError(f"env {env_id!r} is not a gear_env id; known: {', '.join(ids)}")
     spec = gym.spec(env_id)
-    mode = spec.kwargs.get("action_mode", "torque")
+    mode = action_mode_of(env_id)
     if action_mode is not None and action_mode != mode:
         raise InputError(f"{env_id} is a {mode} task, not {action_mode}")
     return Task(env_id, mode, dict(spec.kwargs), int(spec.max_episode_steps))
@@ -231,7 +231,7 @@ def make_env(
 
     ``task``: a :class:`Task`, a registered id or an action mode. ``env_kwargs`` (the
     ``env_kwargs`` entry of the hyperparameter file, as rl-zoo3 reads it) are passed to
-    :class:`SpurGearEnv` on top of the id's registered arguments. The native batch
+     the task on top of the id's registered arguments. The native batch
     (:class:`SpurGearVecEnv`) steps every id but those with backlash, which its contact
     law is not batched for: they run as SB3's ``DummyVecEnv`` of single environments
     (the same trajectories, slower).
@@ -244,7 +244,9 @@ def make_env(
             [lambda: gym.make(task.env_id, max_episode_steps=steps, **(env_kwargs or {}))] * n_envs
         )
     else:
-        inner = SpurGearVecEnv(n_envs, max_episode_steps=task.episode_steps, **kwargs)
+        inner = SpurGearVecEnv(
+            n_envs, max_episode_steps=task.episode_steps, action_mode=task.action_mode, **kwargs
+        )
     venv: VecEnv = VecMonitor(inner)
     venv.seed(seed)
     if normalize:

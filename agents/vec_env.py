@@ -15,8 +15,9 @@ from stable_baselines3.common.vec_env.base_vec_env import (
     VecEnvStepReturn,
 )
 
-from gear_env.envs.spur_gear import DEFAULT_MAX_EPISODE_STEPS
-from gear_env.envs.vector import SpurGearVectorEnv
+from gear_env.envs.registration import DEFAULT_MAX_EPISODE_STEPS
+from gear_env.envs.vector import VECTOR_ENVS
+from gear_env.support.validation import InputError
 
 __all__ = ["SpurGearVecEnv"]
 
@@ -34,14 +35,24 @@ class SpurGearVecEnv(VecEnv):
     num_envs : int
     max_episode_steps : int
         Truncation length (the registered 2048 by default).
+    action_mode : {"torque", "contact_ratio"}
+        The task (:data:`gear_env.envs.vector.VECTOR_ENVS`).
     **kwargs
-        Arguments of :class:`gear_env.envs.spur_gear.SpurGearEnv`.
+        Arguments of the task (its config's fields).
     """
 
     def __init__(
-        self, num_envs: int, max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS, **kwargs: Any
+        self,
+        num_envs: int,
+        max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS,
+        action_mode: str = "torque",
+        **kwargs: Any,
     ) -> None:
-        self.venv = SpurGearVectorEnv(
+        if action_mode not in VECTOR_ENVS:
+            raise InputError(
+                f"action_mode must be one of {', '.join(VECTOR_ENVS)}, got {action_mode!r}"
+            )
+        self.venv = VECTOR_ENVS[action_mode](
             num_envs,
             max_episode_steps=max_episode_steps,
             autoreset_mode=AutoresetMode.SAME_STEP,

@@ -115,6 +115,7 @@ def _cmd_evaluate_sets(args: argparse.Namespace) -> int:
         write_summary,
     )
     from gear_env.envs.evaluation_sets import evaluation_set
+    from gear_env.envs.registration import action_mode_of
 
     known = ALL_POLICIES
     if Path(args.policy).is_dir():
@@ -130,7 +131,13 @@ def _cmd_evaluate_sets(args: argparse.Namespace) -> int:
     for env_id in env_ids:
         if env_id is not None and env_id not in gym.registry:
             raise InputError(f"--env {env_id!r} is not a registered environment")
-        if env_id is not None and gym.spec(env_id).kwargs.get("action_mode", "torque") != "torque":
+        if env_id is None:
+            continue
+        try:
+            mode = action_mode_of(env_id)
+        except KeyError:
+            raise InputError(f"--env {env_id!r} is not a gear_env task") from None
+        if mode != "torque":
             raise InputError(f"--env {env_id!r} is a design task: the sets score torque control")
     summary: dict[str, dict[str, dict[str, Any]]] = {}
     for env_id in env_ids:

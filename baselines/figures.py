@@ -10,8 +10,8 @@ import numpy as np
 
 from baselines.floquet import stability_chart
 from baselines.linear import averaged_system, modal_analysis
+from gear_env.model.paper import CONTACT_RATIOS, MESH_FREQUENCIES
 from gear_env.model.params import GearboxParams
-from gear_env.model.seed import CONTACT_RATIOS, MESH_FREQUENCIES
 from gear_env.support.plotting import pyplot
 
 __all__ = ["campbell_figure", "frequency_response_figure", "stability_figure"]

@@ -2,9 +2,9 @@
 
 Two small finders on ``sys.meta_path``:
 
-- :class:`MovedModules` serves the module paths of release 0.1 (``gear_env.params``,
-  ``gear_env.faults``, ...) from their new subpackages, with a ``DeprecationWarning``.
-  They go away in the next release; :data:`MOVED` is the table.
+- :class:`MovedModules` serves module paths renamed in release 0.2.0
+  (``gear_env.model.seed``) from their new names, with a ``DeprecationWarning``. They
+  go away in release 0.3.0; :data:`MOVED` is the table (CHANGELOG.md).
 - :func:`when_imported` runs a function once a module has been imported: it registers
   the environments when Gymnasium is imported, so that ``import gear_env`` does not
   import Gymnasium (the physics stays free of it) and ``gym.make("SpurGear-v0")`` works
@@ -24,26 +24,9 @@ from types import ModuleType
 
 __all__ = ["MOVED", "MovedModules", "when_imported"]
 
-#: Module paths of release 0.1 and where they live now.
+#: Module paths of release 0.1 renamed in 0.2.0, and where they live now (removed in 0.3.0).
 MOVED = {
-    "gear_env.validation": "gear_env.support.validation",
-    "gear_env.memory": "gear_env.support.memory",
-    "gear_env.atomic": "gear_env.support.atomic",
-    "gear_env.blas": "gear_env.support.blas",
-    "gear_env.params": "gear_env.model.params",
-    "gear_env.geometry": "gear_env.model.geometry",
-    "gear_env.gearbox": "gear_env.model.gearbox",
-    "gear_env.mesh_stiffness": "gear_env.stiffness.registry",
-    "gear_env.potential_energy": "gear_env.stiffness.potential_energy",
-    "gear_env.faults": "gear_env.stiffness.faults",
-    "gear_env.propagation": "gear_env.dynamics.propagation",
-    "gear_env.simulation": "gear_env.dynamics.simulation",
-    "gear_env.energy": "gear_env.dynamics.energy",
-    "gear_env.paper": "gear_env.study.paper",
-    "gear_env.report": "gear_env.study.report",
-    "gear_env.report_io": "gear_env.study.report_io",
-    "gear_env.geometric_study": "gear_env.study.geometric",
-    "gear_env.geometric_report": "gear_env.study.geometric_report",
+    "gear_env.model.seed": "gear_env.model.paper",
 }
 
 
@@ -53,7 +36,7 @@ class _AliasLoader(importlib.abc.Loader):
 
     def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType:
         warnings.warn(
-            f"{spec.name} is deprecated and goes away in the next release: import "
+            f"{spec.name} is deprecated and goes away in release 0.3.0: import "
             f"{self.target} instead",
             DeprecationWarning,
             stacklevel=2,

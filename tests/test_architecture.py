@@ -94,13 +94,13 @@ def test_gym_make_works_whichever_is_imported_first(code):
 
 
 def test_old_module_paths_still_work_with_a_warning():
-    from gear_env.stiffness.faults import RootCrack
+    from gear_env.model.paper import CONTACT_RATIOS
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        sys.modules.pop("gear_env.faults", None)
-        from gear_env.faults import RootCrack as old
-    assert old is RootCrack
+        sys.modules.pop("gear_env.model.seed", None)
+        from gear_env.model.seed import CONTACT_RATIOS as old
+    assert old is CONTACT_RATIOS
     assert any(issubclass(w.category, DeprecationWarning) for w in caught)
 
 
@@ -177,5 +177,11 @@ def test_a_new_fault_is_one_registration(balanced):
 
 def test_the_diagram_in_the_docs_is_the_code():
     from tools.layer_diagram import mermaid
+
+    assert mermaid() in (ROOT / "docs" / "architecture.md").read_text()
+
+
+def test_the_task_diagram_in_the_docs_is_drawn_from_the_code():
+    from tools.task_diagram import mermaid
 
     assert mermaid() in (ROOT / "docs" / "architecture.md").read_text()

@@ -9,7 +9,7 @@ import pytest
 import gear_env  # noqa: F401
 from gear_env.envs import compiled_step, sensors
 from gear_env.envs.sensors import MIN_SHARE, Sensors, SensorState
-from gear_env.envs.vector import SpurGearVectorEnv
+from gear_env.envs.vector import DesignVectorEnv, SpurGearVectorEnv
 from gear_env.support.validation import InputError
 
 needs_numba = pytest.mark.skipif(not compiled_step.available(), reason="Numba not installed")
@@ -213,7 +213,7 @@ def test_kernel_argument_is_checked(monkeypatch):
 
 
 def test_design_task_has_no_compiled_step():
-    venv = SpurGearVectorEnv(num_envs=2, action_mode="contact_ratio")
+    venv = DesignVectorEnv(num_envs=2)
     assert venv.kernel == "numpy"
 
 

@@ -15,7 +15,7 @@ MODULES = [
     "gear_env.stiffness.iso6336",
     "gear_env.stiffness.tooth_strength",
     "gear_env.model.gearbox",
-    "gear_env.envs.spur_gear",
+    "gear_env.envs.torque",
 ]
 
 

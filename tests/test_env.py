@@ -11,6 +11,7 @@ from gymnasium.utils.env_checker import check_env
 
 import gear_env
 from gear_env import simulate
+from gear_env.envs import DesignConfig, DesignTask, SpurGearTask, TorqueConfig, TorqueTask
 from gear_env.envs.plant import OperatingPoint
 from gear_env.envs.spur_gear import SpurGearEnv
 from gear_env.support.validation import InputError
@@ -27,12 +28,12 @@ def _no_warnings(fn, *args):
     assert messages == [], messages
 
 
-@pytest.mark.parametrize("mode", ["torque", "contact_ratio"])
-def test_gymnasium_and_sb3_checkers_pass_without_warnings(mode):
+@pytest.mark.parametrize("env_id", ["SpurGear-v0", "SpurGearContactRatio-v0"])
+def test_gymnasium_and_sb3_checkers_pass_without_warnings(env_id):
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-    _no_warnings(check_env, gym.make("SpurGear-v0", action_mode=mode).unwrapped)
-    _no_warnings(sb3_check_env, gym.make("SpurGear-v0", action_mode=mode))
+    _no_warnings(check_env, gym.make(env_id).unwrapped)
+    _no_warnings(sb3_check_env, gym.make(env_id))
 
 
 def test_spaces_and_registration():
@@ -42,7 +43,7 @@ def test_spaces_and_registration():
     obs, info = env.reset(seed=1)
     assert obs.dtype == np.float32 and obs.shape == (13,)
     assert info["state"].shape == (12,)
-    cr = gym.make("SpurGear-v0", action_mode="contact_ratio")
+    cr = gym.make("SpurGearContactRatio-v0")
     assert cr.action_space == gym.spaces.Discrete(9)
     assert cr.reset(seed=0)[0].shape == (2,)
 
@@ -104,7 +105,6 @@ def test_clipping_is_counted_and_bad_actions_raise():
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"action_mode": "speed"}, "action_mode must be"),
         ({"max_torque": 0.0}, "max_torque must be positive"),
         ({"mesh_frequency": -1.0}, "mesh_frequency must be positive"),
         ({"load_damping": -1.0}, "load_damping must be finite and >= 0"),
@@ -114,16 +114,48 @@ def test_clipping_is_counted_and_bad_actions_raise():
         ({"contact_ratio_range": (0.5, 1.5)}, "contact_ratio_range must satisfy"),
         ({"render_mode": "ascii"}, "render_mode must be one of"),
         ({"params": "paper"}, "params must be a GearboxParams"),
-        ({"contact_ratios": (1.5,)}, "contact_ratios must hold at least 2"),
+        ({"contact_ratios": (1.7, 1.8)}, "contact_ratios applies to action_mode='contact_ratio'"),
     ],
 )
 def test_bad_constructor_arguments_name_the_argument(kwargs, message):
-    with pytest.raises(ValueError, match=message):
-        SpurGearEnv(**kwargs)
+    with pytest.raises(InputError, match=message):
+        TorqueTask(**kwargs)
+
+
+def test_each_task_takes_its_own_arguments_and_the_old_call_still_works():
+    with pytest.raises(InputError, match="contact_ratios must hold at least 2"):
+        DesignTask(contact_ratios=(1.5,))
+    with pytest.raises(InputError, match="max_torque applies to action_mode='torque'"):
+        DesignTask(max_torque=10.0)
+    # an unknown keyword is a TypeError too, as Python's own (TorchRL probes keywords so)
+    with pytest.raises(TypeError, match=r"keyword argument 'action_mode' \(each task is its"):
+        gym.make("SpurGear-v0", action_mode="contact_ratio")
+    with pytest.raises(InputError, match="config must be a TorqueConfig"):
+        TorqueTask(DesignConfig())
+    # the config and the overrides give the same task; the config is frozen
+    config = TorqueConfig(load_torque=20.0, observed_contexts=["load_torque"])
+    assert config.observed_contexts == ("load_torque",)
+    assert TorqueTask(config, max_torque=10.0).config == TorqueConfig(
+        load_torque=20.0, observed_contexts=("load_torque",), max_torque=10.0
+    )
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        config.load_torque = 1.0  # type: ignore[misc]
+    assert config.overrides() == {"load_torque": 20.0, "observed_contexts": ("load_torque",)}
+    # the old factory: the same tasks, with a warning
+    with pytest.warns(DeprecationWarning, match="TorqueTask"):
+        old = SpurGearEnv(load_torque=20.0)
+    assert isinstance(old, TorqueTask) and old.config == TorqueConfig(load_torque=20.0)
+    with pytest.warns(DeprecationWarning, match="DesignTask"):
+        assert isinstance(SpurGearEnv(action_mode="contact_ratio"), DesignTask)
+    with pytest.raises(InputError, match="action_mode must be"):
+        SpurGearEnv(action_mode="speed")
+    with pytest.warns(DeprecationWarning, match="use TorqueTask"):
+        assert gear_env.envs.TorqueControlEnv is TorqueTask
+    assert isinstance(gym.make("SpurGearContactRatio-v0").unwrapped, SpurGearTask)
 
 
 def test_bad_reset_options():
-    env = SpurGearEnv()
+    env = TorqueTask()
     with pytest.raises(ValueError, match="unknown reset option"):
         env.reset(options={"speed": 1})
     with pytest.raises(ValueError, match="phase must be an integer"):
@@ -182,7 +214,7 @@ def test_tooth_separation_terminates_with_the_penalty():
 
 
 def test_contact_ratio_mode_rewards_and_brute_force():
-    env = gym.make("SpurGear-v0", action_mode="contact_ratio").unwrapped
+    env = gym.make("SpurGearContactRatio-v0").unwrapped
     env.reset(seed=3)
     point = env._point
     best = env.brute_force()
@@ -225,7 +257,7 @@ def test_render_rgb_array():
     again = _frames(0)[1]
     np.testing.assert_array_equal(frame, again)  # deterministic
     env.close()
-    plain = SpurGearEnv()
+    plain = TorqueTask()
     plain.reset(seed=0)
     assert plain._history is None  # nothing recorded when not rendering
 
@@ -344,7 +376,7 @@ def test_one_hot_phase_encoding():
     np.testing.assert_array_equal(vobs[:, 11:], np.eye(32)[[1, 1]])
     _no_warnings(check_env, gym.make("SpurGear-v0", phase_encoding="one_hot").unwrapped)
     with pytest.raises(ValueError, match="phase_encoding must be"):
-        SpurGearEnv(phase_encoding="binary")
+        TorqueTask(phase_encoding="binary")
 
 
 # ---------------------------------------------------------------- geometric mesh, faults
@@ -411,25 +443,30 @@ def test_periodic_lqr_runs_on_the_cracked_env():
         (dict(mesh="fem"), "mesh must be one of rectangular, fourier, potential_energy"),
         (dict(mesh="potential_energy", contact_ratio=2.1), "out of reach of the geometry"),
         (
-            dict(mesh="potential_energy", action_mode="contact_ratio", contact_ratios=(1.7, 2.1)),
+            dict(
+                env_id="SpurGearContactRatio-v0",
+                mesh="potential_energy",
+                contact_ratios=(1.7, 2.1),
+            ),
             "contact_ratios",
         ),
     ],
 )
 def test_geometric_env_refuses_what_the_geometry_cannot_do(kwargs, message):
+    kwargs = dict(kwargs)
     with pytest.raises(ValueError, match=message):
-        gym.make("SpurGear-v0", **kwargs)
+        gym.make(kwargs.pop("env_id", "SpurGear-v0"), **kwargs)
 
 
 def test_contact_ratio_mode_with_geometric_stiffness():
     # The generated teeth reach eps 1.9516 (the 19-tooth pinion's undercut meets the
     # active flank beyond); the radial flank of the old model reaches tip interference.
-    env = gym.make("SpurGear-v0", action_mode="contact_ratio", mesh="potential_energy").unwrapped
+    env = gym.make("SpurGearContactRatio-v0", mesh="potential_energy").unwrapped
     assert env.contact_ratios == (1.6456, 1.7056, 1.7656, 1.8256, 1.8856, 1.9456)
     env.reset(seed=0)
     best = env.brute_force()
     assert len(best["rewards"]) == 6 and best["rewards"][0] == pytest.approx(-1.0)
-    old = gym.make("SpurGear-v0", action_mode="contact_ratio", mesh="potential_energy_radial")
+    old = gym.make("SpurGearContactRatio-v0", mesh="potential_energy_radial")
     assert old.unwrapped.contact_ratios[-1] == 2.0056
 
 

@@ -342,6 +342,22 @@ def test_a_failed_reset_leaves_the_env_as_it_was():
     assert got[1] == expected[1]
 
 
+def test_a_failed_unseeded_reset_does_not_move_the_generator():
+    # The reset draws the point, then refuses it (its vibration is beyond the bound):
+    # the generator is put back, so a failed reset changes nothing, its draws included.
+    env = gym.make("SpurGear-v0", load_torque_range=(20.0, 1e6))
+    env.reset(seed=1, options={"load_torque": 20.0})
+    for _ in range(50):
+        state = env.unwrapped.np_random.bit_generator.state
+        try:
+            env.reset()
+        except ValueError:
+            assert env.unwrapped.np_random.bit_generator.state == state
+            break
+    else:
+        pytest.fail("no drawn point was refused")
+
+
 @pytest.mark.parametrize(
     ("options", "message"),
     [

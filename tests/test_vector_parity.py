@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import gear_env  # noqa: F401
-from gear_env.envs.registration import IDS
+from gear_env.envs.registration import IDS, action_mode_of
 
 N = 3
 #: The torque ids: the batch applies each step's map as a matrix product over the
@@ -29,7 +29,7 @@ def _actions(space: gym.Space, rng: np.random.Generator) -> np.ndarray:
     return rng.uniform(-0.05, 0.05, size=(N, *space.shape)).astype(np.float32)
 
 
-@pytest.mark.parametrize("env_id", [i for i, _, _ in IDS])
+@pytest.mark.parametrize("env_id", [entry.env_id for entry in IDS])
 def test_make_vec_works_and_the_native_batch_equals_sync(env_id):
     spec = gym.spec(env_id)
     steps = 40 if spec.max_episode_steps > 100 else 5
@@ -42,7 +42,7 @@ def test_make_vec_works_and_the_native_batch_equals_sync(env_id):
         return
     native = default
     assert not isinstance(native, gym.vector.SyncVectorEnv)
-    design = spec.kwargs.get("action_mode") == "contact_ratio"
+    design = action_mode_of(env_id) == "contact_ratio"
     tol, reward_tol = ((0.0, 0.0), (0.0, 0.0)) if design else (TORQUE_TOL, REWARD_TOL)
     a, _ = native.reset(seed=0)
     b, _ = sync.reset(seed=0)

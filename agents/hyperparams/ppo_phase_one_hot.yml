@@ -1,5 +1,5 @@
 # An experiment beside the shipped ppo.yml: the same PPO with the control phase given as a
-# one-hot vector (SpurGearEnv(phase_encoding="one_hot")), so that the policy can build
+# one-hot vector (gym.make("SpurGear-v0", phase_encoding="one_hot")), so that the policy can build
 # phase-scheduled gains. `env_kwargs` is a mapping, as rl-zoo3 reads it:
 #   spurgear train --algo ppo --config agents/hyperparams/ppo_phase_one_hot.yml
 SpurGear-v0:

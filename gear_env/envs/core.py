@@ -1,30 +1,36 @@
 """The plant core every ``SpurGear`` task shares: operating points, the plant's maps, resets.
 
 A task (:mod:`gear_env.envs.torque`, :mod:`gear_env.envs.design`) is a subclass of
-:class:`SpurGearTask` that adds its action, observation and reward; the physics of a step
-is the plant's (:mod:`gear_env.envs.plant`).
+:class:`SpurGearTask` built from its config (:mod:`gear_env.envs.config`) that adds its
+action, observation and reward; the physics of a step is the plant's
+(:mod:`gear_env.envs.plant`).
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
-import math
-import numbers
 from collections import OrderedDict, deque
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from gear_env.dynamics.contact import DRIVE, ContactLaw, ContactStepper, period_map
+from gear_env.dynamics.contact import ContactLaw
 from gear_env.dynamics.simulation import simulation_memory
 from gear_env.envs.actuator import Actuator, AugmentedSystem, augment
+from gear_env.envs.config import (
+    CONTEXTS,
+    DEFAULT_COST_FRACTION,
+    DEFAULT_MAX_TORQUE,
+    FAULT_KIND,
+    UNCERTAINTIES,
+    TaskConfig,
+)
 from gear_env.envs.plant import (
     N_LINEAR,
-    SCALES,
     Layout,
     OperatingPoint,
     Plant,
@@ -32,19 +38,22 @@ from gear_env.envs.plant import (
     plant,
     reference_scales,
 )
-from gear_env.envs.sensors import N_RAW, Sensors, SensorState, sensor_rows, sensor_scales
-from gear_env.model.gearbox import N_STATE, TH_B, TH_M, Y1
+from gear_env.model.gearbox import N_STATE, Y1
 from gear_env.model.geometry import check_contact_ratio
 from gear_env.model.params import GearboxParams
-from gear_env.model.seed import CONTACT_RATIOS
-from gear_env.stiffness.registry import ToothFault, fault_from_dict, is_geometric, mesh_names
-from gear_env.stiffness.transmission_error import TipRelief, TransmissionError
-from gear_env.stiffness.transmission_error import transmission_error as as_transmission_error
+from gear_env.stiffness.registry import ToothFault, is_geometric
 from gear_env.support.blas import single_thread
 from gear_env.support.memory import check_memory
 from gear_env.support.validation import InputError, integer, mapping, positive_number, real_number
 
-__all__ = ["CONTEXTS", "OBSERVATION_BOUND", "RESET_OPTIONS", "UNCERTAINTIES", "SpurGearTask"]
+__all__ = [
+    "CONTEXTS",
+    "DEFAULT_COST_FRACTION",
+    "OBSERVATION_BOUND",
+    "RESET_OPTIONS",
+    "UNCERTAINTIES",
+    "SpurGearTask",
+]
 
 #: Bound of the torque-mode observation box: an envelope (see the class docstring).
 OBSERVATION_BOUND = 1.0e4
@@ -52,104 +61,8 @@ OBSERVATION_BOUND = 1.0e4
 FUSED_CACHE_SIZE = 16
 #: Contact ratio of the reference design that sets the observation and reward scales.
 REFERENCE_CONTACT_RATIO = 1.6456
-#: Mesh-frequency and load ranges the contact-ratio mode samples by default.
-DEFAULT_CR_MODE_FREQUENCIES = (200.0, 2000.0)
-DEFAULT_CR_MODE_LOADS = (15.0, 45.0)
-
-
-#: The contexts of an episode: the operating point and the model-uncertainty scales
-#: (:class:`gear_env.envs.plant.OperatingPoint`), in the observation's order.
-CONTEXTS = ("mesh_frequency", "load_torque", "contact_ratio", *SCALES, "fault_size")
-#: ``model_uncertainty`` keys and the context each spreads.
-UNCERTAINTIES = {
-    "mesh_stiffness": "mesh_stiffness_scale",
-    "damping": "damping_scale",
-    "bearing_stiffness": "bearing_stiffness_scale",
-}
 #: The keys ``reset(options=...)`` knows (a task may refuse some of them).
-#: The context that names the episode's fault among the environment's (a string, hidden).
-FAULT_KIND = "fault_kind"
 RESET_OPTIONS = (*CONTEXTS, FAULT_KIND, "phase")
-#: Default fraction of the static mesh force below which a step costs 1 (``info["cost"]``).
-DEFAULT_COST_FRACTION = 0.25
-#: What a reset changes besides the state vector: restored when a reset fails.
-_RESET_STATE = (
-    "_np_random",
-    "_np_random_seed",
-    "_point",
-    "plant",
-    "_rows",
-    "_offset",
-    "_w",
-    "_y1_static",
-    "_phase",
-    "_n_clipped",
-    "_n_rate_limited",
-    "_last_action",
-    "_context_obs",
-    "_force_floor",
-    "_history",
-    "_sensor_state",
-    "_sensing",
-    "_stepper",
-    "_regime",
-)
-
-
-def _te_spec(value: Any) -> Any:
-    """A transmission error argument: None, a TransmissionError, samples (m), or
-    ``{"kind": "tip_relief", "amplitude": m, "length": m}`` (built at each point's
-    contact ratio)."""
-    if value is None or isinstance(value, TransmissionError):
-        return value
-    if isinstance(value, Mapping):
-        data = dict(value)
-        if data.get("kind") != "tip_relief" or set(data) != {"kind", "amplitude", "length"}:
-            raise InputError(
-                "transmission_error as a mapping is {'kind': 'tip_relief', 'amplitude': m, "
-                f"'length': m}}, got {value!r}"
-            )
-        for key in ("amplitude", "length"):
-            real_number(f"transmission_error {key}", data[key], low=0.0)
-        return data
-    return as_transmission_error(value)
-
-
-def _range(name: str, value: Any, lower: float) -> tuple[float, float] | None:
-    if value is None:
-        return None
-    try:
-        lo, hi = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a (low, high) pair, got {value!r}") from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and lower <= lo <= hi):
-        raise InputError(f"{name} must satisfy {lower} <= low <= high (finite), got {value!r}")
-    return lo, hi
-
-
-def _faults(value: Any) -> tuple[ToothFault, ...]:
-    """The environment's faults from its ``fault`` argument: none, one (a fault or a
-    dict), or several of distinct kinds (a list or tuple), one of which each episode
-    has."""
-    if value is None:
-        return ()
-    items = list(value) if isinstance(value, (list, tuple)) else [value]
-    if not items:
-        raise InputError("fault must be a fault, a dict or a non-empty list of them, got []")
-    faults = []
-    for item in items:
-        f = fault_from_dict(item) if isinstance(item, Mapping) else item
-        if not isinstance(f, ToothFault):
-            raise InputError(
-                f"fault must be a ToothFault (RootCrack, Spall), a dict or a list of them, "
-                f"got {type(f).__name__}"
-            )
-        faults.append(f)
-    kinds = [f.kind for f in faults]
-    if len(set(kinds)) != len(kinds):
-        raise InputError(f"the faults drawn per episode must be of distinct kinds, got {kinds}")
-    return tuple(faults)
-
 
 #: Constant pieces per control period at most (the registry's models: 1, 8 or 16).
 _MAX_SUBSTEPS = 16
@@ -172,204 +85,84 @@ class SpurGearTask(gym.Env):
     sampling ranges, the mesh model and fault, the reference plant that sets the
     scales, the plant of the current point with its fused maps, the drawing and checking
     of operating points, and :meth:`reset`'s guarantee that a failed reset changes
-    nothing. Its arguments are documented on :class:`gear_env.envs.spur_gear.SpurGearEnv`.
+    nothing. A task is built from its config (:attr:`config_type`) and overrides:
+    ``Task(config=None, *, render_mode=None, **overrides)``.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
     #: The task's action mode (each task class sets its own).
     action_mode = ""
+    #: The config class of the task's arguments.
+    config_type: ClassVar[type[TaskConfig]] = TaskConfig
+    # What a task without these arguments has (the torque task sets its own): the ideal
+    # actuator, the full state, no contact law, no observed context.
+    actuator = Actuator()
+    observation = "state"
+    transmission_error: Any = None
+    contact = ContactLaw()
+    cost_fraction = DEFAULT_COST_FRACTION
+    observed_contexts: tuple[str, ...] = ()
+    max_torque = DEFAULT_MAX_TORQUE
 
     def __init__(
         self,
-        action_mode: str = "torque",
-        params: GearboxParams | None = None,
-        mesh_frequency: float = 570.0,
-        load_torque: float | None = None,
-        contact_ratio: float = 1.6456,
-        mesh_frequency_range: tuple[float, float] | None = None,
-        load_torque_range: tuple[float, float] | None = None,
-        contact_ratio_range: tuple[float, float] | None = None,
-        fault_size_range: tuple[float, float] | None = None,
-        control_periods_per_mesh: int = 32,
-        max_torque: float = 25.0,
-        load_damping: float = 5.0,
-        vibration_weight: float = 1.0,
-        action_weight: float = 0.01,
-        separation_penalty: float = 1000.0,
-        contact_ratios: tuple[float, ...] | None = None,
-        phase_encoding: str = "trig",
-        mesh: str = "rectangular",
-        fault: ToothFault | dict[str, Any] | list[Any] | tuple[Any, ...] | None = None,
-        actuator: Actuator | dict[str, Any] | None = None,
-        observation: str = "state",
-        sensors: Sensors | dict[str, Any] | None = None,
-        model_uncertainty: Mapping[str, float] | None = None,
-        observed_contexts: tuple[str, ...] | list[str] = (),
-        cost_fraction: float = DEFAULT_COST_FRACTION,
-        design_space: str = "grid",
-        design_bounds: tuple[float, float] | None = None,
-        loss_weight: float = 0.0,
-        backlash: float = 0.0,
-        impact_penalty: float = 1.0,
-        transmission_error: Any = None,
+        config: TaskConfig | None = None,
+        *,
         render_mode: str | None = None,
+        **overrides: Any,
     ) -> None:
-        if action_mode != self.action_mode:
-            raise InputError(
-                f"{type(self).__name__} is the {self.action_mode!r} task, got "
-                f"action_mode={action_mode!r}"
-            )
-        if params is None:
-            params = GearboxParams.paper().balanced()
-        if not isinstance(params, GearboxParams):
-            raise InputError(f"params must be a GearboxParams, got {type(params).__name__}")
-        if isinstance(load_damping, bool) or not isinstance(load_damping, numbers.Real):
-            raise InputError(f"load_damping must be a number, got {load_damping!r}")
-        if not (math.isfinite(load_damping) and load_damping >= 0):
-            raise InputError(f"load_damping must be finite and >= 0, got {load_damping!r}")
-        spm = control_periods_per_mesh
-        integer("control_periods_per_mesh", spm, low=2)
+        cfg = self.config_type.build(config, overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InputError(
                 f"render_mode must be one of human, rgb_array, None, got {render_mode!r}"
             )
-        weights = (
-            ("vibration_weight", vibration_weight),
-            ("action_weight", action_weight),
-            ("separation_penalty", separation_penalty),
-        )
-        for name, w in weights:
-            real_number(name, w, low=0.0)
-        self.base_params = params.replace(load_damping=float(load_damping))
-        self.samples_per_mesh = int(spm)
-        self.max_torque = positive_number("max_torque", max_torque)
-        self.vibration_weight = float(vibration_weight)
-        self.action_weight = float(action_weight)
-        self.separation_penalty = float(separation_penalty)
-        self.cost_fraction = real_number("cost_fraction", cost_fraction, low=0.0, high=1.0)
-        self.actuator = Actuator.from_value(actuator)
-        if not self.actuator.ideal and self.action_mode != "torque":
-            raise InputError("actuator applies to action_mode='torque' only")
-        if observation not in ("state", "sensors"):
-            raise InputError(f"observation must be 'state' or 'sensors', got {observation!r}")
-        if observation == "sensors" and self.action_mode != "torque":
-            raise InputError("observation='sensors' applies to action_mode='torque' only")
-        if sensors is not None and observation != "sensors":
-            raise InputError("sensors needs observation='sensors'")
-        self.observation = observation
-        self.sensors = Sensors.from_value(sensors)
-        n_act = self.actuator.n_states
-        # observed linear entries: the scaled state and the actuator's states, or the raw
-        # measurements and the pending commands (the lag's torque is not measured)
-        if observation == "state":
-            n_obs = N_LINEAR + n_act
-        else:
-            n_obs = N_RAW + self.actuator.delay
-        #: Where each quantity sits in a step's input and output rows.
-        self.layout = Layout(N_STATE + n_act, n_obs)
-        if load_torque is None:
-            load_torque = params.balanced_load_torque()
-        self.nominal = OperatingPoint(
-            positive_number("mesh_frequency", mesh_frequency),
-            positive_number("load_torque", load_torque),
-            check_contact_ratio(params, contact_ratio),
-        )
-        mesh_frequency_range, load_torque_range = self._default_ranges(
-            mesh_frequency_range, load_torque_range, contact_ratio_range
-        )
-        self.ranges = {
-            "mesh_frequency": _range("mesh_frequency_range", mesh_frequency_range, 1e-9),
-            "load_torque": _range("load_torque_range", load_torque_range, 1e-9),
-            "contact_ratio": _range("contact_ratio_range", contact_ratio_range, 1.0),
-            **self._uncertainty_ranges(model_uncertainty),
-            "fault_size": _range("fault_size_range", fault_size_range, 1e-9),
-        }
-        self.observed_contexts = self._observed(observed_contexts)
+        #: The task's arguments (frozen; ``dataclasses.replace`` for a variant).
+        self.config = cfg
         self.render_mode = render_mode
-        if mesh not in mesh_names():
-            raise InputError(f"mesh must be one of {', '.join(mesh_names())}, got {mesh!r}")
-        faults = _faults(fault)
-        fault = faults[0] if faults else None
-        if fault is not None and mesh not in mesh_names(fault=True):
-            raise InputError(
-                f"a tooth fault needs mesh={' or '.join(map(repr, mesh_names(fault=True)))}"
-            )
-        self.mesh = mesh
+        params = cfg.params if cfg.params is not None else GearboxParams.paper().balanced()
+        self.base_params = params.replace(load_damping=float(cfg.load_damping))
+        self.samples_per_mesh = int(cfg.control_periods_per_mesh)
+        load = params.balanced_load_torque() if cfg.load_torque is None else cfg.load_torque
+        self.nominal = OperatingPoint(
+            cfg.mesh_frequency,
+            positive_number("load_torque", load),
+            check_contact_ratio(params, cfg.contact_ratio),
+        )
+        self.ranges = cfg.context_ranges()
+        self.mesh = cfg.mesh
+        faults = cfg.fault
         _check_map_memory(self.samples_per_mesh, params.pinion_teeth if faults else 1)
         #: The first (or only) fault: the nominal point's.
-        self.fault = fault
+        self.fault: ToothFault | None = faults[0] if faults else None
         #: The faults one of which each episode has, by kind (drawn uniformly when several).
         self.faults: dict[str, ToothFault] = {f.kind: f for f in faults}
-        if fault is None and self.ranges["fault_size"] is not None:
-            raise InputError("fault_size_range needs a fault (its kind: crack or spall)")
-        if fault is None and "fault_size" in self.observed_contexts:
-            raise InputError("observed_contexts: fault_size needs a fault")
-        if fault is not None:
+        if self.fault is not None:
             # the nominal point carries the fault's own size (a context like the others)
-            self.nominal = dataclasses.replace(self.nominal, fault_size=fault.size)
-        if (design_space, design_bounds) != ("grid", None) and self.action_mode != "contact_ratio":
-            raise InputError("design_space and design_bounds apply to action_mode='contact_ratio'")
-        self.design_space = design_space
-        self._design_bounds = design_bounds
-        self.loss_weight = real_number("loss_weight", loss_weight, low=0.0)
-        if self.loss_weight > 0.0 and self.action_mode != "contact_ratio":
-            raise InputError("loss_weight applies to action_mode='contact_ratio'")
-        if self.loss_weight > 0.0 and not is_geometric(mesh):
-            raise InputError(
-                "loss_weight needs a geometric mesh (the losses come from the teeth): "
-                f"mesh={' or '.join(map(repr, mesh_names(fault=True)))}"
-            )
-        self.contact = ContactLaw(real_number("backlash", backlash, low=0.0))
-        self.impact_penalty = real_number("impact_penalty", impact_penalty, low=0.0)
-        self.transmission_error = _te_spec(transmission_error)
-        self._te_plants: dict[OperatingPoint, tuple[Plant, ContactStepper]] = {}
-        if self.contact.backlash > 0.0 or self.transmission_error is not None:
-            why = None
-            if self.action_mode != "torque":
-                why = "action_mode='torque'"
-            elif not self.actuator.ideal:
-                why = "the ideal actuator (actuator=None)"
-            elif observation != "state":
-                why = "observation='state'"
-            if why is not None:
-                raise InputError(
-                    f"backlash > 0 or a transmission_error needs {why} in this version"
-                )
-        self._stepper: ContactStepper | None = None
-        self._regime = DRIVE
-        self._init_task(contact_ratios=contact_ratios, phase_encoding=phase_encoding)
-        if is_geometric(mesh):
+            self.nominal = dataclasses.replace(self.nominal, fault_size=self.fault.size)
+        #: Where each quantity sits in a step's input and output rows.
+        self.layout = Layout(N_STATE, N_LINEAR)
+        self._init_task(cfg)
+        if is_geometric(self.mesh):
             self._check_reachable()
-
-        reference = self._plant(
+        reference = self._bare_plant(
             OperatingPoint(
                 self.nominal.mesh_frequency, self.nominal.load_torque, REFERENCE_CONTACT_RATIO
             ),
-            transmission_error=False,  # the scales are v0's, with or without an error
-            lag=False,  # and with or without an actuator
+            lag=False,  # the scales are v0's, with or without an actuator or an error
         )
         self.scale = reference_scales(reference)
         self.y1_rms_ref = reference.y1_rms()
-        self.sensor_scale = sensor_scales(reference, self.scale)
-        # the sensors' noise blocks and delay line (only with observation="sensors")
-        self._sensor_state: SensorState | None = None
-        if observation == "sensors":
-            self._sensor_state = SensorState(self.sensors, 1, self.sensor_scale)
         #: Control phases per period of the mesh model (spm, or spm N1 with a fault).
         self.n_phases = reference.n_phases
-        self._init_spaces()
+        self._init_spaces(reference)
         self._point = self.nominal
         self._z = np.zeros(self.layout.z_size)  # (state, 1, action): see fused_maps
         self._z[self.layout.z_one] = 1.0
         self._phase = 0
         self._n_clipped = 0
-        self._n_rate_limited = 0
-        self._last_action = 0.0
-        self._context_obs = np.zeros(len(self.observed_contexts))
-        self._force_floor = 0.0
         self._history: deque[tuple[int, float, float]] | None = None
         # Fused maps per operating point (reset to a seen point rebuilds nothing).
-        self._fused: OrderedDict[OperatingPoint, tuple[Any, ...]] = OrderedDict()
+        self._fused: OrderedDict[Any, Any] = OrderedDict()
         self._figure: Any = None  # the task's frame drawer (gear_env.envs.rendering)
         self._window: Any = None  # the "human" mode's window
         self._steps = 0
@@ -383,51 +176,21 @@ class SpurGearTask(gym.Env):
     #: Whether reset options must lie inside the sampling ranges.
     options_inside_ranges = False
 
-    def _default_ranges(
-        self, frequencies: Any, loads: Any, contact_ratios: Any
-    ) -> tuple[Any, Any]:
-        return frequencies, loads
+    def _init_task(self, config: Any) -> None:
+        """The task's own arguments, from its config (before any plant is built)."""
 
-    @staticmethod
-    def _uncertainty_ranges(spreads: Mapping[str, float] | None) -> dict[str, Any]:
-        """Ranges of the scale contexts: 1 -+ the relative spread of each uncertainty."""
-        ranges: dict[str, Any] = {name: None for name in SCALES}
-        if spreads is None:
-            return ranges
-        spreads = mapping("model_uncertainty", spreads)
-        unknown = set(spreads) - set(UNCERTAINTIES)
-        if unknown:
-            raise InputError(
-                f"unknown model_uncertainty key(s): {', '.join(sorted(unknown))}; known: "
-                + ", ".join(UNCERTAINTIES)
-            )
-        for key, spread in spreads.items():
-            value = real_number(f"model_uncertainty {key}", spread, low=0.0)
-            if not value < 1.0:
-                raise InputError(
-                    f"model_uncertainty {key} is a relative spread below 1 (a scale must "
-                    f"stay positive), got {spread!r}"
-                )
-            if value > 0.0:
-                ranges[UNCERTAINTIES[key]] = (1.0 - value, 1.0 + value)
-        return ranges
+    def _init_spaces(self, reference: Plant) -> None:
+        """The spaces (and what the task derives from the reference plant)."""
+        raise NotImplementedError
 
-    def _observed(self, names: Any) -> tuple[str, ...]:
-        if isinstance(names, str) or not all(isinstance(n, str) for n in names):
-            raise InputError(f"observed_contexts must be a list of context names, got {names!r}")
-        if FAULT_KIND in names:
-            raise InputError(
-                "observed_contexts: fault_kind is a hidden context in this version (a name, "
-                "not a number to scale); show fault_size, or leave the kind to be inferred"
-            )
-        unknown = [n for n in names if n not in CONTEXTS]
-        if unknown:
-            raise InputError(
-                f"unknown observed context(s): {', '.join(unknown)}; known: " + ", ".join(CONTEXTS)
-            )
-        if len(set(names)) != len(names):
-            raise InputError(f"observed_contexts repeats a name: {list(names)}")
-        return tuple(names)
+    def _asked_contact_ratios(self) -> dict[str, list[float]]:
+        """The task's contact ratios besides the nominal one and its range, by argument."""
+        return {}
+
+    def _reset(
+        self, seed: int | None, options: Mapping[str, Any] | None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        raise NotImplementedError
 
     def context_features(self, point: OperatingPoint) -> NDArray[np.float64]:
         """The observed contexts of ``point``: each mapped from its range to [-1, 1].
@@ -469,38 +232,6 @@ class SpurGearTask(gym.Env):
         """The plant of ``point`` with this environment's gearbox, mesh model and fault."""
         return self._plant(point)
 
-    def _init_task(self, contact_ratios: Any, phase_encoding: str) -> None:
-        """Task-specific arguments (checked before any plant is built)."""
-
-    def _init_spaces(self) -> None:
-        raise NotImplementedError
-
-    def _design_grid(self, contact_ratios: Any) -> tuple[float, ...]:
-        """The contact ratios of the design task (default the seed's reachable ones)."""
-        if contact_ratios is None:
-            grid = CONTACT_RATIOS
-            if is_geometric(self.mesh):
-                # The geometry reaches only the seed's contact ratios below its limit.
-                from gear_env.stiffness.potential_energy import reachable_contact_ratio
-
-                limit = reachable_contact_ratio(self.base_params, self.mesh)
-                grid = tuple(c for c in CONTACT_RATIOS if c < limit)
-        else:
-            grid = tuple(float(c) for c in contact_ratios)
-        if len(grid) < 2 or not all(math.isfinite(c) and c >= 1.0 for c in grid):
-            raise InputError(
-                f"contact_ratios must hold at least 2 values >= 1, got {contact_ratios!r}"
-            )
-        return grid
-
-    def _asked_contact_ratios(self) -> dict[str, list[float]]:
-        return {}
-
-    def _reset(
-        self, seed: int | None, options: Mapping[str, Any] | None
-    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        raise NotImplementedError
-
     # ------------------------------------------------------------------ public state
     @property
     def phase(self) -> int:
@@ -528,13 +259,11 @@ class SpurGearTask(gym.Env):
         """The per-phase maps of the plant with its actuator (the plant's own if ideal)."""
         return self._system
 
-    # ------------------------------------------------------------------ helpers
-    def _plant(
-        self, point: OperatingPoint, transmission_error: bool = True, lag: bool = True
-    ) -> Plant:
-        """The plant of ``point``, built with the actuator's lag (``lag=False``: without
-        it, as the observation scales' reference is) and the transmission error."""
-        p = plant(
+    # ------------------------------------------------------------------ plants
+    def _bare_plant(self, point: OperatingPoint, lag: bool = True) -> Plant:
+        """The plant of ``point``, with the actuator's lag (``lag=False``: without it, as
+        the observation scales' reference is)."""
+        return plant(
             self.base_params,
             point,
             self.samples_per_mesh,
@@ -543,59 +272,10 @@ class SpurGearTask(gym.Env):
             self.fault_of(point),
             self.actuator.cutoff if lag else None,
         )
-        if not transmission_error or self.transmission_error is None:
-            return p
-        hit = self._te_plants.get(point)
-        if hit is None or hit[0].model is not p.model:
-            hit = self._te_plant(p)
-            self._te_plants[point] = hit
-            if len(self._te_plants) > FUSED_CACHE_SIZE:
-                self._te_plants.pop(next(iter(self._te_plants)))
-        return hit[0]
 
-    def _te_stepper(self, p: Plant) -> ContactStepper | None:
-        """The transmission error's maps of a plant made by :meth:`_te_plant`, or None."""
-        hit = self._te_plants.get(p.point)
-        return hit[1] if hit is not None and hit[0] is p else None
-
-    def _law(self, p: Plant) -> ContactLaw:
-        """The contact law at a plant's point (a tip relief follows its contact ratio)."""
-        spec = self.transmission_error
-        if isinstance(spec, Mapping):  # {"kind": "tip_relief", "amplitude": m, "length": m}
-            te = TipRelief.for_params(
-                self.base_params, spec["amplitude"], spec["length"], p.point.contact_ratio
-            )
-        else:
-            te = spec
-        return ContactLaw(self.contact.backlash, te)
-
-    def _te_plant(self, p: Plant) -> tuple[Plant, ContactStepper]:
-        """``p`` with the transmission error's forcing in its drift and its orbit.
-
-        The drive-side maps of the contact law with u = 0 are the error's own drift
-        (:class:`ContactStepper`); the orbit is the periodic one under the nominal
-        torques and the error.
-        """
-        from gear_env.dynamics.propagation import periodic_fixed_point
-
-        stepper = self._contact_stepper(p)
-        n = p.n_phases
-        if stepper.n_phases != n:
-            raise InputError(
-                f"the transmission error's period ({stepper.n_phases // self.samples_per_mesh} "
-                f"mesh periods) must divide the mesh model's ({n // self.samples_per_mesh})"
-            )
-        drift = p.step_drift + stepper.pieces.step_drift[DRIVE]
-        period, offset = period_map(p.step_state, drift)
-        rigid = p.model.rigid_body_motion(
-            n / (self.samples_per_mesh * p.point.mesh_frequency), p.model.nominal_input
-        )
-        x = periodic_fixed_point(period, offset, p.model, rigid)
-        orbit = np.empty_like(p.orbit)
-        for j in range(n):
-            orbit[j] = x
-            x = p.step_state[j] @ x + drift[j]
-        return dataclasses.replace(p, step_drift=drift, orbit=orbit), stepper
+    def _plant(self, point: OperatingPoint) -> Plant:
+        """The plant of ``point`` a step runs on (the torque task adds its error)."""
+        return self._bare_plant(point)
 
     def _check_reachable(self) -> None:
         """Refuse contact ratios the geometry cannot reach (potential-energy mesh)."""
@@ -621,94 +301,33 @@ class SpurGearTask(gym.Env):
             # Building: small matrices, where BLAS threads only cost (plant.plant). A
             # cache hit skips the block (entering it costs about 20 us).
             with single_thread():
-                self._load_plant_maps(p, None)
-        else:
-            self._load_plant_maps(p, cached)
-
-    def _load_plant_maps(self, p: Plant, cached: tuple[Any, ...] | None) -> None:
-        self.plant = p
-        if cached is None:
-            sensing = None
-            rows = p.linear_rows / self.scale[:, None]
-            offset = rows @ p.static
-            system = augment(p, self.actuator)
-            if self.observation == "sensors":
-                lay = self.layout
-                full = np.zeros((lay.n_obs, lay.n_state))
-                past = np.zeros((lay.n_obs, lay.n_state))
-                full[:N_RAW], past[:N_RAW] = sensor_rows(p, lay.n_state)
-                d = self.actuator.delay
-                full[N_RAW:, lay.n_state - d :] = np.eye(d)
-                # encoders zeroed at the static preload (as the state's deviations are);
-                # the accelerometer reads the absolute acceleration
-                zero = np.zeros(lay.n_obs)
-                zero[:2] = p.static[[TH_M, TH_B]]
-                w = fused_maps(p, full, zero, p.static[Y1], self.y1_rms_ref, system, before=past)
-                sensing = (full[:N_RAW], past[:N_RAW], zero[:N_RAW])
-            elif self.actuator.ideal:
-                w = fused_maps(p, rows, offset, self._y1_reference(p), self.y1_rms_ref)
-                te_stepper = self._te_stepper(p)
-                if te_stepper is not None:
-                    # The force of drive contact is k (s + mu s'), s = delta - e.
-                    lay = self.layout
-                    nxt = (np.arange(p.n_phases) + 1) % p.n_phases
-                    k = p.stiffness[nxt]
-                    mu = p.model.params.mesh_damping_factor
-                    w = w.copy()
-                    w[:, lay.z_one, lay.y_force] -= k * (
-                        te_stepper.te_start[nxt] + mu * te_stepper.rate_start[nxt]
-                    )
-            else:
-                # The actuator's states are observed as they are: the lag's torque over
-                # max_torque, the pending commands in action units; their static value is 0.
-                lay = self.layout
-                full = np.zeros((lay.n_obs, lay.n_state))
-                full[:N_LINEAR, :N_STATE] = rows
-                full[N_LINEAR:, N_STATE:] = np.eye(self.actuator.n_states)
-                if self.actuator.n_lag:
-                    full[N_LINEAR, N_STATE] = 1.0 / p.max_torque
-                pad = np.zeros(lay.n_obs)
-                pad[:N_LINEAR] = offset
-                w = fused_maps(p, full, pad, p.static[Y1], self.y1_rms_ref, system)
-            floor = self.cost_fraction * p.mesh.mean * float(p.force_row @ p.static)
-            cached = (p, rows, offset, w, system, floor, sensing)
+                cached = self._build_maps(p)
             self._fused[p.point] = cached
             if len(self._fused) > FUSED_CACHE_SIZE:
                 self._fused.popitem(last=False)
         else:
             self._fused.move_to_end(p.point)
+        self.plant = p
         _, self._rows, self._offset, self._w, self._system, self._force_floor, sensing = cached
         self._sensing = sensing
         self._y1_static = self._y1_reference(p)
-        if self.contact.backlash > 0.0:
-            stepper = self._contact_stepper(p)
-            self._stepper = stepper
+        self._plant_loaded(p)
 
-    def _contact_stepper(self, p: Plant) -> ContactStepper:
-        """The contact law's maps at a plant's point (cached with the fused maps)."""
-        key = ("contact", p.point)
-        stepper = self._fused.get(key)
-        if stepper is None or stepper.model is not p.model:
-            stepper = ContactStepper(
-                p.model,
-                p.mesh,
-                self._law(p),
-                p.point.mesh_frequency,
-                self.samples_per_mesh,
-                p.mesh.default_substeps,
-            )
-            self._fused[key] = stepper
-            if len(self._fused) > 2 * FUSED_CACHE_SIZE:
-                self._fused.popitem(last=False)
-        return stepper
+    def _build_maps(self, p: Plant) -> tuple[Any, ...]:
+        """What a step at ``p`` reads: (plant, observation rows, offset, fused maps,
+        system, force floor, sensing); the full state with the ideal actuator here."""
+        rows = p.linear_rows / self.scale[:, None]
+        offset = rows @ p.static
+        w = fused_maps(p, rows, offset, self._y1_reference(p), self.y1_rms_ref)
+        floor = self.cost_fraction * p.mesh.mean * float(p.force_row @ p.static)
+        return (p, rows, offset, w, augment(p, self.actuator), floor, None)
+
+    def _plant_loaded(self, p: Plant) -> None:
+        """A task's own work once ``p`` is the current plant."""
 
     def _y1_reference(self, p: Plant) -> float:
-        """The y1 the vibration is measured from: the static preload's, or with a
-        transmission error the mean of the open-loop orbit (the error's mean deflection
-        is not vibration)."""
-        if self._te_stepper(p) is None:
-            return float(p.static[Y1])
-        return float(p.orbit[:, Y1].mean())
+        """The y1 the vibration is measured from: the static preload's."""
+        return float(p.static[Y1])
 
     def _draw_point(self, options: dict[str, Any]) -> OperatingPoint:
         """The operating point: the (checked) options, else drawn from the ranges, else nominal."""
@@ -790,17 +409,25 @@ class SpurGearTask(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        # A reset that fails (bad options) leaves the environment as it was.
-        saved = {name: getattr(self, name) for name in _RESET_STATE}
-        if self._sensor_state is not None:  # changed in place by a reset
-            saved["_sensor_state"] = copy.deepcopy(self._sensor_state)
+        # A reset that fails (bad options) leaves the environment as it was: its
+        # attributes are restored as a whole, with copies of what a reset changes in
+        # place (the state vector, the sensors' noise, the generator's position).
+        saved = self.__dict__.copy()
         z = self._z.copy()
+        sensors = getattr(self, "_sensor_state", None)
+        sensors = copy.deepcopy(sensors) if sensors is not None else None
+        rng = self._np_random
+        rng_state = rng.bit_generator.state if rng is not None else None
         try:
             return self._reset(seed, options)
         except BaseException:
-            for name, value in saved.items():
-                setattr(self, name, value)
+            self.__dict__.clear()
+            self.__dict__.update(saved)
             self._z[:] = z
+            if sensors is not None:
+                self._sensor_state = sensors
+            if rng is not None:
+                rng.bit_generator.state = rng_state
             raise
 
     def check_reset(self, seed: Any, options: Any) -> dict[str, Any]:

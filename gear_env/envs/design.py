@@ -1,6 +1,7 @@
-"""The design task: pick the contact ratio for the operating point (``action_mode=
-"contact_ratio"``, ``SpurGearContactRatio-v0``); the manual is the docstring of
-:class:`gear_env.envs.spur_gear.SpurGearEnv`.
+"""The design task: pick the contact ratio for the operating point
+(``SpurGearContactRatio-v0`` and the design ids of :mod:`gear_env.envs.registration`); the
+arguments are :class:`~gear_env.envs.config.DesignConfig`'s, the manual is
+docs/environment.md.
 """
 
 from __future__ import annotations
@@ -14,61 +15,45 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from gear_env.envs.core import (
-    DEFAULT_CR_MODE_FREQUENCIES,
-    DEFAULT_CR_MODE_LOADS,
-    REFERENCE_CONTACT_RATIO,
-    SpurGearTask,
-)
-from gear_env.envs.plant import OperatingPoint
+from gear_env.envs.config import DesignConfig
+from gear_env.envs.core import REFERENCE_CONTACT_RATIO, SpurGearTask
+from gear_env.envs.plant import OperatingPoint, Plant
 from gear_env.envs.spaces import BoundedBox
 from gear_env.model.geometry import check_contact_ratio
+from gear_env.model.paper import CONTACT_RATIOS
 from gear_env.stiffness.registry import is_geometric
 from gear_env.support.validation import InputError
 
-__all__ = ["BRUTE_FORCE_POINTS", "CONTINUOUS_HIGH", "CONTINUOUS_LOW", "DesignSelectionEnv"]
+__all__ = ["BRUTE_FORCE_POINTS", "CONTINUOUS_HIGH", "CONTINUOUS_LOW", "DesignTask"]
 
 #: Default range of the continuous design space: an addendum coefficient of 0.70 at the
-#: low end (equal addenda, the seed's pair); the high end is cut at the geometry's tip
+#: low end (equal addenda, the paper's pair); the high end is cut at the geometry's tip
 #: interference with the stiffness from the geometry.
 CONTINUOUS_LOW, CONTINUOUS_HIGH = 1.2, 2.05
 #: Designs of the fine grid the continuous space's brute force evaluates.
 BRUTE_FORCE_POINTS = 86
 
 
-class DesignSelectionEnv(SpurGearTask):
-    """Choose the design contact ratio for each operating point (``"contact_ratio"``).
+class DesignTask(SpurGearTask):
+    """Choose the design contact ratio for each operating point (``SpurGearContactRatio-v0``).
 
-    See :class:`gear_env.envs.spur_gear.SpurGearEnv` for the spaces, the reward and every
-    argument; :meth:`brute_force` gives the best choice.
+    Built from a :class:`~gear_env.envs.config.DesignConfig` and overrides. The spaces, the
+    reward and every argument: docs/environment.md and
+    :class:`~gear_env.envs.config.DesignConfig`; :meth:`brute_force` gives the best choice.
     """
 
     action_mode = "contact_ratio"
+    config_type = DesignConfig
     refused_options = ("contact_ratio", "phase")
     options_inside_ranges = True
 
-    def _default_ranges(
-        self, frequencies: Any, loads: Any, contact_ratios: Any
-    ) -> tuple[Any, Any]:
-        if contact_ratios is not None:
-            raise InputError("contact_ratio_range does not apply to action_mode='contact_ratio'")
-        return frequencies or DEFAULT_CR_MODE_FREQUENCIES, loads or DEFAULT_CR_MODE_LOADS
-
-    def _init_task(self, contact_ratios: Any, phase_encoding: str) -> None:
-        if phase_encoding != "trig":
-            raise InputError("phase_encoding applies to action_mode='torque' only")
-        if self.design_space not in ("grid", "continuous"):
-            raise InputError(
-                f"design_space must be 'grid' or 'continuous', got {self.design_space!r}"
-            )
+    def _init_task(self, config: DesignConfig) -> None:
+        self.design_space = config.design_space
+        self.loss_weight = config.loss_weight
         if self.design_space == "grid":
-            if self._design_bounds is not None:
-                raise InputError("design_bounds needs design_space='continuous'")
-            self.contact_ratios = self._design_grid(contact_ratios)
+            self.contact_ratios = self._design_grid(config.contact_ratios)
             return
-        if contact_ratios is not None:
-            raise InputError("contact_ratios is the grid design space's; use design_bounds")
-        bounds = self._design_bounds
+        bounds = config.design_bounds
         if bounds is None:
             bounds = (CONTINUOUS_LOW, CONTINUOUS_HIGH)
             if is_geometric(self.mesh):
@@ -83,10 +68,27 @@ class DesignSelectionEnv(SpurGearTask):
         # the fine grid of the brute-force regret (and of the design frame)
         self.contact_ratios = tuple(float(c) for c in np.linspace(lo, hi, BRUTE_FORCE_POINTS))
 
+    def _design_grid(self, contact_ratios: tuple[float, ...] | None) -> tuple[float, ...]:
+        """The designs of the grid space (default the paper's, those the geometry reaches)."""
+        if contact_ratios is not None:
+            return contact_ratios
+        if not is_geometric(self.mesh):
+            return CONTACT_RATIOS
+        from gear_env.stiffness.potential_energy import reachable_contact_ratio
+
+        limit = reachable_contact_ratio(self.base_params, self.mesh)
+        grid = tuple(c for c in CONTACT_RATIOS if c < limit)
+        if len(grid) < 2:
+            raise InputError(
+                f"the geometry with mesh={self.mesh!r} reaches fewer than 2 of the paper's "
+                f"contact ratios (interference from {limit:.4f}): pass contact_ratios"
+            )
+        return grid
+
     def _asked_contact_ratios(self) -> dict[str, list[float]]:
         return {"contact_ratios": list(self.contact_ratios)}
 
-    def _init_spaces(self) -> None:
+    def _init_spaces(self, reference: Plant) -> None:
         if self.design_space == "continuous":
             self.action_space = BoundedBox(-1.0, 1.0, (1,), np.float32)
         else:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any, NamedTuple
+
 from gymnasium.envs.registration import register, registry
 
 __all__ = [
@@ -14,6 +16,9 @@ __all__ = [
     "FAULT",
     "IDS",
     "SENSORS",
+    "TASK_ENTRY_POINTS",
+    "RegisteredId",
+    "action_mode_of",
     "register_envs",
 ]
 
@@ -54,8 +59,7 @@ SENSORS = {**BENCHMARK, "observation": "sensors", "sensors": {"delay": 1}}
 #: The ids on the stiffness of the geometry (Fault, Design) keep the tooth they were
 #: published with, the radial flank below the base circle (``"potential_energy_radial"``),
 #: so that their frozen sets, reference scores and results stay valid; the generated root
-#: fillet (``mesh="potential_energy"``, the default model since release 0.3) is one
-#: argument away: ``gym.make(ID, mesh="potential_energy")``.
+#: fillet is one argument away: ``gym.make(ID, mesh="potential_energy")``.
 #:
 #: ``SpurGearFault-v0``: the benchmark task on the stiffness of the geometry with a root
 #: crack in pinion tooth 0 whose depth is drawn per episode (0.5-3 mm) and hidden: the
@@ -69,27 +73,26 @@ FAULT = {
 
 
 #: ``SpurGearDesign-v0``: the design task with the stiffness of the geometry and the
-#: contact ratio as a continuous design variable (1.2 to 2.05, below the seed's pair's
+#: contact ratio as a continuous design variable (1.2 to 2.05, below the paper's pair's
 #: tip-interference limit 2.0567), per operating point drawn from 200-2000 Hz and
 #: 15-45 N m; the regret is taken against an 86-point brute force (steps of 0.01).
 DESIGN = {
-    "action_mode": "contact_ratio",
     "design_space": "continuous",
     "mesh": "potential_energy_radial",
 }
 
 #: ``SpurGearDesignEfficiency-v0``: the design task with a second objective, the mesh's
-#: sliding losses (issue 14: a design whose best answer moves with the context). Reward
+#: sliding losses (a design whose best answer moves with the context). Reward
 #: -y1 RMS / the reference design's - 0.5 x the mesh power loss over the reference
-#: design's at the nominal point (``DesignSelectionEnv.design_loss``: Ohlendorf's tooth
+#: design's at the nominal point (``DesignTask.design_loss``: Ohlendorf's tooth
 #: loss factor of the teeth times M1 omega_1), so the losses weigh with the transmitted
 #: power: at 200-570 Hz and light loads the best design is the quietest (1.89-1.95),
 #: at high speed and load the most efficient (1.20-1.41). The generated root fillet
-#: (release 0.3's default), design bounds 1.2 to just below its reach (1.9506).
+#: (``mesh="potential_energy"``), design bounds 1.2 to just below its reach (1.9506).
 DESIGN_EFFICIENCY = {**DESIGN, "mesh": "potential_energy", "loss_weight": 0.5}
 
 #: ``SpurGearBacklash-v0``: the torque task on which the libraries' default settings learn
-#: (issue 18; docs/agents.md, "Library defaults"). Two changes from v0. The action scale
+#: (docs/agents.md, "Library defaults"). Two changes from v0. The action scale
 #: is 2.5 N m (v0: 25): uniform random actions at full scale then shake y1 3.3-4.4x the
 #: open loop's RMS (mean reward -11 to -19 a step over 5 seeds, against -1) instead of
 #: about 400x, so a default Gaussian policy's first rollouts carry a learnable signal.
@@ -101,19 +104,57 @@ DESIGN_EFFICIENCY = {**DESIGN, "mesh": "potential_energy", "loss_weight": 0.5}
 #: (measured on 5 seeds).
 BACKLASH = {"max_torque": 2.5, "backlash": 1.0e-4}
 
-#: Every registered id: (id, episode length, preset arguments). The contact-ratio id is
-#: the same environment in contact-ratio mode, under its own id so that tools keyed by id
-#: (rl-zoo3's hyperparameter files) can name it.
-IDS: tuple[tuple[str, int, dict], ...] = (
-    ("SpurGear-v0", DEFAULT_MAX_EPISODE_STEPS, {}),
-    ("SpurGearContactRatio-v0", CONTACT_RATIO_EPISODE_STEPS, {"action_mode": "contact_ratio"}),
-    ("SpurGearBenchmark-v0", DEFAULT_MAX_EPISODE_STEPS, BENCHMARK),
-    ("SpurGearSensors-v0", DEFAULT_MAX_EPISODE_STEPS, SENSORS),
-    ("SpurGearFault-v0", DEFAULT_MAX_EPISODE_STEPS, FAULT),
-    ("SpurGearDesign-v0", CONTACT_RATIO_EPISODE_STEPS, DESIGN),
-    ("SpurGearBacklash-v0", DEFAULT_MAX_EPISODE_STEPS, BACKLASH),
-    ("SpurGearDesignEfficiency-v0", CONTACT_RATIO_EPISODE_STEPS, DESIGN_EFFICIENCY),
+#: The class and the native vector env of each task (by its ``action_mode``).
+TASK_ENTRY_POINTS = {
+    "torque": ("gear_env.envs.torque:TorqueTask", "gear_env.envs.vector:SpurGearVectorEnv"),
+    "contact_ratio": ("gear_env.envs.design:DesignTask", "gear_env.envs.vector:DesignVectorEnv"),
+}
+
+
+class RegisteredId(NamedTuple):
+    """A registered id: its name, its episode length, its task and its preset arguments."""
+
+    env_id: str
+    episode_steps: int
+    action_mode: str
+    kwargs: dict[str, Any]
+
+
+#: Every registered id. The design ids are the design task's; the torque ids preset the
+#: torque task's arguments.
+IDS: tuple[RegisteredId, ...] = (
+    RegisteredId("SpurGear-v0", DEFAULT_MAX_EPISODE_STEPS, "torque", {}),
+    RegisteredId("SpurGearContactRatio-v0", CONTACT_RATIO_EPISODE_STEPS, "contact_ratio", {}),
+    RegisteredId("SpurGearBenchmark-v0", DEFAULT_MAX_EPISODE_STEPS, "torque", BENCHMARK),
+    RegisteredId("SpurGearSensors-v0", DEFAULT_MAX_EPISODE_STEPS, "torque", SENSORS),
+    RegisteredId("SpurGearFault-v0", DEFAULT_MAX_EPISODE_STEPS, "torque", FAULT),
+    RegisteredId("SpurGearDesign-v0", CONTACT_RATIO_EPISODE_STEPS, "contact_ratio", DESIGN),
+    RegisteredId("SpurGearBacklash-v0", DEFAULT_MAX_EPISODE_STEPS, "torque", BACKLASH),
+    RegisteredId(
+        "SpurGearDesignEfficiency-v0",
+        CONTACT_RATIO_EPISODE_STEPS,
+        "contact_ratio",
+        DESIGN_EFFICIENCY,
+    ),
 )
+
+
+def action_mode_of(env_id: str) -> str:
+    """The task (``"torque"`` or ``"contact_ratio"``) of a registered id.
+
+    Raises
+    ------
+    KeyError
+        ``env_id`` is not one of the package's tasks.
+    """
+    for entry in IDS:
+        if entry.env_id == env_id:
+            return entry.action_mode
+    entry_point = registry[env_id].entry_point if env_id in registry else None
+    for mode, (task, _) in TASK_ENTRY_POINTS.items():
+        if entry_point == task:
+            return mode
+    raise KeyError(f"{env_id!r} is not a gear_env task")
 
 
 def register_envs() -> None:
@@ -122,13 +163,14 @@ def register_envs() -> None:
     An id with backlash has no vector entry point (the native vector env does not step
     the contact law): ``gym.make_vec(id, n)`` then builds Gymnasium's ``SyncVectorEnv``.
     """
-    for env_id, steps, kwargs in IDS:
-        if env_id not in registry:
-            native = float(kwargs.get("backlash", 0.0)) == 0.0
+    for entry in IDS:
+        if entry.env_id not in registry:
+            task, vector = TASK_ENTRY_POINTS[entry.action_mode]
+            native = float(entry.kwargs.get("backlash", 0.0)) == 0.0
             register(
-                id=env_id,
-                entry_point="gear_env.envs.spur_gear:SpurGearEnv",
-                vector_entry_point="gear_env.envs.vector:SpurGearVectorEnv" if native else None,
-                max_episode_steps=steps,
-                kwargs=dict(kwargs),
+                id=entry.env_id,
+                entry_point=task,
+                vector_entry_point=vector if native else None,
+                max_episode_steps=entry.episode_steps,
+                kwargs=dict(entry.kwargs),
             )

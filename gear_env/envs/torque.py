@@ -1,11 +1,13 @@
 """The vibration-control task: a motor torque correction each control period.
 
-``SpurGear-v0`` (``action_mode="torque"``); the manual is the docstring of
-:class:`gear_env.envs.spur_gear.SpurGearEnv`.
+``SpurGear-v0`` and the ids built on it (:mod:`gear_env.envs.registration`); the
+arguments are :class:`~gear_env.envs.config.TorqueConfig`'s, the manual is
+docs/environment.md.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from collections.abc import Mapping
@@ -16,43 +18,90 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from gear_env.dynamics.contact import DRIVE, REGIME_NAMES
-from gear_env.envs.core import OBSERVATION_BOUND, SpurGearTask
-from gear_env.envs.plant import N_LINEAR
-from gear_env.envs.sensors import N_RAW, N_SENSORS
+from gear_env.dynamics.contact import DRIVE, REGIME_NAMES, ContactLaw, ContactStepper, period_map
+from gear_env.envs.actuator import augment
+from gear_env.envs.config import TorqueConfig
+from gear_env.envs.core import FUSED_CACHE_SIZE, OBSERVATION_BOUND, SpurGearTask
+from gear_env.envs.plant import N_LINEAR, Layout, OperatingPoint, Plant, fused_maps
+from gear_env.envs.sensors import (
+    N_RAW,
+    N_SENSORS,
+    Sensors,
+    SensorState,
+    sensor_rows,
+    sensor_scales,
+)
 from gear_env.envs.spaces import BoundedBox
-from gear_env.model.gearbox import N_STATE, TH_B, Y1
+from gear_env.model.gearbox import N_STATE, TH_B, TH_M, Y1
+from gear_env.stiffness.transmission_error import TipRelief
 from gear_env.support.validation import InputError, real_array
 
-__all__ = ["TorqueControlEnv"]
+__all__ = ["TorqueTask"]
 
 
-class TorqueControlEnv(SpurGearTask):
-    """Suppress the vibration by a motor torque correction (``action_mode="torque"``).
+class TorqueTask(SpurGearTask):
+    """Suppress the vibration by a motor torque correction (``SpurGear-v0``).
 
-    See :class:`gear_env.envs.spur_gear.SpurGearEnv` for the spaces, the reward, the
-    episode and every argument.
+    Built from a :class:`~gear_env.envs.config.TorqueConfig` and overrides:
+    ``TorqueTask(load_torque=20.0)``, ``TorqueTask(TorqueConfig(...), max_torque=10.0)``.
+    The spaces, the reward, the episode and every argument: docs/environment.md and
+    :class:`~gear_env.envs.config.TorqueConfig`.
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> import gear_env
+    >>> env = gym.make("SpurGear-v0")
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape
+    (13,)
+    >>> obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    >>> TorqueTask(load_torque=20.0).config.load_torque
+    20.0
     """
 
     action_mode = "torque"
+    config_type = TorqueConfig
 
-    def _init_task(self, contact_ratios: Any, phase_encoding: str) -> None:
-        # Accepted as in v0 (checked, unused): the designs of the other task.
-        self.contact_ratios = self._design_grid(contact_ratios)
-        if phase_encoding not in ("trig", "one_hot"):
-            raise InputError(f"phase_encoding must be 'trig' or 'one_hot', got {phase_encoding!r}")
-        self.phase_encoding = phase_encoding
+    def _init_task(self, config: TorqueConfig) -> None:
+        self.ranges["contact_ratio"] = config.contact_ratio_range
+        self.max_torque = config.max_torque
+        self.vibration_weight = config.vibration_weight
+        self.action_weight = config.action_weight
+        self.separation_penalty = config.separation_penalty
+        self.cost_fraction = config.cost_fraction
+        self.phase_encoding = config.phase_encoding
+        self.actuator = config.actuator
+        self.observation = config.observation
+        self.sensors = Sensors.from_value(config.sensors)
+        self.observed_contexts = config.observed_contexts
+        self.contact = ContactLaw(config.backlash)
+        self.impact_penalty = config.impact_penalty
+        self.transmission_error = config.transmission_error
+        self._te_plants: dict[OperatingPoint, tuple[Plant, ContactStepper]] = {}
+        self._stepper: ContactStepper | None = None
+        self._regime = DRIVE
+        # observed linear entries: the scaled state and the actuator's states, or the raw
+        # measurements and the pending commands (the lag's torque is not measured)
+        n_act = self.actuator.n_states
+        n_obs = N_LINEAR + n_act if self.observation == "state" else N_RAW + self.actuator.delay
+        self.layout = Layout(N_STATE + n_act, n_obs)
+        self._n_rate_limited = 0
+        self._last_action = 0.0
+        self._context_obs = np.zeros(len(self.observed_contexts))
 
-    def _init_spaces(self) -> None:
+    def _init_spaces(self, reference: Plant) -> None:
+        self.sensor_scale = sensor_scales(reference, self.scale)
+        # the sensors' noise blocks and delay line (only with observation="sensors")
+        self._sensor_state: SensorState | None = None
+        if self.observation == "sensors":
+            self._sensor_state = SensorState(self.sensors, 1, self.sensor_scale)
         n = self.samples_per_mesh
-        phase_encoding = self.phase_encoding
         phase = np.arange(self.n_phases) / n  # mesh periods
-        if phase_encoding == "trig":
+        if self.phase_encoding == "trig":
             self._trig = np.stack([np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)], axis=1)
-        elif phase_encoding == "one_hot":
-            self._trig = np.eye(n)[np.arange(self.n_phases) % n]
         else:
-            raise InputError(f"phase_encoding must be 'trig' or 'one_hot', got {phase_encoding!r}")
+            self._trig = np.eye(n)[np.arange(self.n_phases) % n]
         if self.n_phases > n:
             # A faulted tooth: the pinion's angle within its revolution is observable too.
             turn = 2 * np.pi * np.arange(self.n_phases) / self.n_phases
@@ -86,6 +135,141 @@ class TorqueControlEnv(SpurGearTask):
         )
         self._obs_size = self.context_slice.stop
         self._sensing_on = self.observation == "sensors"
+
+    # ------------------------------------------------------------------ plants
+    def _plant(self, point: OperatingPoint) -> Plant:
+        """The plant of ``point`` with the actuator's lag and the transmission error."""
+        p = self._bare_plant(point)
+        if self.transmission_error is None:
+            return p
+        hit = self._te_plants.get(point)
+        if hit is None or hit[0].model is not p.model:
+            hit = self._te_plant(p)
+            self._te_plants[point] = hit
+            if len(self._te_plants) > FUSED_CACHE_SIZE:
+                self._te_plants.pop(next(iter(self._te_plants)))
+        return hit[0]
+
+    def _te_stepper(self, p: Plant) -> ContactStepper | None:
+        """The transmission error's maps of a plant made by :meth:`_te_plant`, or None."""
+        hit = self._te_plants.get(p.point)
+        return hit[1] if hit is not None and hit[0] is p else None
+
+    def _law(self, p: Plant) -> ContactLaw:
+        """The contact law at a plant's point (a tip relief follows its contact ratio)."""
+        spec = self.transmission_error
+        if isinstance(spec, Mapping):  # {"kind": "tip_relief", "amplitude": m, "length": m}
+            te = TipRelief.for_params(
+                self.base_params, spec["amplitude"], spec["length"], p.point.contact_ratio
+            )
+        else:
+            te = spec
+        return ContactLaw(self.contact.backlash, te)
+
+    def _te_plant(self, p: Plant) -> tuple[Plant, ContactStepper]:
+        """``p`` with the transmission error's forcing in its drift and its orbit.
+
+        The drive-side maps of the contact law with u = 0 are the error's own drift
+        (:class:`ContactStepper`); the orbit is the periodic one under the nominal
+        torques and the error.
+        """
+        from gear_env.dynamics.propagation import periodic_fixed_point
+
+        stepper = self._contact_stepper(p)
+        n = p.n_phases
+        if stepper.n_phases != n:
+            raise InputError(
+                f"the transmission error's period ({stepper.n_phases // self.samples_per_mesh} "
+                f"mesh periods) must divide the mesh model's ({n // self.samples_per_mesh})"
+            )
+        drift = p.step_drift + stepper.pieces.step_drift[DRIVE]
+        period, offset = period_map(p.step_state, drift)
+        rigid = p.model.rigid_body_motion(
+            n / (self.samples_per_mesh * p.point.mesh_frequency), p.model.nominal_input
+        )
+        x = periodic_fixed_point(period, offset, p.model, rigid)
+        orbit = np.empty_like(p.orbit)
+        for j in range(n):
+            orbit[j] = x
+            x = p.step_state[j] @ x + drift[j]
+        return dataclasses.replace(p, step_drift=drift, orbit=orbit), stepper
+
+    def _build_maps(self, p: Plant) -> tuple[Any, ...]:
+        if self.observation == "state" and self.actuator.ideal:
+            maps = super()._build_maps(p)
+            te_stepper = self._te_stepper(p)
+            if te_stepper is None:
+                return maps
+            # The force of drive contact is k (s + mu s'), s = delta - e.
+            lay = self.layout
+            nxt = (np.arange(p.n_phases) + 1) % p.n_phases
+            k = p.stiffness[nxt]
+            mu = p.model.params.mesh_damping_factor
+            w = maps[3].copy()
+            w[:, lay.z_one, lay.y_force] -= k * (
+                te_stepper.te_start[nxt] + mu * te_stepper.rate_start[nxt]
+            )
+            return (*maps[:3], w, *maps[4:])
+        sensing = None
+        rows = p.linear_rows / self.scale[:, None]
+        offset = rows @ p.static
+        system = augment(p, self.actuator)
+        lay = self.layout
+        if self.observation == "sensors":
+            full = np.zeros((lay.n_obs, lay.n_state))
+            past = np.zeros((lay.n_obs, lay.n_state))
+            full[:N_RAW], past[:N_RAW] = sensor_rows(p, lay.n_state)
+            d = self.actuator.delay
+            full[N_RAW:, lay.n_state - d :] = np.eye(d)
+            # encoders zeroed at the static preload (as the state's deviations are);
+            # the accelerometer reads the absolute acceleration
+            zero = np.zeros(lay.n_obs)
+            zero[:2] = p.static[[TH_M, TH_B]]
+            w = fused_maps(p, full, zero, p.static[Y1], self.y1_rms_ref, system, before=past)
+            sensing = (full[:N_RAW], past[:N_RAW], zero[:N_RAW])
+        else:
+            # The actuator's states are observed as they are: the lag's torque over
+            # max_torque, the pending commands in action units; their static value is 0.
+            full = np.zeros((lay.n_obs, lay.n_state))
+            full[:N_LINEAR, :N_STATE] = rows
+            full[N_LINEAR:, N_STATE:] = np.eye(self.actuator.n_states)
+            if self.actuator.n_lag:
+                full[N_LINEAR, N_STATE] = 1.0 / p.max_torque
+            pad = np.zeros(lay.n_obs)
+            pad[:N_LINEAR] = offset
+            w = fused_maps(p, full, pad, p.static[Y1], self.y1_rms_ref, system)
+        floor = self.cost_fraction * p.mesh.mean * float(p.force_row @ p.static)
+        return (p, rows, offset, w, system, floor, sensing)
+
+    def _plant_loaded(self, p: Plant) -> None:
+        if self.contact.backlash > 0.0:
+            self._stepper = self._contact_stepper(p)
+
+    def _contact_stepper(self, p: Plant) -> ContactStepper:
+        """The contact law's maps at a plant's point (cached with the fused maps)."""
+        key = ("contact", p.point)
+        stepper = self._fused.get(key)
+        if stepper is None or stepper.model is not p.model:
+            stepper = ContactStepper(
+                p.model,
+                p.mesh,
+                self._law(p),
+                p.point.mesh_frequency,
+                self.samples_per_mesh,
+                p.mesh.default_substeps,
+            )
+            self._fused[key] = stepper
+            if len(self._fused) > 2 * FUSED_CACHE_SIZE:
+                self._fused.popitem(last=False)
+        return stepper
+
+    def _y1_reference(self, p: Plant) -> float:
+        """The y1 the vibration is measured from: the static preload's, or with a
+        transmission error the mean of the open-loop orbit (the error's mean deflection
+        is not vibration)."""
+        if self._te_stepper(p) is None:
+            return float(p.static[Y1])
+        return float(p.orbit[:, Y1].mean())
 
     # ------------------------------------------------------------------ for the vector env
     @property

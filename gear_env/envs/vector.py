@@ -14,12 +14,15 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from gear_env.envs import compiled_step
+from gear_env.envs.core import SpurGearTask
+from gear_env.envs.design import DesignTask
+from gear_env.envs.registration import DEFAULT_MAX_EPISODE_STEPS
 from gear_env.envs.sensors import N_RAW, N_SENSORS, NOISE_BLOCK, SensorState
-from gear_env.envs.spur_gear import DEFAULT_MAX_EPISODE_STEPS, SpurGearEnv
+from gear_env.envs.torque import TorqueTask
 from gear_env.support.memory import check_memory
 from gear_env.support.validation import InputError, integer, real_array
 
-__all__ = ["SpurGearVectorEnv"]
+__all__ = ["VECTOR_ENVS", "DesignVectorEnv", "SpurGearVectorEnv"]
 
 #: Bytes an environment of the batch holds besides its fused maps (measured: about 10 kB
 #: with the maps' 90 kB counted apart; the rest of the plant is shared or small).
@@ -27,7 +30,8 @@ ENV_BYTES = 2**17
 
 
 class SpurGearVectorEnv(VectorEnv):
-    """``num_envs`` copies of :class:`SpurGearEnv`, stepped together.
+    """``num_envs`` copies of a task (:attr:`task_class`, here :class:`TorqueTask`), stepped
+    together.
 
     Torque mode keeps every state in one (num_envs, 12) array. When all environments
     share an operating point and a mesh phase (the default: no randomisation, episodes
@@ -35,7 +39,7 @@ class SpurGearVectorEnv(VectorEnv):
     otherwise each environment's map is gathered by its own plant and phase. Per-env
     operating points come from the same ranges and options as the single environment.
     Environment i is seeded with ``seed + i`` and behaves exactly as a single
-    ``SpurGearEnv`` reset with that seed (a test checks it), with autoreset in
+    task reset with that seed (a test checks it), with autoreset in
     Gymnasium's ``NEXT_STEP`` mode (the step after an episode ends returns the first
     observation of the next, with reward 0). Contact-ratio mode steps the copies in turn.
 
@@ -66,8 +70,11 @@ class SpurGearVectorEnv(VectorEnv):
         installed. Both give the same numbers bit for bit; the compiled one is about
         twice as fast at 1024 environments.
     **kwargs
-        Arguments of :class:`SpurGearEnv`.
+        Arguments of the task (its config's fields).
     """
+
+    #: The task each environment of the batch is.
+    task_class: type[SpurGearTask] = TorqueTask
 
     metadata = {
         "render_modes": [],
@@ -104,10 +111,10 @@ class SpurGearVectorEnv(VectorEnv):
             )
         self.metadata = {**self.metadata, "autoreset_mode": mode}
         if kwargs.get("render_mode") is not None:
-            raise InputError("the vector environment does not render; use SpurGearEnv")
+            raise InputError("the vector environment does not render; use the task itself")
         self.num_envs = num_envs
         self.max_episode_steps = max_episode_steps
-        first = SpurGearEnv(**kwargs)
+        first = self.task_class(**kwargs)
         if first.contact.backlash > 0.0:
             raise InputError(
                 "the native vector env does not step the contact law yet: with backlash > 0 "
@@ -119,7 +126,7 @@ class SpurGearVectorEnv(VectorEnv):
             f"SpurGearVectorEnv(num_envs={num_envs})",
             "use fewer environments",
         )
-        self.envs = [first] + [SpurGearEnv(**kwargs) for _ in range(num_envs - 1)]
+        self.envs = [first] + [self.task_class(**kwargs) for _ in range(num_envs - 1)]
         self.action_mode = first.action_mode
         self.single_action_space = first.action_space
         self.single_observation_space = first.observation_space
@@ -523,3 +530,17 @@ class SpurGearVectorEnv(VectorEnv):
                 self._sensors.wait()
             pool.shutdown()
         self._pool = None
+
+
+class DesignVectorEnv(SpurGearVectorEnv):
+    """``num_envs`` copies of :class:`DesignTask` (the design ids' vector env), stepped in
+    turn; the parameters are :class:`SpurGearVectorEnv`'s."""
+
+    task_class = DesignTask
+
+
+#: The native vector env of each task (by its ``action_mode``).
+VECTOR_ENVS: dict[str, type[SpurGearVectorEnv]] = {
+    "torque": SpurGearVectorEnv,
+    "contact_ratio": DesignVectorEnv,
+}

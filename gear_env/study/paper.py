@@ -8,7 +8,7 @@ and 9.56 x 10^9 for the maximum stiffness at eps = 1.8856 and 1.9456, where Tabl
 
 from __future__ import annotations
 
-from gear_env.model.seed import CONTACT_RATIOS, MESH_FREQUENCIES
+from gear_env.model.paper import CONTACT_RATIOS, MESH_FREQUENCIES
 from gear_env.support.validation import InputError
 
 __all__ = [
