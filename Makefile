@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test test-all reproduce lint bench clean
+.PHONY: install test test-all test-unit test-physics test-e2e reproduce lint bench clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -21,6 +21,16 @@ test: $(STAMP)
 test-all: $(STAMP)
 	$(BIN)/lint-imports
 	$(BIN)/python -m pytest -n 2 --dist loadgroup -q
+
+# Subsets by marker (pyproject.toml): the quick loop, the physics checks, the end-to-end runs.
+test-unit: $(STAMP)
+	$(BIN)/python -m pytest -m "not slow and not e2e and not physics" -n 2 --dist loadgroup -q
+
+test-physics: $(STAMP)
+	$(BIN)/python -m pytest -m physics -n 2 --dist loadgroup -q
+
+test-e2e: $(STAMP)
+	$(BIN)/python -m pytest -m e2e -n 2 --dist loadgroup -q
 
 # `make reproduce FORCE=1` replaces an earlier completed run in runs/paper.
 reproduce: $(STAMP)

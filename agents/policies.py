@@ -1,4 +1,4 @@
-"""Policy classes that can represent the periodic optimum (issue 15's first step).
+"""Policy classes that can represent the periodic optimum.
 
 The periodic optimum of the torque task (:class:`baselines.controllers.PeriodicLQRPolicy`)
 is a phase-scheduled affine law of the state: a_j = -K_j (x - x_s) - f_j, with gains

@@ -69,9 +69,9 @@ def campbell_figure(
     for f in MESH_FREQUENCIES:
         ax.axvline(f / params.pinion_teeth * 60, color="C3", ls=":", lw=0.8)
     ax.set_ylim(0, 12000)
-    ax.set_xlabel("input (pinion) speed [rpm] (red: the seed's 570 and 833 Hz)")
+    ax.set_xlabel("input (pinion) speed [rpm] (red: the paper's 570 and 833 Hz)")
     ax.set_ylabel("frequency [Hz]")
-    ax.set_title("Campbell diagram: mesh harmonics and natural frequencies (blue), seed's CRs")
+    ax.set_title("Campbell diagram: mesh harmonics and natural frequencies (blue), paper's CRs")
     fig.savefig(path, dpi=110, metadata={"Software": None})
     plt.close(fig)
 

@@ -45,7 +45,7 @@ stays hidden) with the environment's actuator.
   task scores best at 0.01 (0.93-0.96), which diverges on ``faults`` (score -20554) and
   loses heldout points; a step must keep a margin for what the train set does not
   hold. One update per mesh period from the period's exact harmonic content (the
-  higher-harmonic-control form) was tried and converged lower (0.82-0.89).
+  higher-harmonic-control form) converges lower (0.82-0.89).
 """
 
 from __future__ import annotations

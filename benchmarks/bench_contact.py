@@ -5,7 +5,7 @@ a long tip relief of 0.3 um, 50 um of backlash, at 3700 Hz (near the mesh mode),
 the teeth leave contact once every mesh period. Printed: the exact propagator's time for
 1 s (7400 contact switches), the Radau reference's time for ``--periods`` mesh periods
 scaled to 1 s (both scale with the simulated time: the same work per mesh period), and
-the ratio. Target (issue 13): at least 100x. Not a test: nothing asserts a time.
+the ratio. Target: at least 100x. Not a test: nothing asserts a time.
 
     .venv/bin/python benchmarks/bench_contact.py [--periods 20]
 """

@@ -1,4 +1,4 @@
-"""Benchmark: the libraries' default settings on ``SpurGearBacklash-v0`` (issue 18).
+"""Benchmark: the libraries' default settings on ``SpurGearBacklash-v0``.
 
 For each algorithm: ``Algo("MlpPolicy", env)`` with nothing set but the seed and the CPU
 (SB3 PPO, SAC, TD3; RLlib PPO with ``PPOConfig()`` and only the environment named), a

@@ -1,6 +1,6 @@
 """Benchmark: SpurGear-v0 speed, against CartPole-v1 measured in the same run.
 
-Targets (issues 4 and 14): the single environment through gym.make at least 0.6x
+Targets: the single environment through gym.make at least 0.6x
 CartPole-v1's steps per second; the native vector env at 1024 envs at least 10 million
 env-steps per second with a shared operating point and 1.5 million with one per env, in
 every mode (the benchmark and sensor ids too); a reset with a new operating point under

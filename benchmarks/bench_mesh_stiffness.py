@@ -1,6 +1,6 @@
 """Benchmark: the potential-energy mesh stiffness, one curve and a 100-point sweep.
 
-Targets (issues 7 and 12): building the stiffness curve of one geometry under 50 ms (then
+Targets: building the stiffness curve of one geometry under 50 ms (then
 cached) and a 100-point addendum sweep (:func:`gear_env.study.geometric.stiffness_sweep`)
 under 5 s, with the generated root fillet (the default) and with the radial flank.
 Prints the times beside a reference measured in the same run, the cold build of the exact

@@ -1,6 +1,6 @@
-"""Benchmark: `spurgear reproduce` as a whole, and the seed's 18 runs of 1 s.
+"""Benchmark: `spurgear reproduce` as a whole, and the paper's 18 runs of 1 s.
 
-Targets (issue 3): the whole command under 30 s on 2 cores; the 18 paper runs
+Targets: the whole command under 30 s on 2 cores; the 18 paper runs
 (9 contact ratios x 2 mesh frequencies, 1 s each, literal Table 1) under 1 s in total.
 As a yardstick measured in the same run, the time of 1000 matrix exponentials of the
 model's 14 x 14 augmented matrix (scipy.linalg.expm) is printed, and each time as a

@@ -5,7 +5,7 @@ BDF's tolerance is the loosest of a ladder whose error against the exact solutio
 below 1e-6 of the signal's peak-to-peak on y1, DTE and mesh force (the accuracy the
 test suite demands), chosen on the first 0.02 s and then checked on the full second.
 
-Prints the times and their ratio; targets (issue 2): exact >= 5000x faster than BDF and
+Prints the times and their ratio; targets: exact >= 5000x faster than BDF and
 under 20 ms. Not a test: these machines are noisy, so nothing here asserts a time.
 
     .venv/bin/python benchmarks/bench_simulate.py [--quick]

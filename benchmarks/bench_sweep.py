@@ -1,7 +1,7 @@
 """Benchmark: `spurgear sweep` points per second on this machine, local against Ray.
 
 The same steady-state sweep (contact ratio x mesh frequency x load, ``--points`` points,
-the seed's model) runs on each executor into a fresh directory: in this process
+the paper's model) runs on each executor into a fresh directory: in this process
 (``local``, the reference), on a pool of processes, and on an in-process Ray instance
 with every core, at several batch sizes. Printed: points/s of each and its ratio to
 ``local`` measured in the same run (these machines are noisy: compare ratios, not

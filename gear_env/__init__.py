@@ -7,9 +7,8 @@ Gymnasium is imported, before or after this package, so ``gym.make("SpurGear-v0"
 works after ``import gear_env`` without this package importing Gymnasium itself.
 """
 
-__version__ = "0.1.0"
-
 from gear_env import _compat
+from gear_env.support.version import __version__ as __version__
 
 _compat.install()
 

@@ -484,7 +484,7 @@ def _build_parser() -> argparse.ArgumentParser:
         "--root",
         choices=("generated", "radial"),
         default="generated",
-        help="tooth root: the rack-generated fillet (default) or the radial flank (before 0.3)",
+        help="tooth root: the rack-generated fillet (default) or the radial flank (release 0.1)",
     )
     stf.add_argument("--out", type=Path, help="write CSV tables, params and a figure here")
     stf.add_argument(
@@ -493,11 +493,14 @@ def _build_parser() -> argparse.ArgumentParser:
     stf.set_defaults(func=_cmd_stiffness)
 
     rep = sub.add_parser(
-        "reproduce", help="the seed's contact-ratio study: figures, tables and report.md"
+        "reproduce", help="the paper's contact-ratio study: figures, tables and report.md"
     )
     rep.add_argument("--out", type=Path, default=Path("runs/paper"), help="default runs/paper")
     rep.add_argument(
-        "--duration", type=number(0.0, True), default=1.0, help="s per seed run (default 1)"
+        "--duration",
+        type=number(0.0, True),
+        default=1.0,
+        help="s per run of the paper's protocol (default 1)",
     )
     rep.add_argument("--jobs", type=count(1), default=None, help="processes (default: all cores)")
     add_executor_options(rep, default="processes")

@@ -52,7 +52,7 @@ def build_once(tmp_path_factory, worker_id):
     return build
 
 
-#: The seed's contact ratios and mesh frequencies.
+#: The paper's contact ratios and mesh frequencies.
 PAPER_CONTACT_RATIOS = [1.6456 + 0.06 * i for i in range(9)]
 PAPER_MESH_FREQUENCIES = [570.0, 833.0]
 

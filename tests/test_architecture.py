@@ -149,7 +149,7 @@ def test_a_new_mesh_model_is_one_registration(balanced):
     try:
         assert "constant" in registry.mesh_names()
         toy = gear_env.simulate(balanced, mesh="constant", duration=0.02)
-        # At eps = 2 the seed's wave is constant at k_min + dk: the same system.
+        # At eps = 2 the paper's wave is constant at k_min + dk: the same system.
         rect = gear_env.simulate(balanced, contact_ratio=2.0, duration=0.02)
         np.testing.assert_allclose(toy.states, rect.states, rtol=1e-12, atol=1e-18)
         with pytest.raises(ValueError, match="a tooth fault needs"):

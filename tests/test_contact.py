@@ -19,6 +19,9 @@ from gear_env.stiffness.transmission_error import (
 )
 from gear_env.support.validation import InputError
 
+#: Checks of the physics against closed forms, conservation laws or independent solvers.
+pytestmark = pytest.mark.physics
+
 F_SEP = 3700.0  # Hz: near the mesh mode, where a light load separates
 
 

@@ -6,6 +6,9 @@ import pytest
 from gear_env import simulate
 from gear_env.dynamics.energy import energy_balance
 
+#: Checks of the physics against closed forms, conservation laws or independent solvers.
+pytestmark = pytest.mark.physics
+
 # Residual bound, relative to the largest term. The four terms are computed separately
 # from the states; 12-node Gauss quadrature makes the dissipation exact to ~1e-12, so
 # the residual measures the state error of the propagator (~1e-8 of the dynamic
@@ -63,7 +66,7 @@ def test_constant_stiffness_injects_nothing(balanced):
 
 
 def test_a_wrong_model_breaks_the_balance(balanced, monkeypatch):
-    # The seed's eq. 2 as printed (m2 y2'' = +(Fk + Fc) - ...) makes the mesh coupling
+    # The paper's eq. 2 as printed (m2 y2'' = +(Fk + Fc) - ...) makes the mesh coupling
     # non-symmetric; the energy balance must catch it.
     from gear_env.model.gearbox import GearboxModel
 

@@ -48,6 +48,7 @@ def test_spaces_and_registration():
     assert cr.reset(seed=0)[0].shape == (2,)
 
 
+@pytest.mark.physics
 def test_zero_action_trajectory_equals_the_exact_simulation():
     env = gym.make("SpurGear-v0").unwrapped
     env.reset(seed=0)
@@ -474,7 +475,7 @@ def test_design_mode_action_masks_and_maskable_ppo():
     """action_masks() marks designs whose open-loop orbit would lose contact; sb3-contrib's
     MaskablePPO takes the environment as it is.
 
-    On the seed's model no design loses contact in open loop (the orbit's mesh force stays
+    On the paper's model no design loses contact in open loop (the orbit's mesh force stays
     above 0.36 of the static force from 100 to 5000 Hz, on every design), so the mask is
     all True; a mask that refuses is checked by making every design infeasible by hand.
     """

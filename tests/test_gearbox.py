@@ -5,6 +5,9 @@ import pytest
 
 from gear_env import GearboxModel
 
+#: Checks of the physics against closed forms, conservation laws or independent solvers.
+pytestmark = pytest.mark.physics
+
 K_TEST = [5.677e8, 8.0e8, 1.0368e9]
 
 
@@ -28,7 +31,7 @@ def test_rigid_body_mode_is_the_null_space(balanced):
 
 
 def _equations_1_to_16(p, k, x, u):
-    """Accelerations from the seed's eqs. 1-16 written out, eq. 2 with its sign fixed."""
+    """Accelerations from the paper's eqs. 1-16 written out, eq. 2 with its sign fixed."""
     y1, y2, thm, th1, th2, thb, dy1, dy2, dthm, dth1, dth2, dthb = x
     m1, m2 = u
     rb1, rb2 = p.base_radius_pinion, p.base_radius_gear

@@ -7,9 +7,12 @@ import pytest
 from gear_env import addendum_for_contact_ratio, contact_ratio, geometry, geometry_problems
 from gear_env.model.geometry import _geometry, _problems
 
+#: Checks of the physics against closed forms, conservation laws or independent solvers.
+pytestmark = pytest.mark.physics
+
 
 def test_standard_addendum_gives_the_papers_contact_ratio(paper):
-    # The seed's 1.6456 is the standard full-depth 19/48 pair at 20 degrees.
+    # The paper's 1.6456 is the standard full-depth 19/48 pair at 20 degrees.
     assert contact_ratio(paper) == pytest.approx(1.6456, abs=5e-5)
 
 

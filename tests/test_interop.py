@@ -9,6 +9,9 @@ from pathlib import Path
 
 import pytest
 
+#: End to end: whole commands, examples or other libraries, in subprocesses.
+pytestmark = pytest.mark.e2e
+
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 

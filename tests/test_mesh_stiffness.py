@@ -7,6 +7,9 @@ from scipy.integrate import quad
 from gear_env import FourierMeshStiffness, RectangularMeshStiffness, mesh_stiffness_model
 from tests.conftest import PAPER_CONTACT_RATIOS
 
+#: Checks of the physics against closed forms, conservation laws or independent solvers.
+pytestmark = pytest.mark.physics
+
 K_MIN, K_MAX = 5.677e8, 1.0368e9
 DK = K_MAX - K_MIN
 

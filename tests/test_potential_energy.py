@@ -21,6 +21,9 @@ from gear_env.stiffness.potential_energy import (
 )
 from gear_env.stiffness.registry import RootCrack, Spall, fault_from_dict, mesh_stiffness_model
 
+#: Checks of the physics against closed forms, conservation laws or independent solvers.
+pytestmark = pytest.mark.physics
+
 E, NU, WIDTH = 2.068e11, 0.3, 0.016
 
 
@@ -92,7 +95,7 @@ def test_single_pair_stiffness_is_lowest_near_the_tips(params, healthy):
 
 
 def test_iso_6336_method_b_by_hand(params):
-    # ISO 6336-1:2006 Method B for the seed's pair (19/48, h_fP = 1.25 m, 20 deg):
+    # ISO 6336-1:2006 Method B for the paper's pair (19/48, h_fP = 1.25 m, 20 deg):
     # q' = 0.04723 + 0.15551/19 + 0.25791/48 = 0.060784 mm um/N; c' = 0.8 (1 + 0.5 (1.2 -
     # 1.25)) / q' = 12.831 N/(mm um); c_gamma = c' (0.75 eps + 0.25) = 19.045 N/(mm um);
     # times the 16 mm face: 2.053e8 and 3.047e8 N/m.
@@ -102,7 +105,7 @@ def test_iso_6336_method_b_by_hand(params):
 
 
 def test_the_seed_pair_beside_iso_6336(params, healthy):
-    """The generated root puts the seed's pair at 0.99 of ISO 6336-1 Method B (mean and
+    """The generated root puts the paper's pair at 0.99 of ISO 6336-1 Method B (mean and
     single pair); the radial flank of the old model at 0.82 and 0.83."""
     iso = iso_6336_stiffness(params)
     u = np.linspace(0.0, healthy.contact_ratio, 1001)
@@ -118,16 +121,16 @@ def test_the_seed_pair_beside_iso_6336(params, healthy):
     assert frac * levels[2] + (1 - frac) * levels[1] == pytest.approx(healthy.mean, rel=1e-12)
 
 
-#: Pinion teeth and gear ratios of the ISO comparison (issue 12): z1 17..100, u 1..5.
+#: Pinion teeth and gear ratios of the ISO comparison: z1 17..100, u 1..5.
 ISO_PINIONS = (17, 20, 25, 35, 50, 75, 100)
 ISO_RATIOS = (1.0, 1.5, 2.0, 3.0, 5.0)
 
 
 def test_iso_6336_method_b_over_a_range_of_designs():
     """Single-pair maximum and mean mesh stiffness against ISO 6336-1 Method B, z1 from 17
-    to 100 and ratios 1 to 5, the seed's module, face width and rack, and the seed's body
+    to 100 and ratios 1 to 5, the paper's module, face width and rack, and the paper's body
     proportions (bores at r_f / 2.10 and r_f / 3.61, so that the foundation term sees the
-    bodies of the seed's pair).
+    bodies of the paper's pair).
 
     Accepted band 0.80 to 1.15 of Method B. Why that wide: potential-energy models are
     reported within about 5-10 % of finite elements, and Method B is itself an
@@ -230,7 +233,7 @@ def test_the_crack_starts_at_the_30_degree_tangent_of_the_fillet(params):
         30, abs=0.01
     )
     assert pinion.root_section[1] > h > pinion.involute(pinion.involute_start)[1]
-    # The radial flank keeps the crack at its root section (the model before 0.3).
+    # The radial flank keeps the crack at its root section (the model of release 0.1).
     radial = ToothProfile(19, params.module, params.pressure_angle, 1.0, 1.25, 0.0125, "radial")
     assert radial.critical_section == radial.root_section
 

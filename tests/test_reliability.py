@@ -471,6 +471,7 @@ def test_a_failing_block_leaves_the_target_as_it_was(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
 
 
+@pytest.mark.e2e
 def test_stale_temporaries_of_dead_runs_are_removed_and_nothing_else(tmp_path):
     dead = subprocess.run(
         [sys.executable, "-c", "import os; print(os.getpid())"],
@@ -579,6 +580,7 @@ def _wait_for_exits(pids: list[int], timeout: float = 300.0) -> list[int]:
     return [p for p in wait_for_exits(pids, timeout) if _alive(p)]
 
 
+@pytest.mark.e2e
 @pytest.mark.skipif(not hasattr(os, "pidfd_open"), reason="needs pidfds (Linux 5.3+)")
 def test_sigkill_takes_the_workers_down_and_the_next_run_cleans_up(tmp_path):
     proc, workers = _start_reproduce(tmp_path)
@@ -602,6 +604,7 @@ def test_sigkill_takes_the_workers_down_and_the_next_run_cleans_up(tmp_path):
         (signal.SIGINT, 130, "interrupted", 1),
     ],
 )
+@pytest.mark.e2e
 def test_sigterm_and_ctrl_c_clean_up_and_exit_with_one_line(tmp_path, sig, status, word, started):
     proc, workers = _start_reproduce(tmp_path, started)
     if sig == signal.SIGINT:

@@ -32,7 +32,7 @@ SECTIONS = [
     "## Finer sweep and speed sweep",
     "## With stiffness from the geometry",
     "## Physics checks (computed in this run)",
-    "## The seed's errata, as applied here",
+    "## The paper's errata, as applied here",
 ]
 
 
@@ -153,6 +153,7 @@ def test_reruns_are_identical_to_the_last_digit(run, tmp_path):
         assert (again / path.name).read_bytes() == path.read_bytes(), path.name
 
 
+@pytest.mark.e2e
 @pytest.mark.xdist_group("ray")
 def test_reproduce_on_ray_is_byte_identical(run, ray_instance, tmp_path):
     on_ray = reproduce(tmp_path / "ray", quiet=True, executor="ray", **SMALL)
@@ -190,7 +191,7 @@ def test_bad_arguments(tmp_path):
         reproduce(tmp_path / "x", duration=0.0)
     with pytest.raises(ValueError, match="jobs must be at least 1"):
         reproduce(tmp_path / "x", jobs=0)
-    with pytest.raises(ValueError, match="must include the seed's frequencies"):
+    with pytest.raises(ValueError, match="must include the paper's frequencies"):
         reproduce(tmp_path / "x", speed_sweep=[500.0])
     assert not (tmp_path / "x").exists()
 
@@ -212,7 +213,7 @@ def test_geometric_section_is_consistent(run):
     for name, n_reachable in (("geometric_stiffness", 6), ("geometric_stiffness_radial", 7)):
         stiffness = _rows(run / f"{name}.csv")
         eps = [float(r["contact_ratio"]) for r in stiffness]
-        # 4 sweep points (from the geometry's own 1.645626) and the seed's reachable ones.
+        # 4 sweep points (from the geometry's own 1.645626) and the paper's reachable ones.
         assert len(eps) == 4 + n_reachable and eps == sorted(eps)
         means = [float(r["k_mean"]) for r in stiffness]
         pair_max = [float(r["pair_k_max"]) for r in stiffness]

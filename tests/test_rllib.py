@@ -7,6 +7,9 @@ from pathlib import Path
 
 import pytest
 
+#: End to end: whole commands, examples or other libraries, in subprocesses.
+pytestmark = pytest.mark.e2e
+
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "rllib_ppo.py"
 
 

@@ -9,6 +9,9 @@ import gear_env
 from gear_env import FourierMeshStiffness, GearboxParams, simulate
 from tests.conftest import PAPER_MESH_FREQUENCIES
 
+#: Checks of the physics against closed forms, conservation laws or independent solvers.
+pytestmark = pytest.mark.physics
+
 SHORT = 0.02  # s: 11 to 17 mesh periods, every switch of the wave many times over
 
 
@@ -221,7 +224,7 @@ def test_periodic_start_is_periodic_and_is_where_the_static_start_settles(reques
     for name in ("y1", "dte", "mesh_force"):
         x = per.signal(name)
         assert np.abs(x[64:] - x[:-64]).max() < 1e-9 * np.ptp(x), name
-    # The seed's static start runs into the same orbit: 1 s, metrics on the last half.
+    # The paper's static start runs into the same orbit: 1 s, metrics on the last half.
     long = simulate(p, contact_ratio=1.7656, duration=1.0)
     mp, ml = per.metrics(), long.metrics()
     for key in ("y1_rms", "y1_ptp", "dte_ptp", "dynamic_factor", "y1_h1", "y1_h3"):

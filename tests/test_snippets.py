@@ -18,6 +18,9 @@ from pathlib import Path
 
 import pytest
 
+#: End to end: whole commands, examples or other libraries, in subprocesses.
+pytestmark = pytest.mark.e2e
+
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 _BLOCK = re.compile(

@@ -204,6 +204,7 @@ def test_heat_map_reduces_the_other_axes():
 
 
 # ------------------------------------------------------------------ executors
+@pytest.mark.e2e
 def test_executors_agree_and_ray_is_asked_for_by_name(monkeypatch):
     tasks = [SteadyTask("balanced", e, 700.0) for e in (1.6, 1.8, 2.0)]
     serial = run_parallel(steady_metrics, tasks, LocalExecutor(), "t", quiet=True)
@@ -237,6 +238,7 @@ def _kill_first_task(killed):
         time.sleep(0.01)
 
 
+@pytest.mark.e2e
 @pytest.mark.xdist_group("ray")
 def test_ray_gives_the_local_table_even_when_a_worker_is_killed(ray_instance, tmp_path):
     from gear_env.study.executors import RayExecutor
@@ -296,6 +298,7 @@ def _wait_for_parts(out, n, proc):
     raise AssertionError(f"no {n} parts before the run ended ({proc.poll()})")
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize("how", ["SIGKILL", "SIGINT"])
 def test_command_resumes_after_a_killed_or_interrupted_driver(tmp_path, how):
     out = tmp_path / "s"
@@ -326,6 +329,7 @@ def test_command_resumes_after_a_killed_or_interrupted_driver(tmp_path, how):
     assert table.slice(7, 1).column("y1_rms").to_pylist() == again["y1_rms"]
 
 
+@pytest.mark.e2e
 def test_command_line_errors_are_one_line(tmp_path):
     run = subprocess.run(
         [*SPURGEAR, "sweep", "--out", str(tmp_path / "x")], capture_output=True, text=True
@@ -372,6 +376,7 @@ def _instance_processes(driver: int) -> list[int]:
     return session_processes(driver, "")
 
 
+@pytest.mark.e2e
 @pytest.mark.skipif(not hasattr(os, "pidfd_open"), reason="needs pidfds (Linux 5.3+)")
 @pytest.mark.parametrize("how", ["SIGKILL", "SIGTERM"])
 def test_a_killed_ray_sweep_takes_its_ray_down(tmp_path, how):

@@ -17,6 +17,9 @@ from gear_env.model.tooth_form import (
 )
 from gear_env.stiffness.potential_energy import potential_energy_mesh
 
+#: Checks of the physics against closed forms, conservation laws or independent solvers.
+pytestmark = pytest.mark.physics
+
 M = 25.4e-3 / 8.0
 ALPHA = math.radians(20.0)
 ISO_A = BasicRack(ALPHA, 1.25, 0.38)
@@ -145,7 +148,7 @@ def test_equal_addenda_keep_the_tip_radius_where_it_fits():
 def test_contact_off_the_involute_is_refused_and_a_small_undercut_allowed():
     p = GearboxParams.paper()
     assert tooth_form_problems(p) == []
-    # The seed's pair: the pinion's start of active profile lies 0.06 mm above its form
+    # The paper's pair: the pinion's start of active profile lies 0.06 mm above its form
     # circle.
     pinion, gear = generated_teeth(p)
     low = geometry(p).lowest_contact_radius
@@ -171,7 +174,7 @@ def test_contact_off_the_involute_is_refused_and_a_small_undercut_allowed():
 
 def test_root_stress_of_the_seed_pair_and_along_the_addendum_sweep():
     """sigma_F0 = F_t / (b m) Y_F Y_S with the load at the highest point of single tooth
-    contact. The seed's pinion: 22.5 MPa (Y_F 1.606, Y_S 1.807) under 11.9 N m; the
+    contact. The paper's pinion: 22.5 MPa (Y_F 1.606, Y_S 1.807) under 11.9 N m; the
     stress is proportional to the torque; along the equal-addenda sweep Y_F grows (the
     HPSTC climbs) while Y_S falls (a longer, gentler fillet), and the stress stays within
     2 %: no strength trade-off against the vibration there."""

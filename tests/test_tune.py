@@ -12,6 +12,9 @@ pytest.importorskip("optuna")
 from agents.tune import run_trials
 from gear_env.support.validation import InputError
 
+#: End to end: whole commands, examples or other libraries, in subprocesses.
+pytestmark = pytest.mark.e2e
+
 SHORT = {"timesteps": 2048, "n_envs": 2, "eval_freq": 1024}
 
 

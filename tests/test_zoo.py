@@ -8,6 +8,9 @@ from pathlib import Path
 
 import pytest
 
+#: End to end: whole commands, examples or other libraries, in subprocesses.
+pytestmark = pytest.mark.e2e
+
 pytest.importorskip("rl_zoo3")  # the [zoo] extra
 
 HYPERPARAMS = Path(__file__).resolve().parents[1] / "agents" / "hyperparams" / "ppo.yml"

@@ -434,7 +434,7 @@ def simulate(
         The gearbox (for example ``GearboxParams.paper().balanced()``).
     contact_ratio : float, optional
         eps >= 1 of the mesh-stiffness model; default the geometry's
-        (:func:`gear_env.contact_ratio`). The seed varies eps with k_min, k_max fixed.
+        (:func:`gear_env.contact_ratio`). The paper varies eps with k_min, k_max fixed.
     mesh_frequency : float, optional
         Hz; default ``params.mesh_frequency``.
     duration : float
@@ -459,7 +459,7 @@ def simulate(
         ``solve_ivp`` restarted at every switching instant.
     initial_state : "static", "periodic" or array_like of shape (12,)
         ``"static"``: quasi-static preload under the nominal torques with the mean mesh
-        stiffness and nominal speeds (:meth:`GearboxModel.static_state`), the seed's
+        stiffness and nominal speeds (:meth:`GearboxModel.static_state`), the paper's
         start. ``"periodic"``: on the periodic steady-state orbit
         (:func:`gear_env.dynamics.propagation.periodic_state`), so the run has no transient.
     settle_time : float, optional

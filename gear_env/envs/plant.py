@@ -315,7 +315,7 @@ def plant(
         Motor torque correction of action +1, N m.
     mesh : str
         A model of :mod:`gear_env.stiffness.registry` at the point's contact ratio: the
-        seed's two-level stiffness (``"rectangular"``, k_min, k_max of ``base``), or the
+        paper's two-level stiffness (``"rectangular"``, k_min, k_max of ``base``), or the
         stiffness of the teeth with that contact ratio (``"potential_energy"``: the
         base's own within 1e-4, else equal addenda with dedendum h_a + 0.25).
     fault : RootCrack or Spall, optional

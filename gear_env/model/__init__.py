@@ -1,4 +1,4 @@
-"""The gearbox: parameters (Table 1 of the seed), tooth geometry, and the 6-DOF matrices."""
+"""The gearbox: parameters (Table 1 of the paper), tooth geometry, and the 6-DOF matrices."""
 
 from gear_env.model.gearbox import DOF_NAMES, INPUT_NAMES, STATE_NAMES, GearboxModel
 from gear_env.model.geometry import (

@@ -217,7 +217,7 @@ class GearboxModel:
         """Motor-shaft angular acceleration of the whole train under u0, rad/s^2.
 
         Zero for balanced torques (M2 = M1 Rb2/Rb1) or with load damping; negative for
-        the seed's Table 1.
+        the paper's Table 1.
         """
         return self._rigid_rates(self.nominal_input)[0]
 

@@ -258,7 +258,7 @@ def contact_ratio_limit(params: ToothedPair) -> float:
     The path of contact cannot extend past the two points where the line of action
     touches the base circles (beyond them the involutes would interfere), so it is at
     most a sin(alpha) long, and eps = path / (pi m cos(alpha)) is at most this, whatever
-    the addenda. The models that take a contact ratio apart from the geometry (the seed's
+    the addenda. The models that take a contact ratio apart from the geometry (the paper's
     rectangular and Fourier stiffness) refuse larger values with it.
 
     Examples
@@ -278,7 +278,7 @@ def check_contact_ratio(params: ToothedPair, value: object, name: str = "contact
     """``value`` as a float if it is a contact ratio this pair can have at all.
 
     1 <= eps <= :func:`contact_ratio_limit` (to the 4 digits the message prints); the one
-    check of a contact ratio given apart from the teeth (the seed's models, the
+    check of a contact ratio given apart from the teeth (the paper's models, the
     environments' operating points). Raises :class:`InputError` naming ``name``.
     """
     return real_number(name, value, low=1.0, high=round(contact_ratio_limit(params), 4))

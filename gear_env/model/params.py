@@ -1,4 +1,4 @@
-"""Gearbox parameters: Table 1 of the seed paper in SI units, with validation and TOML I/O.
+"""Gearbox parameters: Table 1 of the paper in SI units, with validation and TOML I/O.
 
 The one place where every physical constant of the gearbox lives. Derived quantities
 (base radii, mesh-stiffness extremes, contact ratio) are computed from these fields and
@@ -23,7 +23,7 @@ from gear_env.support.validation import InputError, integer
 
 __all__ = ["KMAX_REFERENCE_MODULUS", "KMAX_REFERENCE_STIFFNESS", "GearboxParams"]
 
-#: Constant of the seed's k_max formula, k_max = 14e9 (E / 2.1e11) b s, in N/m^2.
+#: Constant of the paper's k_max formula, k_max = 14e9 (E / 2.1e11) b s, in N/m^2.
 KMAX_REFERENCE_STIFFNESS = 14.0e9
 #: Reference Young's modulus of the same formula, Pa.
 KMAX_REFERENCE_MODULUS = 2.1e11
@@ -40,7 +40,7 @@ _NON_NEGATIVE_FIELDS = ("load_damping",)
 class GearboxParams:
     """Physical parameters of the one-stage spur gearbox (SI units throughout).
 
-    Every quantity of Table 1 of the seed paper, the gear geometry and the constants of
+    Every quantity of Table 1 of the paper, the gear geometry and the constants of
     the mesh-stiffness formula. Instances are immutable and hashable; use
     :meth:`replace` (or :func:`dataclasses.replace`) to vary a field. Construction
     validates every field and raises :class:`ValueError` naming the field and value.
@@ -75,7 +75,7 @@ class GearboxParams:
     mesh_frequency : float
         Nominal mesh frequency f_m = input shaft frequency x pinion teeth, Hz.
     module : float
-        Gear module m, m (the seed's "diametral pitch 0.2032 m^-1" is 8 teeth per inch,
+        Gear module m, m (the paper's "diametral pitch 0.2032 m^-1" is 8 teeth per inch,
         m = 25.4 mm / 8 = 3.175 mm).
     pinion_teeth, gear_teeth : int
         Numbers of teeth N_1, N_2.
@@ -92,9 +92,9 @@ class GearboxParams:
     poisson_ratio : float
         Poisson's ratio nu, dimensionless.
     stiffness_width : float
-        Effective width b in the seed's k_max formula, m. The seed prints 0.16 m, ten
+        Effective width b in the paper's k_max formula, m. The paper prints 0.16 m, ten
         times the face width; the paper preset keeps it (it gives the magnitudes of the
-        seed's Tables 2-3).
+        paper's Tables 2-3).
     shape_factor : float
         Shape factor s of the k_max formula, dimensionless.
     stiffness_ratio : float
@@ -104,18 +104,18 @@ class GearboxParams:
     load_damping : float
         Speed dependence of the load torque, dM2/d(omega_b), N m s/rad, >= 0: the load
         torque is M2 + c_L (omega_b - Omega_b) about the nominal load speed Omega_b. Zero
-        in Table 1 (the seed's constant load); a positive value keeps the train's speed
+        in Table 1 (the paper's constant load); a positive value keeps the train's speed
         bounded under any bounded torque (the environment uses one).
     pinion_bore_radius, gear_bore_radius : float
         Radius of the shaft bore of each gear body, m. Only the potential-energy mesh
         model uses them (fillet-foundation term; it checks they are below the roots).
-        Not in the seed: the defaults, 12.5 mm and 20 mm, are shafts sized for the 30 N m
+        Not in the paper: the defaults, 12.5 mm and 20 mm, are shafts sized for the 30 N m
         and 76 N m the pinion and gear carry (see docs/model.md).
     rack_tip_radius_coefficient : float
         Tip radius rho_fP of the basic rack that cut both gears, in modules (0.38: ISO 53
         profile A). The rack's addendum is ``dedendum_coefficient`` (it cuts the root
         circles). Only the potential-energy mesh model uses it (the generated root
-        fillet, :mod:`gear_env.model.tooth_form`). Not in the seed.
+        fillet, :mod:`gear_env.model.tooth_form`). Not in the paper.
 
     Notes
     -----
@@ -167,7 +167,7 @@ class GearboxParams:
     # ------------------------------------------------------------------ presets
     @classmethod
     def paper(cls) -> GearboxParams:
-        """Table 1 of the seed paper, literal (unbalanced torques M1 = 11.9, M2 = 48.8 N m)."""
+        """Table 1 of the paper, literal (unbalanced torques M1 = 11.9, M2 = 48.8 N m)."""
         return cls(
             motor_inertia=0.0021,
             load_inertia=0.0105,
@@ -301,7 +301,7 @@ class GearboxParams:
 
     @property
     def k_max(self) -> float:
-        """Maximum (double-pair) mesh stiffness of the seed, 14e9 (E/2.1e11) b s, N/m."""
+        """Maximum (double-pair) mesh stiffness of the paper, 14e9 (E/2.1e11) b s, N/m."""
         return (
             KMAX_REFERENCE_STIFFNESS
             * (self.youngs_modulus / KMAX_REFERENCE_MODULUS)

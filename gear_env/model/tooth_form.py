@@ -110,7 +110,7 @@ class GearCircles:
 
 #: Angle (rad) within which the fillet's polar angle and the involute's count as equal at
 #: the base circle. Just past the onset of undercut the fillet crosses the involute at the
-#: base circle itself: for the seed's 19-tooth pinion the computed gap there is 0.0 at
+#: base circle itself: for the paper's 19-tooth pinion the computed gap there is 0.0 at
 #: 17 nm of undercut (eps 1.80286), -6.5e-15 rad at 0.33 um, -2.2e-7 rad at 0.1 mm. A
 #: gap of exactly 0 was refused as "not modelled" (a PPO run on the design task found
 #: one); within the tolerance the form circle is the base circle.

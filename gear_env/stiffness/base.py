@@ -1,10 +1,10 @@
 """The interface of every mesh-stiffness model: k(phase), one mesh period = one unit.
 
 The phase is t f_mesh (mesh periods since the origin); its origin is the start of the
-zone with the larger number of tooth pairs in contact (the seed's eq. 17). A model is a
+zone with the larger number of tooth pairs in contact (the paper's eq. 17). A model is a
 frozen dataclass derived from :class:`MeshStiffness`; it is registered by name in
 :mod:`gear_env.stiffness.registry`, which is how the simulator, the environments and the
-study find it. The models: :mod:`gear_env.stiffness.rectangular` (the seed's eqs. 17-18)
+study find it. The models: :mod:`gear_env.stiffness.rectangular` (the paper's eqs. 17-18)
 and :mod:`gear_env.stiffness.potential_energy` (from the tooth geometry).
 """
 
@@ -32,7 +32,7 @@ class MeshStiffness(ABC):
     Parameters
     ----------
     k_min, k_max : float
-        The model's characteristic low and high stiffness, N/m (the seed's single- and
+        The model's characteristic low and high stiffness, N/m (the paper's single- and
         double-pair levels; the extremes of a model computed from the geometry).
     contact_ratio : float
         Contact ratio eps >= 1 the model stands for.

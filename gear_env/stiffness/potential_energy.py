@@ -121,7 +121,7 @@ def hertz_stiffness(youngs_modulus: float, poisson_ratio: float, width: float) -
 
 
 #: Tooth roots the model knows: the fillet a basic rack generates, or the radial line
-#: through the involute's base-circle point (the model before release 0.3).
+#: through the involute's base-circle point (the model of release 0.1).
 ROOT_FORMS = ("generated", "radial")
 
 
@@ -145,7 +145,7 @@ class ToothProfile(GearCircles):
         the rack's rounded tip cuts, down to the root circle
         (:class:`gear_env.model.tooth_form.GeneratedTooth`). ``"radial"``: below the
         base circle, the radial line through the involute's base-circle point (no
-        fillet; the model before release 0.3).
+        fillet; the model of release 0.1).
     rack_tip_radius : float
         The cutting rack's tip radius rho_fP, modules (``root="generated"`` only).
 
@@ -765,7 +765,7 @@ def potential_energy_mesh(
     root : {"generated", "radial"}
         The tooth root: ``"generated"`` (default), the fillet the basic rack of
         :func:`gear_env.model.tooth_form.rack_of` cuts; ``"radial"``, the radial flank
-        below the base circle of the model before release 0.3 (its numbers unchanged).
+        below the base circle of the model of release 0.1 (its numbers unchanged).
 
     Raises
     ------
@@ -1034,7 +1034,7 @@ def build_potential_energy_radial(
     params: GearboxParams, contact_ratio: float | None = None, fault: ToothFault | None = None
 ) -> PotentialEnergyMeshStiffness:
     """Registry builder of ``mesh="potential_energy_radial"``: :func:`build_potential_energy`
-    with the radial flank below the base circle (the model before release 0.3)."""
+    with the radial flank below the base circle (the model of release 0.1)."""
     return build_potential_energy(
         params, contact_ratio, fault, root=MESH_ROOTS["potential_energy_radial"]
     )

@@ -1,4 +1,4 @@
-"""The seed's mesh stiffness: the rectangular wave (eq. 17) and its Fourier series (eq. 18).
+"""The paper's mesh stiffness: the rectangular wave (eq. 17) and its Fourier series (eq. 18).
 
 RectangularMeshStiffness
     Eq. 17 generalised to any eps >= 1: n(phase) = ceil(eps) pairs for the first
@@ -6,8 +6,8 @@ RectangularMeshStiffness
 FourierMeshStiffness
     Eq. 18: the rectangular wave truncated to ``n_harmonics`` harmonics.
 
-Both take k_min and k_max from the seed's formula (:class:`GearboxParams`) and the
-contact ratio apart from the geometry (the seed varies eps with the levels fixed).
+Both take k_min and k_max from the paper's formula (:class:`GearboxParams`) and the
+contact ratio apart from the geometry (the paper varies eps with the levels fixed).
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ __all__ = [
     "build_rectangular",
 ]
 
-#: Harmonics kept by the Fourier model when none are given (the seed does not say).
+#: Harmonics kept by the Fourier model when none are given (the paper does not say).
 DEFAULT_N_HARMONICS = 20
 #: Most harmonics the Fourier model takes: harmonic 10,000 of a 200 Hz mesh is 2 MHz,
 #: three decades above the model's highest natural frequency.
@@ -43,7 +43,7 @@ MAX_HARMONICS = 10_000
 
 @dataclass(frozen=True)
 class TwoLevelMeshStiffness(MeshStiffness):
-    """What the seed's two models share: the levels k_min + (n - 1) dk of n pairs."""
+    """What the paper's two models share: the levels k_min + (n - 1) dk of n pairs."""
 
     # -------------------------------------------------------------- derived scalars
     @property
@@ -195,7 +195,7 @@ def _seed_contact_ratio(params: GearboxParams, contact_ratio: float | None) -> f
 def build_rectangular(
     params: GearboxParams, contact_ratio: float | None = None
 ) -> RectangularMeshStiffness:
-    """Registry builder: eq. 17 with the seed's k_min, k_max at ``contact_ratio``."""
+    """Registry builder: eq. 17 with the paper's k_min, k_max at ``contact_ratio``."""
     eps = _seed_contact_ratio(params, contact_ratio)
     return RectangularMeshStiffness(params.k_min, params.k_max, eps)
 

@@ -128,7 +128,7 @@ def mesh_stiffness_model(
     Parameters
     ----------
     params : GearboxParams
-        Source of k_min and k_max (the seed's formula), or of the geometry and material.
+        Source of k_min and k_max (the paper's formula), or of the geometry and material.
     contact_ratio : float or None
         1 <= eps <= :func:`gear_env.model.geometry.contact_ratio_limit`. The models that
         take the stiffness from the teeth read it as the teeth with that contact ratio:
@@ -138,7 +138,7 @@ def mesh_stiffness_model(
         A name of :func:`mesh_names`: ``"rectangular"`` (eq. 17, generalised),
         ``"fourier"`` (eq. 18), ``"potential_energy"`` (from the tooth geometry, with
         the generated root fillet), ``"potential_energy_radial"`` (the same with the
-        radial flank below the base circle, the model before release 0.3).
+        radial flank below the base circle, the model of release 0.1).
     n_harmonics : int
         Harmonics of the Fourier model (ignored by the others).
     fault : ToothFault, optional

@@ -1,1 +1,1 @@
-"""The seed's study: its data, the sweeps, and the report of ``spurgear reproduce``."""
+"""The paper's study: its data, the sweeps, and the report of ``spurgear reproduce``."""

@@ -1,6 +1,6 @@
 """The contact-ratio study with the stiffness computed from the geometry.
 
-The seed changes the contact ratio by changing the addendum but keeps k_min and k_max
+The paper changes the contact ratio by changing the addendum but keeps k_min and k_max
 fixed. Here each contact ratio gets its own tooth geometry, equal addenda h_a with the
 dedendum h_a + 0.25 (the standard 0.25-module tip clearance, so that longer addenda stay
 feasible), and its own potential-energy mesh stiffness

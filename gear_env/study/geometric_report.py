@@ -35,7 +35,7 @@ from gear_env.support.plotting import pyplot, save_figure
 
 __all__ = ["GEOMETRIC_SWEEP_POINTS", "geometric_section"]
 
-#: Contact ratios of the geometric sweep (plus the seed's reachable ones).
+#: Contact ratios of the geometric sweep (plus the paper's reachable ones).
 GEOMETRIC_SWEEP_POINTS = 100
 #: Metrics of the geometric sweep (labels, units and scales from report_io.METRICS).
 _KEYS = ("y1_rms", "dte_ptp", "dynamic_factor")
@@ -45,7 +45,7 @@ _KEYS = ("y1_rms", "dte_ptp", "dynamic_factor")
 _MESHES = ("potential_energy", "potential_energy_radial")
 _ROOT_NAMES = {
     "potential_energy": "generated fillet",
-    "potential_energy_radial": "radial flank (before 0.3)",
+    "potential_energy_radial": "radial flank (release 0.1)",
 }
 
 
@@ -61,7 +61,7 @@ def geometric_section(
     The study runs with the generated root fillet (``mesh="potential_energy"``, the
     default) and, beside it, with the radial flank of the model it replaced
     (``"potential_energy_radial"``). ``seed_model_rows`` are the steady-state rows of
-    the seed's stiffness model (the fine sweep, balanced preset), drawn beside them.
+    the paper's stiffness model (the fine sweep, balanced preset), drawn beside them.
     """
     base = preset("balanced")
     runs = {}
@@ -95,7 +95,7 @@ def geometric_section(
     add = s.append
     add("## With stiffness from the geometry\n")
     add(
-        "The seed sets the contact ratio by the addendum but keeps k_min and k_max fixed. "
+        "The paper sets the contact ratio by the addendum but keeps k_min and k_max fixed. "
         "Here every contact ratio has its own teeth (equal addenda h_a, dedendum h_a + "
         f"{TIP_CLEARANCE} so the tip clearance stays standard) and its own mesh stiffness "
         "from the potential-energy method: Hertzian contact, bending, shear and axial "
@@ -104,11 +104,11 @@ def geometric_section(
         "basic rack generates (ISO 53 profile A: 20 deg, tip radius 0.38 modules, or the "
         "full round tip where 0.38 does not fit the deeper rack of longer teeth; its "
         "addendum is the dedendum): the involute down to the form circle and the trochoid "
-        "root fillet below it. Beside it, the model before release 0.3, which continued "
+        "root fillet below it. Beside it, the model of release 0.1, which continued "
         "the flank below the base circle as a radial line with no fillet "
         '(`mesh="potential_energy_radial"`). Balanced preset, periodic steady state.\n'
     )
-    add("**The seed's pair (19/48 teeth, eps = 1.6456) beside ISO 6336-1 Method B:**\n")
+    add("**The paper's pair (19/48 teeth, eps = 1.6456) beside ISO 6336-1 Method B:**\n")
     add(
         md_table(
             [
@@ -176,8 +176,8 @@ def geometric_section(
         "`gear_env.model.tooth_form.tooth_form_problems`). The radial flank reached tip "
         f"interference at {old['reach']:.4f}. Contact ratios "
         f"{', '.join(f'{e:.4f}' for e in unreachable)} are out of reach.\n"
-        f"- The geometric stiffness is about {f_new['k_mean'] / base.k_max:.2f} of the seed's "
-        f"k_max at eps = {f_new['contact_ratio']:.4f}: the seed's formula uses b = 0.16 m, "
+        f"- The geometric stiffness is about {f_new['k_mean'] / base.k_max:.2f} of the paper's "
+        f"k_max at eps = {f_new['contact_ratio']:.4f}: the paper's formula uses b = 0.16 m, "
         "ten times the face width.\n"
         f"- Its first mesh harmonic is smallest at eps = {h1_best['contact_ratio']:.4f} "
         f"({h1_best['k_h1']:.3g} N/m, against {f_new['k_h1']:.3g} N/m at "
@@ -212,7 +212,7 @@ def geometric_section(
         + "\n"
     )
     add(_minimum_sentence(runs) + "\n")
-    add("The seed's contact ratios with the generated root:\n")
+    add("The paper's contact ratios with the generated root:\n")
     table = []
     for e in new["reachable"]:
         k = next(r for r in new["stiffness"] if abs(r["contact_ratio"] - e) < 1e-9)
@@ -337,7 +337,7 @@ def _minima(dynamics: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def _iso_comparison(base) -> dict[str, Any]:
-    """The seed's pair with both roots beside ISO 6336-1 Method B (c', c_gamma_alpha)."""
+    """The paper's pair with both roots beside ISO 6336-1 Method B (c', c_gamma_alpha)."""
     import numpy as np
 
     iso = iso_6336_stiffness(base)
@@ -394,8 +394,8 @@ def _fig_stiffness(runs, base, out: Path) -> None:
                 label=f"{label}, {_ROOT_NAMES[mesh]}" if ls == "-" or key == "k_mean" else None,
             )
     eps = [r["contact_ratio"] for r in runs["potential_energy_radial"]["stiffness"]]
-    seed_mean = [base.k_min + (e - 1.0) * (base.k_max - base.k_min) for e in eps]
-    ax.plot(eps, [k / 1e9 for k in seed_mean], "k--", label="seed's k_m / 10 (fixed levels)")
+    paper_mean = [base.k_min + (e - 1.0) * (base.k_max - base.k_min) for e in eps]
+    ax.plot(eps, [k / 1e9 for k in paper_mean], "k--", label="paper's k_m / 10 (fixed levels)")
     ax.axvline(runs["potential_energy"]["reach"], color="grey", lw=0.6, ls="--")
     ax.set_xlabel("contact ratio")
     ax.set_ylabel("stiffness [1e8 N/m]")
@@ -412,7 +412,7 @@ def _fig_stiffness(runs, base, out: Path) -> None:
     save_figure(fig, out / "geometric_stiffness.png")
 
 
-def _fig_dynamics(runs, seed_rows, out: Path) -> None:
+def _fig_dynamics(runs, paper_rows, out: Path) -> None:
     plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(14, 4), constrained_layout=True)
     for ax, key in zip(axes, _KEYS, strict=True):
@@ -427,14 +427,14 @@ def _fig_dynamics(runs, seed_rows, out: Path) -> None:
                     ls=ls,
                     label=f"{_ROOT_NAMES[mesh]}, {f:g} Hz",
                 )
-            seed = [r for r in seed_rows if r["mesh_frequency"] == f]
+            rows = [r for r in paper_rows if r["mesh_frequency"] == f]
             ax.plot(
-                [r["contact_ratio"] for r in seed],
-                [r[key] * scale for r in seed],
+                [r["contact_ratio"] for r in rows],
+                [r[key] * scale for r in rows],
                 color=color,
                 ls="--",
                 lw=0.8,
-                label=f"seed's k, {f:g} Hz",
+                label=f"paper's k, {f:g} Hz",
             )
         ax.axvline(runs["potential_energy"]["reach"], color="grey", lw=0.6, ls="--")
         ax.set_xlabel("contact ratio")

@@ -1,6 +1,7 @@
-"""The seed paper's published numbers: its sweep and its Tables 2 and 3.
+"""The paper's published numbers: its sweep and its Tables 2 and 3.
 
-Transcribed from ``shared/seed/000_9da63505d6b563c3.txt``. Table 2 prints 9.95 x 10^9
+Transcribed from the paper the package implements, *Effect of contact ratio on spur
+gears using model-based analysis and simulation* (README.md). Table 2 prints 9.95 x 10^9
 and 9.56 x 10^9 for the maximum stiffness at eps = 1.8856 and 1.9456, where Table 3 has
 10^8 and the neighbours are 1.02e9 and 1.09e9: read as 10^8 (flagged in
 :data:`TABLE_2_ERRATA`).
@@ -51,9 +52,9 @@ TABLE_3: dict[float, tuple[float, float]] = {
 
 
 def published_table(mesh_frequency: float) -> dict[float, tuple[float, float]]:
-    """The seed's stiffness table at 570 Hz (Table 2) or 833 Hz (Table 3)."""
+    """The paper's stiffness table at 570 Hz (Table 2) or 833 Hz (Table 3)."""
     if mesh_frequency == 570.0:
         return TABLE_2
     if mesh_frequency == 833.0:
         return TABLE_3
-    raise InputError(f"the seed publishes tables at 570 and 833 Hz only, not {mesh_frequency!r}")
+    raise InputError(f"the paper publishes tables at 570 and 833 Hz only, not {mesh_frequency!r}")

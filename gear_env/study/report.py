@@ -1,4 +1,4 @@
-"""``spurgear reproduce``: the seed's contact-ratio study, as a self-contained report.
+"""``spurgear reproduce``: the paper's contact-ratio study, as a self-contained report.
 
 Writes into one directory (atomically: a temporary sibling, renamed into place at the
 end): ``report.md``, its figures (PNG) and every number as CSV/JSON. See
@@ -42,15 +42,15 @@ from gear_env.support.validation import InputError
 
 __all__ = ["FINE_CONTACT_RATIOS", "METRICS", "SPEED_SWEEP", "reproduce"]
 
-#: The finer contact-ratio sweep: 101 points over the seed's range, plus eps = 2.
+#: The finer contact-ratio sweep: 101 points over the paper's range, plus eps = 2.
 FINE_CONTACT_RATIOS: tuple[float, ...] = tuple(
     float(x) for x in np.union1d(np.linspace(1.6456, 2.1256, 101), [2.0])
 )
-#: Mesh frequencies of the speed sweep, Hz: 200 to 2000 by 50, plus the seed's two.
+#: Mesh frequencies of the speed sweep, Hz: 200 to 2000 by 50, plus the paper's two.
 SPEED_SWEEP: tuple[float, ...] = tuple(
     float(x) for x in np.union1d(np.arange(200.0, 2000.1, 50.0), MESH_FREQUENCIES)
 )
-#: "Close to 2" in the seed's sense: the sweep points within 0.07 of 2.
+#: "Close to 2" in the paper's sense: the sweep points within 0.07 of 2.
 NEAR_TWO = 0.07
 #: Values within this fraction of the minimum are reported as ties of the minimum.
 TIE = 0.005
@@ -291,7 +291,7 @@ def _fig_heatmap(
         )
     ax.set_ylim(freqs[0], freqs[-1])
     ax.set_xlabel("contact ratio")
-    ax.set_ylabel("mesh frequency [Hz] (red lines: the seed's 570 and 833)")
+    ax.set_ylabel("mesh frequency [Hz] (red lines: the paper's 570 and 833)")
     ax.set_title("Dynamic factor on the periodic steady state (balanced load); dashed: f_n / i")
     save_figure(fig, out / "fig_heatmap_dynamic_factor.png")
 
@@ -329,7 +329,7 @@ def _report_md(
     s: list[str] = []
     add = s.append
     n_support = sum(v["supports_near_2"] for v in verdicts)
-    add("# The seed's contact-ratio study, reproduced\n")
+    add("# The paper's contact-ratio study, reproduced\n")
     add(
         'Command: `spurgear reproduce` (this directory). Seed: "Effect of contact ratio on '
         'spur gears using model-based analysis and simulation" (6-DOF spur gearbox, '
@@ -337,14 +337,14 @@ def _report_md(
     )
     add("## Summary\n")
     add(
-        f"- Of the {len(verdicts)} (preset, frequency, metric) combinations of the seed's "
+        f"- Of the {len(verdicts)} (preset, frequency, metric) combinations of the paper's "
         f"sweep, {n_support} have their minimum at a contact ratio within {NEAR_TWO} of 2 "
         "(1.9456, 2.0056 or 2.0656). Per metric below.\n"
-        '- The seed\'s Tables 2-3 ("minimum and maximum tooth stiffness") are not outputs '
+        '- The paper\'s Tables 2-3 ("minimum and maximum tooth stiffness") are not outputs '
         "of its own eqs. 17-18: the model's stiffness extremes depend on the contact ratio "
         "only through the wave's levels and do not depend on the mesh frequency at all, "
-        "while the seed's tables differ between 570 and 833 Hz.\n"
-        "- With k_max and k_min held fixed (the seed's assumption), the mean stiffness "
+        "while the paper's tables differ between 570 and 833 Hz.\n"
+        "- With k_max and k_min held fixed (the paper's assumption), the mean stiffness "
         "grows with the contact ratio and every stiffness harmonic vanishes at eps = 2; "
         "the dynamic response follows the harmonics, not the extremes.\n"
         "- The dynamic factor is the exception: above eps = 2 it is "
@@ -361,9 +361,9 @@ def _report_md(
     add(
         "- Presets: `paper` is Table 1 literally (M1 = 11.9 N m, M2 = 48.8 N m: the torques do "
         "not balance and the train decelerates at 1350.5 rad/s^2; the 30 Hz input would stop "
-        "in 0.14 s, while the mesh switches on the clock, as in the seed). `balanced` is the "
+        "in 0.14 s, while the mesh switches on the clock, as in the paper). `balanced` is the "
         "same with M2 = M1 Rb2/Rb1 = 30.06 N m, a steady operating point.\n"
-        f"- Protocol (the seed's): static start (preload under the nominal torques with the "
+        f"- Protocol (the paper's): static start (preload under the nominal torques with the "
         f"mean stiffness, nominal speeds), {duration:g} s at 64 samples per mesh period, exact "
         "piecewise-LTI propagation, rectangular stiffness (eq. 17 generalised to eps >= 2), "
         "metrics over the second half. Contact ratio set directly, k_max and k_min fixed.\n"
@@ -378,10 +378,10 @@ def _report_md(
     add("![k(t)](fig4_stiffness_time.png)\n")
     add("## Tables 2 and 3 analogues: minimum and maximum tooth stiffness\n")
     add(
-        "Definition used here: the extremes over a mesh period of k(t) from the seed's "
+        "Definition used here: the extremes over a mesh period of k(t) from the paper's "
         f"eq. 18 with {DEFAULT_N_HARMONICS} harmonics (the truncated series overshoots "
         "the rectangular levels, Gibbs); the rectangular wave's own extremes are shown "
-        "beside. Relative difference = (seed - Fourier) / Fourier. Table 2's printed "
+        "beside. Relative difference = (paper - Fourier) / Fourier. Table 2's printed "
         + ", ".join(f"{v:.3g}" for v in TABLE_2_ERRATA.values())
         + " are read as 10^8 (errata).\n"
     )
@@ -409,8 +409,8 @@ def _report_md(
                     "rect max",
                     "Fourier min",
                     "Fourier max",
-                    "seed min",
-                    "seed max",
+                    "paper min",
+                    "paper max",
                     "diff min",
                     "diff max",
                 ],
@@ -420,7 +420,7 @@ def _report_md(
         )
         add(f"![Fig. {number + 3} analogue](fig{number + 3}_stiffness_{f:g}Hz.png)\n")
     add(
-        'The seed reads these tables as "contact ratio close to 2 gives the highest tooth '
+        'The paper reads these tables as "contact ratio close to 2 gives the highest tooth '
         'stiffness". In eqs. 17-18 the extremes are set by k_min, k_max and the number of '
         "pairs in contact: for 1 < eps < 2 the rectangular wave spans k_min..k_max whatever "
         "eps is, and above 2 it spans k_min + dk..k_min + 2 dk. The jump at 2 is the third "
@@ -506,12 +506,12 @@ def _report_md(
         "y1, DTE and mesh force.\n"
         f"- Energy balance (input work = stored + dissipated - injected at switches), "
         f"undeformed start: residual {checks['energy_residual_rel']:.1e} of the largest term.\n"
-        f"- The seed's 1 s protocol against the periodic steady state, balanced load, 18 "
+        f"- The paper's 1 s protocol against the periodic steady state, balanced load, 18 "
         f"points: largest relative gap {checks['periodic_vs_1s_max_rel_gap']:.1e} on y1 RMS, "
         "DTE peak-to-peak and dynamic factor.\n"
     )
     add("### Geometry of the sweep (equal addenda, dedendum 1.25 modules)\n")
-    add("The seed varies the addendum to set the contact ratio. What the addendum would be:\n")
+    add("The paper varies the addendum to set the contact ratio. What the addendum would be:\n")
     add(
         md_table(
             ["CR", "addendum coefficient or why not"],
@@ -519,7 +519,7 @@ def _report_md(
         )
         + "\n"
     )
-    add("## The seed's errata, as applied here\n")
+    add("## The paper's errata, as applied here\n")
     add(
         "- Diametral pitch 0.2032 m^-1 read as 8 teeth/inch: module 3.175 mm.\n"
         '- Coupling damping 5.0e5 "Nm/rad" read as N m s/rad.\n'
@@ -537,7 +537,7 @@ def _report_md(
     )
     add("## Files\n")
     add(
-        "`metrics.csv` (seed protocol, both presets), `stiffness_570Hz.csv`, "
+        "`metrics.csv` (the paper's protocol, both presets), `stiffness_570Hz.csv`, "
         "`stiffness_833Hz.csv`, `verdicts.csv`, `fine_sweep.csv` (steady state over "
         "contact ratio x mesh frequency), `natural_frequencies.csv`, `summary.json` "
         "(checks, verdicts, settings).\n"
@@ -558,7 +558,7 @@ def reproduce(
     speed_sweep: Sequence[float] = SPEED_SWEEP,
     geometric_points: int = GEOMETRIC_SWEEP_POINTS,
 ) -> Path:
-    """Run the seed's study and write the report into ``out``.
+    """Run the paper's study and write the report into ``out``.
 
     Parameters
     ----------
@@ -566,7 +566,7 @@ def reproduce(
         Output directory. Written atomically: everything goes into a temporary sibling,
         renamed into place at the end.
     duration : float
-        Simulated time of each seed-protocol run, s.
+        Simulated time of each run of the paper's protocol, s.
     jobs : int, optional
         Processes (or CPUs of an in-process Ray) for the sweeps; default the machine's
         cores.
@@ -578,10 +578,10 @@ def reproduce(
     fine_contact_ratios, speed_sweep : sequence of float
         Grids of the steady-state sweep: contact ratios (default
         :data:`FINE_CONTACT_RATIOS`, 102 points) and mesh frequencies in Hz (default
-        :data:`SPEED_SWEEP`, 39 points), which must include the seed's 570 and 833 Hz.
+        :data:`SPEED_SWEEP`, 39 points), which must include the paper's 570 and 833 Hz.
     geometric_points : int
         Contact ratios of the sweep with the stiffness from the geometry (plus the
-        seed's reachable ones), >= 2.
+        paper's reachable ones), >= 2.
     executor : {"processes", "local", "ray"}
         Where the sweeps run (:func:`gear_env.study.executors.make_executor`); the
         outputs are byte-identical whatever it is.
@@ -599,7 +599,7 @@ def reproduce(
         raise InputError(f"duration must be positive, got {duration!r}")
     missing = [f for f in MESH_FREQUENCIES if f not in speed_sweep]
     if missing:
-        raise InputError(f"speed_sweep must include the seed's frequencies, missing {missing}")
+        raise InputError(f"speed_sweep must include the paper's frequencies, missing {missing}")
     if len(fine_contact_ratios) < 2 or min(fine_contact_ratios) < 1.0:
         raise InputError("fine_contact_ratios needs at least 2 contact ratios, all >= 1")
     if (
@@ -646,7 +646,7 @@ def _run(
         for f in MESH_FREQUENCIES
         for eps in CONTACT_RATIOS
     ]
-    transient = run_parallel(transient_metrics, tasks, jobs, "seed sweep", quiet)
+    transient = run_parallel(transient_metrics, tasks, jobs, "paper sweep", quiet)
     steady18 = run_parallel(
         steady_metrics,
         [SteadyTask("balanced", eps, f) for f in MESH_FREQUENCIES for eps in CONTACT_RATIOS],

@@ -3,7 +3,7 @@
 A sweep is a :class:`SweepSpec`: named axes over the model's parameters and contexts, a
 design (a full ``grid`` of the axes' values, or ``random`` points drawn uniformly in
 their ranges), and a mode (``steady``: the exact periodic orbit; ``transient``: the
-seed's protocol from the static state). Its points are numbered 0 .. n-1 and never
+paper's protocol from the static state). Its points are numbered 0 .. n-1 and never
 materialised: point i of a grid is the multi-index ``unravel_index(i, shape)``, point i
 of a random design is drawn from its own stream ``default_rng((seed, i))``. Points are
 evaluated in batches (:func:`evaluate_batch`): a batch is the spec and a range of point
@@ -272,7 +272,7 @@ class SweepSpec:
     mode : {"steady", "transient"}
         ``steady``: the periodic orbit over two periods of k (one revolution of the
         pinion with a fault); ``transient``: ``duration`` s from the static state, the
-        last half measured (the seed's protocol).
+        last half measured (the paper's protocol).
     duration : float
         Transient runs, s.
     preset : {"paper", "balanced"}

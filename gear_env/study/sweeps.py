@@ -1,4 +1,4 @@
-"""The seed's contact-ratio study as data: stiffness tables, dynamic sweeps, resonances.
+"""The paper's contact-ratio study as data: stiffness tables, dynamic sweeps, resonances.
 
 Everything here returns plain rows (lists of dicts) so the report can write them as CSV
 and plot them; :func:`run_parallel` spreads a sweep over an executor (processes by
@@ -74,7 +74,7 @@ def run_parallel(
 
 @dataclass(frozen=True)
 class TransientTask:
-    """One run of the seed's protocol: static start, ``duration`` s, last half measured."""
+    """One run of the paper's protocol: static start, ``duration`` s, last half measured."""
 
     preset: str
     contact_ratio: float
@@ -84,7 +84,8 @@ class TransientTask:
 
 
 def transient_metrics(task: TransientTask) -> dict[str, Any]:
-    """Metrics of one seed-protocol run (see :meth:`Simulation.metrics`), with its labels."""
+    """Metrics of one run of the paper's protocol (see :meth:`Simulation.metrics`), with
+    its labels."""
     sim = simulate(
         preset(task.preset),
         contact_ratio=task.contact_ratio,
@@ -126,11 +127,11 @@ def stiffness_table(
     mesh_frequency: float,
     n_harmonics: int = DEFAULT_N_HARMONICS,
 ) -> list[dict[str, float]]:
-    """The seed's Tables 2-3 beside the project's stiffness extremes.
+    """The paper's Tables 2-3 beside the project's stiffness extremes.
 
     For each contact ratio: the extremes of k(t) of the rectangular wave (eq. 17
     generalised) and of its ``n_harmonics``-term Fourier series (eq. 18, continuous
-    extremes over a period), the mean k_m, the seed's published min and max, and the
+    extremes over a period), the mean k_m, the paper's published min and max, and the
     relative differences (paper - Fourier) / Fourier. The model's extremes do not depend
     on the mesh frequency: k is a function of the phase t f_mesh only.
     """
