@@ -27,6 +27,8 @@ __all__ = ["MOVED", "MovedModules", "when_imported"]
 #: Module paths of release 0.1 renamed in 0.2.0, and where they live now (removed in 0.3.0).
 MOVED = {
     "gear_env.model.seed": "gear_env.model.paper",
+    "gear_env.study.sweeps": "gear_env.study.paper_runs",
+    "gear_env.study.speed_sweep": "gear_env.study.frequency_response",
 }
 
 

@@ -288,8 +288,8 @@ def _cmd_speed_sweep(args: argparse.Namespace) -> int:
     import numpy as np
 
     from gear_env.stiffness.transmission_error import TipRelief
+    from gear_env.study.frequency_response import plot_speed_sweep, speed_sweep
     from gear_env.study.report_io import write_csv
-    from gear_env.study.speed_sweep import plot_speed_sweep, speed_sweep
     from gear_env.support.atomic import atomic_directory, prepare_output
 
     prepare_output(args.out, "speed-sweep", replace=args.force)
@@ -518,9 +518,9 @@ def _build_parser() -> argparse.ArgumentParser:
 
 def _add_sweep_parser(sub: Any) -> None:
     from gear_env.stiffness.registry import mesh_names
+    from gear_env.study.paper_runs import PRESETS
     from gear_env.study.sweep_design import DESIGNS, MODES
     from gear_env.study.sweep_figures import REDUCTIONS
-    from gear_env.study.sweeps import PRESETS
 
     sw = sub.add_parser(
         "sweep",

@@ -199,7 +199,7 @@ def test_cli_modal_and_evaluate(tmp_path, capsys):
 
 def test_modal_table_and_study_agree_on_the_vibration_modes(balanced):
     from baselines.linear import modal_analysis
-    from gear_env.study.sweeps import natural_frequencies
+    from gear_env.study.paper_runs import natural_frequencies
 
     m = modal_analysis(balanced, 1.6456)
     osc = sorted(

@@ -9,13 +9,13 @@ import pytest
 from gear_env import GearboxParams, mesh_stiffness_model
 from gear_env.cli import main
 from gear_env.study.paper import CONTACT_RATIOS, TABLE_2, TABLE_3
-from gear_env.study.report import FINE_CONTACT_RATIOS, SPEED_SWEEP, reproduce
-from gear_env.study.sweeps import natural_frequencies, stiffness_table
+from gear_env.study.paper_runs import natural_frequencies, stiffness_table
+from gear_env.study.report import FINE_CONTACT_RATIOS, FINE_MESH_FREQUENCIES, reproduce
 
 SMALL = dict(
     duration=0.05,
     fine_contact_ratios=[1.6456, 1.8, 2.0, 2.1256],
-    speed_sweep=[400.0, 570.0, 833.0],
+    fine_mesh_frequencies=[400.0, 570.0, 833.0],
     geometric_points=4,
 )
 
@@ -144,7 +144,7 @@ def test_fine_sweep_grid_and_natural_frequencies(run):
     assert fn.size == 1 and 3000 < fn[0] < 4500
     # The defaults meet the issue: >= 100 contact ratios, 200..2000 Hz.
     assert len(FINE_CONTACT_RATIOS) >= 100
-    assert min(SPEED_SWEEP) == 200 and max(SPEED_SWEEP) == 2000
+    assert min(FINE_MESH_FREQUENCIES) == 200 and max(FINE_MESH_FREQUENCIES) == 2000
 
 
 def test_reruns_are_identical_to_the_last_digit(run, tmp_path):
@@ -192,7 +192,7 @@ def test_bad_arguments(tmp_path):
     with pytest.raises(ValueError, match="jobs must be at least 1"):
         reproduce(tmp_path / "x", jobs=0)
     with pytest.raises(ValueError, match="must include the paper's frequencies"):
-        reproduce(tmp_path / "x", speed_sweep=[500.0])
+        reproduce(tmp_path / "x", fine_mesh_frequencies=[500.0])
     assert not (tmp_path / "x").exists()
 
 

@@ -16,10 +16,10 @@ import pytest
 
 from gear_env.study import sweep_run
 from gear_env.study.executors import LocalExecutor, ProcessExecutor, make_executor
+from gear_env.study.paper_runs import SteadyTask, run_parallel, steady_metrics
 from gear_env.study.sweep_design import Axis, Batch, SweepSpec, evaluate_batch, parse_axis
 from gear_env.study.sweep_figures import heatmap_grid
 from gear_env.study.sweep_run import SPEC_FILE, load_spec, read_sweep, run_sweep
-from gear_env.study.sweeps import SteadyTask, run_parallel, steady_metrics
 from gear_env.support.atomic import OutputExistsError
 from gear_env.support.validation import InputError
 

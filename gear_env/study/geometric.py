@@ -28,7 +28,7 @@ from gear_env.stiffness.potential_energy import (
     potential_energy_mesh,
     reachable_contact_ratio,
 )
-from gear_env.study.sweeps import preset
+from gear_env.study.paper_runs import preset
 
 __all__ = [
     "TIP_CLEARANCE",

@@ -29,8 +29,8 @@ from gear_env.study.geometric import (
     stiffness_sweep,
 )
 from gear_env.study.paper import CONTACT_RATIOS, MESH_FREQUENCIES
+from gear_env.study.paper_runs import preset, run_parallel
 from gear_env.study.report_io import METRICS, md_table, write_csv
-from gear_env.study.sweeps import preset, run_parallel
 from gear_env.support.plotting import pyplot, save_figure
 
 __all__ = ["GEOMETRIC_SWEEP_POINTS", "geometric_section"]

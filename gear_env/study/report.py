@@ -23,8 +23,7 @@ from gear_env.stiffness.registry import DEFAULT_N_HARMONICS, mesh_stiffness_mode
 from gear_env.study.executors import Executor, make_executor
 from gear_env.study.geometric_report import GEOMETRIC_SWEEP_POINTS, geometric_section
 from gear_env.study.paper import CONTACT_RATIOS, MESH_FREQUENCIES, TABLE_2_ERRATA
-from gear_env.study.report_io import METRICS, md_table, write_csv
-from gear_env.study.sweeps import (
+from gear_env.study.paper_runs import (
     PRESETS,
     SteadyTask,
     TransientTask,
@@ -35,19 +34,20 @@ from gear_env.study.sweeps import (
     stiffness_table,
     transient_metrics,
 )
+from gear_env.study.report_io import METRICS, md_table, write_csv
 from gear_env.support.atomic import atomic_directory, prepare_output
 from gear_env.support.blas import single_thread
 from gear_env.support.plotting import pyplot, save_figure
 from gear_env.support.validation import InputError
 
-__all__ = ["FINE_CONTACT_RATIOS", "METRICS", "SPEED_SWEEP", "reproduce"]
+__all__ = ["FINE_CONTACT_RATIOS", "FINE_MESH_FREQUENCIES", "METRICS", "reproduce"]
 
 #: The finer contact-ratio sweep: 101 points over the paper's range, plus eps = 2.
 FINE_CONTACT_RATIOS: tuple[float, ...] = tuple(
     float(x) for x in np.union1d(np.linspace(1.6456, 2.1256, 101), [2.0])
 )
-#: Mesh frequencies of the speed sweep, Hz: 200 to 2000 by 50, plus the paper's two.
-SPEED_SWEEP: tuple[float, ...] = tuple(
+#: Mesh frequencies of the steady-state sweep, Hz: 200 to 2000 by 50, plus the paper's two.
+FINE_MESH_FREQUENCIES: tuple[float, ...] = tuple(
     float(x) for x in np.union1d(np.arange(200.0, 2000.1, 50.0), MESH_FREQUENCIES)
 )
 #: "Close to 2" in the paper's sense: the sweep points within 0.07 of 2.
@@ -555,8 +555,9 @@ def reproduce(
     executor: str = "processes",
     address: str | None = None,
     fine_contact_ratios: Sequence[float] = FINE_CONTACT_RATIOS,
-    speed_sweep: Sequence[float] = SPEED_SWEEP,
+    fine_mesh_frequencies: Sequence[float] = FINE_MESH_FREQUENCIES,
     geometric_points: int = GEOMETRIC_SWEEP_POINTS,
+    speed_sweep: Sequence[float] | None = None,
 ) -> Path:
     """Run the paper's study and write the report into ``out``.
 
@@ -575,10 +576,11 @@ def reproduce(
     force : bool
         Replace an existing ``out`` (the old one is removed only after the new one is
         complete). Without it an existing ``out`` is refused before any work.
-    fine_contact_ratios, speed_sweep : sequence of float
+    fine_contact_ratios, fine_mesh_frequencies : sequence of float
         Grids of the steady-state sweep: contact ratios (default
         :data:`FINE_CONTACT_RATIOS`, 102 points) and mesh frequencies in Hz (default
-        :data:`SPEED_SWEEP`, 39 points), which must include the paper's 570 and 833 Hz.
+        :data:`FINE_MESH_FREQUENCIES`, 39 points), which must include the paper's 570 and
+        833 Hz.
     geometric_points : int
         Contact ratios of the sweep with the stiffness from the geometry (plus the
         paper's reachable ones), >= 2.
@@ -588,18 +590,32 @@ def reproduce(
     address : str, optional
         Ray cluster address (``executor="ray"``; default ``RAY_ADDRESS`` or a new
         in-process instance).
+    speed_sweep : sequence of float, optional
+        The old name of ``fine_mesh_frequencies`` (deprecated, removed in 0.3.0).
 
     Returns
     -------
     Path
         ``out``.
     """
+    if speed_sweep is not None:
+        import warnings
+
+        warnings.warn(
+            "reproduce(speed_sweep=) is deprecated and goes away in release 0.3.0: "
+            "use fine_mesh_frequencies=",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        fine_mesh_frequencies = speed_sweep
     target = prepare_output(out, "reproduce", replace=force)
     if not duration > 0:
         raise InputError(f"duration must be positive, got {duration!r}")
-    missing = [f for f in MESH_FREQUENCIES if f not in speed_sweep]
+    missing = [f for f in MESH_FREQUENCIES if f not in fine_mesh_frequencies]
     if missing:
-        raise InputError(f"speed_sweep must include the paper's frequencies, missing {missing}")
+        raise InputError(
+            f"fine_mesh_frequencies must include the paper's frequencies, missing {missing}"
+        )
     if len(fine_contact_ratios) < 2 or min(fine_contact_ratios) < 1.0:
         raise InputError("fine_contact_ratios needs at least 2 contact ratios, all >= 1")
     if (
@@ -624,7 +640,7 @@ def reproduce(
             pool,
             quiet,
             list(fine_contact_ratios),
-            list(speed_sweep),
+            list(fine_mesh_frequencies),
             geometric_points,
         )
     return target
@@ -726,3 +742,17 @@ def _run(
             geometric_md,
         )
     )
+
+
+def __getattr__(name: str) -> object:
+    if name == "SPEED_SWEEP":  # the old name, until release 0.3.0
+        import warnings
+
+        warnings.warn(
+            "gear_env.study.report.SPEED_SWEEP is deprecated and goes away in release "
+            "0.3.0: use FINE_MESH_FREQUENCIES",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return FINE_MESH_FREQUENCIES
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

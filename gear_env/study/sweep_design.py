@@ -61,7 +61,7 @@ from gear_env.model.geometry import equal_addenda
 from gear_env.model.params import GearboxParams
 from gear_env.stiffness.registry import FAULTS, fault_from_dict, is_geometric, mesh_names
 from gear_env.stiffness.transmission_error import TipRelief
-from gear_env.study.sweeps import PRESETS, preset
+from gear_env.study.paper_runs import PRESETS, preset
 from gear_env.support.validation import InputError, mapping, positive_number, real_number
 
 __all__ = [
