@@ -580,6 +580,7 @@ def _is_train_run(run: Path) -> bool:
 def train(
     algo: str = "ppo",
     action_mode: str | None = None,
+    *,
     timesteps: int | None = None,
     n_envs: int | None = None,
     seed: int | None = None,
@@ -640,6 +641,115 @@ def train(
     """
     run = Path(out)
     task = resolve_task(action_mode, env_id)
+    settings = _settings(
+        run,
+        algo=algo,
+        task=task,
+        timesteps=timesteps,
+        n_envs=n_envs,
+        seed=seed,
+        config=config,
+        resume=resume,
+        eval_freq=eval_freq,
+    )
+    if threads is not None:
+        import torch
+
+        torch.set_num_threads(integer("threads", threads, low=1))
+    created = not run.exists()
+    run.parent.mkdir(parents=True, exist_ok=True)
+    with TargetLock(run):
+        env = eval_env = None
+        try:
+            env, eval_env = _make_envs(settings)
+            if resume:
+                model, env, done = _resume_from(
+                    run, ALGOS[algo], env, str(run / "tb"), settings.hp, trust
+                )
+            else:
+                model, done = _new_model(run, settings, env, verbose), 0
+            write_marker(run, "train", "running")
+            _learn(
+                run,
+                settings,
+                model,
+                env,
+                eval_env,
+                done=done,
+                progress_bar=progress_bar,
+                on_evaluation=on_evaluation,
+            )
+        except BaseException:
+            if created and not _checkpoints(run):
+                shutil.rmtree(run, ignore_errors=True)
+            raise
+        finally:
+            for e in (env, eval_env):
+                if e is not None:
+                    e.close()
+    return run
+
+
+@dataclass(frozen=True)
+class TrainingSettings:
+    """A checked request of :func:`train`: what a run is trained with.
+
+    Attributes
+    ----------
+    algo : str
+    task : Task
+    raw : dict
+        The hyperparameter entry as written (``config.yml`` keeps it so).
+    where : str
+        Where the entry was read (for messages).
+    hp : dict
+        The entry resolved (:func:`agents.config.resolve_entry`).
+    total, n_envs, seed, freq : int
+        Timesteps in total, environments, seed, steps between evaluations.
+    resume : bool
+    """
+
+    algo: str
+    task: Task
+    raw: dict[str, Any]
+    where: str
+    hp: dict[str, Any]
+    total: int
+    n_envs: int
+    seed: int
+    freq: int
+    resume: bool
+
+    @property
+    def normalize(self) -> Any:
+        return self.hp.get("normalize", False)
+
+    @property
+    def env_kwargs(self) -> dict[str, Any]:
+        return dict(self.hp.get("env_kwargs") or {})
+
+    @property
+    def frame_stack(self) -> int | None:
+        return self.hp.get("frame_stack")
+
+    @property
+    def algo_kwargs(self) -> dict[str, Any]:
+        return {k: v for k, v in self.hp.items() if k not in _NOT_ALGO_KEYS}
+
+
+def _settings(
+    run: Path,
+    *,
+    algo: str,
+    task: Task,
+    timesteps: int | None,
+    n_envs: int | None,
+    seed: int | None,
+    config: str | Path | None,
+    resume: bool,
+    eval_freq: int | None,
+) -> TrainingSettings:
+    """The checked settings of a new run, or of the run in ``run`` to resume."""
     _check_modes(algo, task)
     if timesteps is not None:
         timesteps = integer("timesteps", timesteps, low=1)
@@ -650,24 +760,24 @@ def train(
     if resume:
         if not _is_train_run(run):
             raise InputError(f"{run} is not a spurgear train run: nothing to resume")
-        settings = read_run_config(run)
-        if (settings.get("algo"), run_task(settings).env_id) != (algo, task.env_id):
+        recorded = read_run_config(run)
+        if (recorded.get("algo"), run_task(recorded).env_id) != (algo, task.env_id):
             raise InputError(
-                f"{run} was trained with --algo {settings.get('algo')} --env "
-                f"{run_task(settings).env_id}; resume it with the same"
+                f"{run} was trained with --algo {recorded.get('algo')} --env "
+                f"{run_task(recorded).env_id}; resume it with the same"
             )
         if config is not None:
             raise InputError("--resume uses the run's own config.yml; do not pass --config")
-        raw = dict(settings["hyperparams"])
+        raw = dict(recorded["hyperparams"])
         where = f"{run / 'config.yml'}: hyperparams"
-        n_envs = int(settings["n_envs"]) if n_envs is None else n_envs
-        if seed is not None and seed != int(settings["seed"]):
+        n_envs = int(recorded["n_envs"]) if n_envs is None else n_envs
+        if seed is not None and seed != int(recorded["seed"]):
             raise InputError(
-                f"{run} was trained with --seed {settings['seed']}; a resumed run keeps "
+                f"{run} was trained with --seed {recorded['seed']}; a resumed run keeps "
                 f"its seed (drop --seed {seed}, or train a new run)"
             )
-        seed = int(settings["seed"])
-        total = int(settings["timesteps"]) if timesteps is None else timesteps
+        seed = int(recorded["seed"])
+        total = int(recorded["timesteps"]) if timesteps is None else timesteps
     else:
         if run.exists() and (not run.is_dir() or any(run.iterdir())):
             what = (
@@ -685,104 +795,74 @@ def train(
         total = int(timesteps if timesteps is not None else hp.get("n_timesteps", 100_000))
     # SB3 on these tasks: 1-3 k steps/s on a core; 10 k/s bounds the time from below.
     check_time(1e-4 * total, f"--timesteps {total}", "fewer --timesteps (or a cluster: tune)")
-    normalize = hp.get("normalize", False)
-    algo_kwargs = {k: v for k, v in hp.items() if k not in _NOT_ALGO_KEYS}
-    env_kwargs = dict(hp.get("env_kwargs") or {})
     freq = _eval_interval(algo, hp, total, n_envs, eval_freq)
+    return TrainingSettings(
+        algo=algo,
+        task=task,
+        raw=raw,
+        where=where,
+        hp=hp,
+        total=total,
+        n_envs=n_envs,
+        seed=seed,
+        freq=freq,
+        resume=resume,
+    )
 
-    if threads is not None:
-        import torch
 
-        torch.set_num_threads(integer("threads", threads, low=1))
-    created = not run.exists()
-    run.parent.mkdir(parents=True, exist_ok=True)
-    with TargetLock(run):
-        env = eval_env = None
-        try:
-            stack = hp.get("frame_stack")
-            env = make_env(task, n_envs, seed, normalize, env_kwargs=env_kwargs, frame_stack=stack)
-            eval_env = make_env(
-                task,
-                1,
-                seed + 1000,
-                normalize,
-                training=False,
-                env_kwargs=env_kwargs,
-                frame_stack=stack,
-            )
-            cls = ALGOS[algo]
-            tb = str(run / "tb")
-            done = 0
-            if resume:
-                model, env, done = _resume_from(run, cls, env, tb, hp, trust)
-            else:
-                try:
-                    model = cls(
-                        hp.get("policy", "MlpPolicy"),
-                        env,
-                        seed=seed,
-                        device="cpu",
-                        tensorboard_log=tb,
-                        verbose=verbose,
-                        **algo_kwargs,
-                    )
-                except (AssertionError, TypeError, ValueError, KeyError) as exc:
-                    raise InputError(f"{where}: refused by {cls.__name__}: {exc}") from None
-                run.mkdir(exist_ok=True)
-                settings = {
-                    "algo": algo,
-                    "action_mode": task.action_mode,
-                    "env_id": task.env_id,
-                    "timesteps": total,
-                    "n_envs": n_envs,
-                    "seed": seed,
-                    "hyperparams": raw,
-                }
-                (run / "config.yml").write_text(yaml.safe_dump(settings, sort_keys=False))
-            write_marker(run, "train", "running")
-            _learn(
-                run,
-                algo,
-                task,
-                model,
-                env,
-                eval_env,
-                env_kwargs,
-                freq,
-                total,
-                done,
-                resume,
-                progress_bar,
-                on_evaluation,
-                hp.get("frame_stack"),
-            )
-        except BaseException:
-            if created and not _checkpoints(run):
-                shutil.rmtree(run, ignore_errors=True)
-            raise
-        finally:
-            for e in (env, eval_env):
-                if e is not None:
-                    e.close()
-    return run
+def _make_envs(settings: TrainingSettings) -> tuple[VecEnv, VecEnv]:
+    """The training environments and the evaluation environment (seed + 1000)."""
+    common = dict(env_kwargs=settings.env_kwargs, frame_stack=settings.frame_stack)
+    env = make_env(settings.task, settings.n_envs, settings.seed, settings.normalize, **common)
+    eval_env = make_env(
+        settings.task, 1, settings.seed + 1000, settings.normalize, training=False, **common
+    )
+    return env, eval_env
+
+
+def _new_model(run: Path, settings: TrainingSettings, env: VecEnv, verbose: int) -> Any:
+    """The algorithm's model for a new run, and the run's ``config.yml``."""
+    cls = ALGOS[settings.algo]
+    hp = settings.hp
+    try:
+        model = cls(
+            hp.get("policy", "MlpPolicy"),
+            env,
+            seed=settings.seed,
+            device="cpu",
+            tensorboard_log=str(run / "tb"),
+            verbose=verbose,
+            **settings.algo_kwargs,
+        )
+    except (AssertionError, TypeError, ValueError, KeyError) as exc:
+        raise InputError(f"{settings.where}: refused by {cls.__name__}: {exc}") from None
+    run.mkdir(exist_ok=True)
+    record = {
+        "algo": settings.algo,
+        "action_mode": settings.task.action_mode,
+        "env_id": settings.task.env_id,
+        "timesteps": settings.total,
+        "n_envs": settings.n_envs,
+        "seed": settings.seed,
+        "hyperparams": settings.raw,
+    }
+    (run / "config.yml").write_text(yaml.safe_dump(record, sort_keys=False))
+    return model
 
 
 def _learn(
     run: Path,
-    algo: str,
-    task: Task,
+    settings: TrainingSettings,
     model: Any,
     env: VecEnv,
     eval_env: VecEnv,
-    env_kwargs: dict[str, Any],
-    freq: int,
-    total: int,
+    *,
     done: int,
-    resume: bool,
     progress_bar: bool,
     on_evaluation: Callable[[int, dict[str, float]], object] | None = None,
-    frame_stack: int | None = None,
 ) -> None:
+    task, algo, freq, total = settings.task, settings.algo, settings.freq, settings.total
+    env_kwargs, frame_stack, resume = settings.env_kwargs, settings.frame_stack, settings.resume
     (run / "eval").mkdir(exist_ok=True)
     (run / "best").mkdir(exist_ok=True)
     # Torque mode: best/ is the protocol's choice on the train set; contact-ratio mode:

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from gear_env import GearboxParams, simulate
-from gear_env.dynamics.contact import DRIVE, GAP, ContactLaw
+from gear_env.dynamics.contact import DRIVE, GAP, ContactLaw, ContactProblem
 from gear_env.model.gearbox import TH_1, TH_2, TH_B, TH_M
 from gear_env.stiffness.transmission_error import (
     SampledTransmissionError,
@@ -203,7 +203,7 @@ def test_stepper_is_the_propagator_one_control_period_at_a_time():
     )
     sim = simulate(p, **kw)
     model = GearboxModel(p)
-    stepper = ContactStepper(model, sim.mesh, sim.contact, F_SEP, 32)
+    stepper = ContactStepper(ContactProblem(model, sim.mesh, sim.contact, F_SEP, 32))
     x = sim.elastic_states[0].copy()
     regime, switches, states = stepper.regime_of(x, 0), 0, [x]
     for n in range(sim.t.size - 1):

@@ -54,6 +54,7 @@ __all__ = [
     "GAP",
     "REGIME_NAMES",
     "ContactLaw",
+    "ContactProblem",
     "ContactRun",
     "ContactStepper",
     "contact_force",
@@ -110,6 +111,70 @@ class ContactLaw:
         return self.transmission_error.at_phase(phase)
 
 
+@dataclass(frozen=True)
+class ContactProblem:
+    """What every contact propagator takes: the gearbox, its mesh, the contact law and the
+    time grid.
+
+    Parameters
+    ----------
+    model : GearboxModel
+    mesh : MeshStiffness
+        The mesh-stiffness model (its piecewise levels set the piece grid).
+    law : ContactLaw
+    mesh_frequency : float
+        Hz.
+    samples_per_mesh : int
+        Samples (control periods) per mesh period.
+    substeps : int
+        Constant pieces per sample of a smooth stiffness (1 for a piecewise-constant one).
+    """
+
+    model: GearboxModel
+    mesh: MeshStiffness
+    law: ContactLaw
+    mesh_frequency: float
+    samples_per_mesh: int
+    substeps: int = 1
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "mesh_frequency", float(self.mesh_frequency))
+        object.__setattr__(self, "samples_per_mesh", int(self.samples_per_mesh))
+        object.__setattr__(self, "substeps", int(self.substeps))
+
+    @property
+    def sample_period(self) -> float:
+        """One sample interval, s."""
+        return 1.0 / (self.mesh_frequency * self.samples_per_mesh)
+
+
+@dataclass(frozen=True)
+class _Guards:
+    """What locating an event needs, built once per run: the state matrix parts, the
+    guard's rows (the deflection and its rate), the backlash and the sample interval."""
+
+    a0: NDArray[np.float64]
+    a1: NDArray[np.float64]
+    e_vec: NDArray[np.float64]
+    e_rate: NDArray[np.float64]
+    backlash: float
+    h_sample: float
+
+    @classmethod
+    def of(cls, problem: ContactProblem) -> _Guards:
+        a0, a1 = problem.model.state_matrix_parts
+        e_vec, e_rate = _guard_rows(problem.model)
+        return cls(a0, a1, e_vec, e_rate, problem.law.backlash, problem.sample_period)
+
+
+@dataclass
+class _Events:
+    """The switches a run collects: their instants and (from, to) regimes."""
+
+    times: list[float] = field(default_factory=list)
+    regimes: list[tuple[int, int]] = field(default_factory=list)
+
+
 def contact_force(
     law: ContactLaw,
     deflection: NDArray[np.float64],
@@ -152,18 +217,14 @@ class ContactRun:
 
     @classmethod
     def of(
-        cls,
-        states: NDArray[np.float64],
-        regimes: NDArray[np.int8],
-        events_t: list[float],
-        events_r: list[tuple[int, int]],
+        cls, states: NDArray[np.float64], regimes: NDArray[np.int8], events: _Events
     ) -> ContactRun:
-        """The run from its arrays and the event lists the propagators collect."""
+        """The run from its arrays and the events the propagators collect."""
         return cls(
             states,
             regimes,
-            np.asarray(events_t, dtype=float),
-            np.asarray(events_r, dtype=np.int8).reshape(-1, 2),
+            np.asarray(events.times, dtype=float),
+            np.asarray(events.regimes, dtype=np.int8).reshape(-1, 2),
         )
 
     @property
@@ -226,15 +287,10 @@ def _evaluate(
 
 
 def _build(
-    model: GearboxModel,
-    mesh: MeshStiffness,
-    law: ContactLaw,
-    f: float,
-    spm: int,
-    substeps: int,
-    u: NDArray[np.float64],
-    b_in: NDArray[np.float64] | None = None,
+    problem: ContactProblem, u: NDArray[np.float64], b_in: NDArray[np.float64] | None = None
 ) -> _Pieces:
+    model, mesh, law = problem.model, problem.mesh, problem.law
+    f, spm, substeps = problem.mesh_frequency, problem.samples_per_mesh, problem.substeps
     te_period = 1 if law.transmission_error is None else law.transmission_error.period
     period = math.lcm(int(mesh.period), int(te_period))
     breaks, levels = mesh.piecewise_levels(spm, substeps)
@@ -376,70 +432,49 @@ def _may_cross(g0: float, d0: float, g1: float, d1: float, h: float) -> float | 
 
 
 def propagate_contact(
-    model: GearboxModel,
-    mesh: MeshStiffness,
-    law: ContactLaw,
-    mesh_frequency: float,
-    samples_per_mesh: int,
-    substeps: int,
-    x0: NDArray[np.float64],
-    n_steps: int,
-    u: NDArray[np.float64],
+    problem: ContactProblem, x0: NDArray[np.float64], n_steps: int, u: NDArray[np.float64]
 ) -> ContactRun:
-    """States at samples 0..n_steps under the contact law, from elastic state ``x0``.
+    """States at samples 0..n_steps under the contact law, from elastic state ``x0``, the
+    inputs ``u`` (M1, M2) held.
 
     The regime at the start is the one the initial deflection is in (drive at s = 0).
     """
-    pieces = _pieces(model, mesh, law, mesh_frequency, samples_per_mesh, substeps, u)
-    e_vec, e_rate = _guard_rows(model)
-    a0, a1 = model.state_matrix_parts
-    backlash = law.backlash
+    pieces = _pieces(problem, u)
+    guards = _Guards.of(problem)
+    e_vec, e_rate, backlash, h_sample = (
+        guards.e_vec,
+        guards.e_rate,
+        guards.backlash,
+        guards.h_sample,
+    )
     n_per = pieces.n_samples
-    h_sample = 1.0 / (float(mesh_frequency) * int(samples_per_mesh))
     n_pieces = pieces.levels.size
-    states, regimes, z, regime = _start(model, law, pieces, x0, n_steps)
-    events_t: list[float] = []
-    events_r: list[tuple[int, int]] = []
+    states, regimes, z, regime = _start(problem, pieces, x0, n_steps)
+    events = _Events()
     te0, te_rate = pieces.te0, pieces.te_rate
     for n in range(n_steps):
         j = n % n_per
-        t_start = n * h_sample
         lo = pieces.first[j]
         hi = pieces.first[j + 1] if j + 1 < n_per else n_pieces
-        guards = _thresholds(regime, backlash)
+        thresholds = _thresholds(regime, backlash)
         z1 = pieces.step_phi[regime, j] @ z + pieces.step_drift[regime, j]
         crossing = False
-        if guards:
+        if thresholds:
             s_a = float(e_vec @ z) - te0[lo]
             ds_a = float(e_rate @ z) - te_rate[lo]
             end_phase_te = te0[hi - 1] + te_rate[hi - 1] * pieces.durations[hi - 1]
             s_b = float(e_vec @ z1) - end_phase_te
             ds_b = float(e_rate @ z1) - te_rate[hi - 1]
-            for level, _direction, _nxt in guards:
+            for level, _direction, _nxt in thresholds:
                 if _may_cross(s_a - level, ds_a, s_b - level, ds_b, h_sample) is not None:
                     crossing = True
                     break
         if crossing:
-            z, regime = _piecewise(
-                pieces,
-                lo,
-                hi,
-                z,
-                regime,
-                t_start,
-                a0,
-                a1,
-                e_vec,
-                e_rate,
-                backlash,
-                h_sample,
-                events_t,
-                events_r,
-            )
+            z, regime = _piecewise(pieces, lo, hi, z, regime, n * h_sample, guards, events)
         else:
             z = z1
         states[n + 1], regimes[n + 1] = z, regime
-    return ContactRun.of(states, regimes, events_t, events_r)
+    return ContactRun.of(states, regimes, events)
 
 
 def _piecewise(
@@ -449,21 +484,19 @@ def _piecewise(
     z: NDArray[np.float64],
     regime: int,
     t_start: float,
-    a0: NDArray[np.float64],
-    a1: NDArray[np.float64],
-    e_vec: NDArray[np.float64],
-    e_rate: NDArray[np.float64],
-    backlash: float,
-    h_sample: float,
-    events_t: list[float],
-    events_r: list[tuple[int, int]],
+    guards: _Guards,
+    events: _Events,
     u: NDArray[np.float64] | None = None,
 ) -> tuple[NDArray[np.float64], int]:
-    """One sample interval piece by piece, switching regime at every crossing.
+    """One sample interval (pieces ``lo`` to ``hi``) piece by piece from ``z`` at
+    ``t_start``, switching regime at every crossing; the switches join ``events``.
 
     ``u``: inputs through the pieces' ``b_in`` on top of the baked forcing (the
     environment's torques), or None.
     """
+    a0, a1, e_vec, e_rate = guards.a0, guards.a1, guards.e_vec, guards.e_rate
+    backlash, h_sample = guards.backlash, guards.h_sample
+    events_t, events_r = events.times, events.regimes
     t = t_start
     tol = EVENT_TOLERANCE * h_sample
     n_before = len(events_r)
@@ -586,29 +619,26 @@ def _locate(a, g0, g1, z0, rest, hint, guard, slope, g_a, g_b, tol) -> float | N
 
 
 @lru_cache(maxsize=16)
-def _pieces_cached(model, mesh, law, f, spm, substeps, u) -> _Pieces:
-    return _build(model, mesh, law, f, spm, substeps, np.asarray(u, dtype=float))
+def _pieces_cached(problem: ContactProblem, u: tuple[float, ...]) -> _Pieces:
+    return _build(problem, np.asarray(u, dtype=float))
 
 
-def _pieces(model, mesh, law, f, spm, substeps, u) -> _Pieces:
-    """The cached pieces, arguments made hashable (f, spm, substeps as numbers, u a tuple)."""
-    f, spm, substeps, u = float(f), int(spm), int(substeps), tuple(np.asarray(u, float))
+def _pieces(problem: ContactProblem, u: NDArray[np.float64]) -> _Pieces:
+    """The cached pieces of ``problem`` with the inputs ``u`` baked in."""
+    key = tuple(np.asarray(u, float))
     try:
-        return _pieces_cached(model, mesh, law, f, spm, substeps, u)
+        return _pieces_cached(problem, key)
     except TypeError:  # an unhashable mesh model
-        return _build(model, mesh, law, f, spm, substeps, np.asarray(u, dtype=float))
+        return _build(problem, np.asarray(u, dtype=float))
 
 
 def _start(
-    model: GearboxModel,
-    law: ContactLaw,
-    pieces: _Pieces,
-    x0: NDArray[np.float64],
-    n_steps: int,
+    problem: ContactProblem, pieces: _Pieces, x0: NDArray[np.float64], n_steps: int
 ) -> tuple[NDArray[np.float64], NDArray[np.int8], NDArray[np.float64], int]:
     """What both propagators start from: the state and regime arrays with sample 0
     filled, the state and its regime (the one its deflection is in)."""
-    e_vec, _ = _guard_rows(model)
+    law = problem.law
+    e_vec, _ = _guard_rows(problem.model)
     states = np.empty((n_steps + 1, N_STATE))
     regimes = np.empty(n_steps + 1, dtype=np.int8)
     z = np.array(x0, dtype=float)
@@ -630,35 +660,24 @@ def piece_te(
     return te, (law.te(phase + d) - te) * (mesh_frequency / d)
 
 
-def contact_periodic_state(
-    model: GearboxModel,
-    mesh: MeshStiffness,
-    law: ContactLaw,
-    mesh_frequency: float,
-    samples_per_mesh: int,
-    substeps: int,
-    u: NDArray[np.float64],
-) -> NDArray[np.float64]:
-    """Elastic state at phase 0 on the periodic orbit of drive-side contact.
+def contact_periodic_state(problem: ContactProblem, u: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Elastic state at phase 0 on the periodic orbit of drive-side contact, the inputs
+    ``u`` held.
 
     The orbit of the linear mesh with the transmission error's forcing: the orbit of
     the contact law too if it never leaves drive-side contact.
     """
-    pieces = _pieces(model, mesh, law, mesh_frequency, samples_per_mesh, substeps, u)
+    pieces = _pieces(problem, u)
     p, d = period_map(pieces.step_phi[DRIVE], pieces.step_drift[DRIVE])
-    return periodic_fixed_point(p, d, model, np.zeros(N_STATE))
+    return periodic_fixed_point(p, d, problem.model, np.zeros(N_STATE))
 
 
 def solve_contact_scipy(
-    model: GearboxModel,
-    mesh: MeshStiffness,
-    law: ContactLaw,
-    mesh_frequency: float,
-    samples_per_mesh: int,
-    substeps: int,
+    problem: ContactProblem,
     x0: NDArray[np.float64],
     n_steps: int,
     u: NDArray[np.float64],
+    *,
     method: str,
     rtol: float,
     atol: float | NDArray[np.float64],
@@ -671,14 +690,14 @@ def solve_contact_scipy(
     """
     from scipy.integrate import solve_ivp
 
-    pieces = _pieces(model, mesh, law, mesh_frequency, samples_per_mesh, substeps, u)
-    e_vec, _ = _guard_rows(model)
-    a0, a1 = model.state_matrix_parts
-    backlash = law.backlash
-    h_sample = 1.0 / (float(mesh_frequency) * int(samples_per_mesh))
-    states, regimes, z, regime = _start(model, law, pieces, x0, n_steps)
-    events_t: list[float] = []
-    events_r: list[tuple[int, int]] = []
+    pieces = _pieces(problem, u)
+    e_vec, _ = _guard_rows(problem.model)
+    a0, a1 = problem.model.state_matrix_parts
+    backlash = problem.law.backlash
+    h_sample = problem.sample_period
+    states, regimes, z, regime = _start(problem, pieces, x0, n_steps)
+    switches = _Events()
+    events_t, events_r = switches.times, switches.regimes
     n_pieces = pieces.levels.size
     period_time = pieces.n_samples * h_sample
     n_periods = -(-n_steps // pieces.n_samples)
@@ -737,7 +756,7 @@ def solve_contact_scipy(
                 cur = t_ev
             if last[i]:
                 states[n_end], regimes[n_end] = z, regime
-    return ContactRun.of(states, regimes, events_t, events_r)
+    return ContactRun.of(states, regimes, switches)
 
 
 class ContactStepper:
@@ -750,30 +769,15 @@ class ContactStepper:
     located, as in :func:`propagate_contact`.
     """
 
-    def __init__(
-        self,
-        model: GearboxModel,
-        mesh: MeshStiffness,
-        law: ContactLaw,
-        mesh_frequency: float,
-        samples_per_mesh: int,
-        substeps: int = 1,
-    ):
-        self.law = law
-        self.model = model
-        self.mesh_frequency = float(mesh_frequency)
-        self.h = 1.0 / (self.mesh_frequency * int(samples_per_mesh))
-        self.pieces = _build(
-            model,
-            mesh,
-            law,
-            self.mesh_frequency,
-            int(samples_per_mesh),
-            int(substeps),
-            np.zeros(2),
-            b_in=model.input_matrix,
-        )
-        self._e, self._e_rate = _guard_rows(model)
+    def __init__(self, problem: ContactProblem):
+        self.problem = problem
+        self.law = problem.law
+        self.model = model = problem.model
+        self.mesh_frequency = problem.mesh_frequency
+        self.h = problem.sample_period
+        self.pieces = _build(problem, np.zeros(2), b_in=model.input_matrix)
+        self._guards = _Guards.of(problem)
+        self._e, self._e_rate = self._guards.e_vec, self._guards.e_rate
         self._a0, self._a1 = model.state_matrix_parts
         p = self.pieces
         last = np.r_[p.first[1:] - 1, p.levels.size - 1]
@@ -834,8 +838,7 @@ class ContactStepper:
             return x1, regime, 0, 0
         lo = p.first[j]
         hi = p.first[j + 1] if j + 1 < p.n_samples else p.levels.size
-        events_t: list[float] = []
-        events_r: list[tuple[int, int]] = []
+        events = _Events()
         x1, regime = _piecewise(
             p,
             lo,
@@ -843,15 +846,9 @@ class ContactStepper:
             np.array(x, dtype=float),
             regime,
             0.0,
-            self._a0,
-            self._a1,
-            self._e,
-            self._e_rate,
-            self.law.backlash,
-            self.h,
-            events_t,
-            events_r,
+            self._guards,
+            events,
             u=np.asarray(u, float),
         )
-        impacts = sum(1 for a, _ in events_r if a == GAP)
-        return x1, regime, len(events_r), impacts
+        impacts = sum(1 for a, _ in events.regimes if a == GAP)
+        return x1, regime, len(events.regimes), impacts

@@ -20,6 +20,7 @@ from gear_env.dynamics.contact import (
     BACK,
     GAP,
     ContactLaw,
+    ContactProblem,
     contact_force,
     contact_periodic_state,
     piece_te,
@@ -412,6 +413,7 @@ def simulate(
     params: GearboxParams,
     contact_ratio: float | None = None,
     mesh_frequency: float | None = None,
+    *,
     duration: float = 1.0,
     samples_per_mesh: int = 64,
     mesh: str | MeshStiffness = "rectangular",
@@ -500,41 +502,9 @@ def simulate(
     spm = int(samples_per_mesh)
     if method not in METHODS:
         raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
-    if isinstance(mesh, MeshStiffness):
-        if contact_ratio is not None and contact_ratio != mesh.contact_ratio:
-            raise InputError(
-                f"contact_ratio {contact_ratio!r} contradicts the mesh model's "
-                f"{mesh.contact_ratio!r}; pass one of them"
-            )
-        if fault is not None:
-            raise InputError("fault applies to a mesh given by name; the model object has its own")
-        model_k = mesh
-    else:
-        eps = geometric_contact_ratio(params) if contact_ratio is None else contact_ratio
-        model_k = mesh_stiffness_model(params, eps, mesh, n_harmonics, fault)  # validates eps
+    model_k = _mesh_model(params, contact_ratio, mesh, n_harmonics, fault)
     model = GearboxModel(params)
-    if isinstance(initial_state, str):
-        if initial_state not in ("static", "periodic"):
-            raise InputError(
-                f"initial_state must be 'static', 'periodic' or an array, got {initial_state!r}"
-            )
-        x0 = model.static_state(model_k.mean)
-    else:
-        try:
-            x0 = np.asarray(initial_state, dtype=float)
-        except (TypeError, ValueError):
-            raise InputError(
-                f"initial_state must be 'static', 'periodic' or an array of {N_STATE} numbers, "
-                f"got {initial_state!r}"
-            ) from None
-        if x0.shape != (N_STATE,):
-            raise InputError(
-                f"initial_state must be an array of shape ({N_STATE},) (the states "
-                f"{', '.join(STATE_NAMES)}), got shape {x0.shape}"
-            )
-        if not np.all(np.isfinite(x0)):
-            bad = [STATE_NAMES[i] for i in np.flatnonzero(~np.isfinite(x0))]
-            raise InputError(f"initial_state must be finite; not finite: {', '.join(bad)}")
+    x0 = _start_state(model, model_k, initial_state)
     n_steps = math.floor(duration * f * spm + 1e-9)
     if n_steps < 1:
         raise InputError(f"duration {duration} s is shorter than one sample at {f} Hz x {spm}")
@@ -554,7 +524,6 @@ def simulate(
         "shorten the duration or lower samples_per_mesh (the steady-state metrics need only "
         "a few mesh periods: initial_state='periodic')",
     )
-    t = np.arange(n_steps + 1) / (f * spm)
     periodic = isinstance(initial_state, str) and initial_state == "periodic"
     if settle_time is None:
         settle = 0.0 if periodic else 0.5 * duration
@@ -562,56 +531,142 @@ def simulate(
         settle = float(settle_time)
     if not 0.0 <= settle < duration:
         raise InputError(f"settle_time must be in [0, duration), got {settle_time!r}")
-    u = model.nominal_input
-    options: dict[str, Any] = {}
     if method == "exact":
         check_reach(model, model_k, 1.0 / (f * spm))
-    law = ContactLaw(backlash, as_transmission_error(transmission_error))
-    if not law.is_linear:
-        return _simulate_contact(
-            params,
+    run = _Run(
+        params=params,
+        model=model,
+        problem=ContactProblem(
             model,
             model_k,
-            law,
+            ContactLaw(backlash, as_transmission_error(transmission_error)),
             f,
             spm,
             int(sub),
-            t,
-            x0,
-            n_steps,
-            u,
-            method,
-            periodic,
-            settle,
-            rtol,
-            atol,
+        ),
+        t=np.arange(n_steps + 1) / (f * spm),
+        x0=x0,
+        n_steps=n_steps,
+        method=method,
+        periodic=periodic,
+        settle=settle,
+        rtol=rtol,
+        atol=atol,
+    )
+    if not run.problem.law.is_linear:
+        return _simulate_contact(run)
+    return _simulate_linear(run)
+
+
+def _mesh_model(
+    params: GearboxParams,
+    contact_ratio: float | None,
+    mesh: str | MeshStiffness,
+    n_harmonics: int,
+    fault: ToothFault | None,
+) -> MeshStiffness:
+    """The mesh-stiffness model :func:`simulate` runs on (a given object, or by name)."""
+    if isinstance(mesh, MeshStiffness):
+        if contact_ratio is not None and contact_ratio != mesh.contact_ratio:
+            raise InputError(
+                f"contact_ratio {contact_ratio!r} contradicts the mesh model's "
+                f"{mesh.contact_ratio!r}; pass one of them"
+            )
+        if fault is not None:
+            raise InputError("fault applies to a mesh given by name; the model object has its own")
+        return mesh
+    eps = geometric_contact_ratio(params) if contact_ratio is None else contact_ratio
+    return mesh_stiffness_model(params, eps, mesh, n_harmonics, fault)  # validates eps
+
+
+def _start_state(
+    model: GearboxModel, mesh: MeshStiffness, initial_state: Any
+) -> NDArray[np.float64]:
+    """The state a run starts from: the static preload (also the start of the search for
+    the periodic orbit) or the given array, checked."""
+    if isinstance(initial_state, str):
+        if initial_state not in ("static", "periodic"):
+            raise InputError(
+                f"initial_state must be 'static', 'periodic' or an array, got {initial_state!r}"
+            )
+        return model.static_state(mesh.mean)
+    try:
+        x0 = np.asarray(initial_state, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(
+            f"initial_state must be 'static', 'periodic' or an array of {N_STATE} numbers, "
+            f"got {initial_state!r}"
+        ) from None
+    if x0.shape != (N_STATE,):
+        raise InputError(
+            f"initial_state must be an array of shape ({N_STATE},) (the states "
+            f"{', '.join(STATE_NAMES)}), got shape {x0.shape}"
         )
+    if not np.all(np.isfinite(x0)):
+        bad = [STATE_NAMES[i] for i in np.flatnonzero(~np.isfinite(x0))]
+        raise InputError(f"initial_state must be finite; not finite: {', '.join(bad)}")
+    return x0
+
+
+@dataclass(frozen=True)
+class _Run:
+    """A checked request of :func:`simulate`: what the propagators need."""
+
+    params: GearboxParams
+    model: GearboxModel
+    problem: ContactProblem  # the mesh, the contact law and the time grid
+    t: NDArray[np.float64]
+    x0: NDArray[np.float64]
+    n_steps: int
+    method: str
+    periodic: bool
+    settle: float
+    rtol: float
+    atol: float | ArrayLike | None
+
+    def result(
+        self, states: NDArray[np.float64], options: dict[str, Any], **extra: Any
+    ) -> Simulation:
+        """The :class:`Simulation` of the run's ``states``."""
+        _check_finite(states, self.method)
+        p = self.problem
+        return Simulation(
+            params=self.params,
+            mesh=p.mesh,
+            mesh_frequency=p.mesh_frequency,
+            samples_per_mesh=p.samples_per_mesh,
+            method=self.method,
+            t=self.t,
+            elastic_states=states,
+            settle_time=self.settle,
+            solver_options=options,
+            **extra,
+        )
+
+
+def _simulate_linear(run: _Run) -> Simulation:
+    """:func:`simulate` with the linear mesh (no backlash, no transmission error)."""
+    p, model = run.problem, run.model
+    f, spm, sub = p.mesh_frequency, p.samples_per_mesh, p.substeps
+    u = model.nominal_input
+    x0 = run.x0
+    options: dict[str, Any] = {}
     with single_thread():
-        if method == "exact" or periodic:
-            maps = period_maps(model, model_k, f, spm, int(sub))
-        if periodic:
+        if run.method == "exact" or run.periodic:
+            maps = period_maps(model, p.mesh, f, spm, sub)
+        if run.periodic:
             x0 = periodic_state(maps, model, u)
         # Propagate x - x_rigid(t): the rigid rotation of an unbalanced train is exact and
         # known, and left in the state it would grow as t^2 and swamp the elastic motion.
-        if method == "exact":
+        if run.method == "exact":
             offset = model.rigid_body_motion(1.0 / (f * spm))
-            states = propagate(maps, x0, n_steps, u, offset=offset)
-            options["substeps"] = int(sub)
-    if method != "exact":
-        rtol, atol = _tolerances(model, model_k, rtol, atol, options)
-        states = _solve_scipy(model, model_k, f, t, x0, u, _SCIPY_METHODS[method], rtol, atol)
-    _check_finite(states, method)
-    return Simulation(
-        params=params,
-        mesh=model_k,
-        mesh_frequency=f,
-        samples_per_mesh=spm,
-        method=method,
-        t=t,
-        elastic_states=states,
-        settle_time=settle,
-        solver_options=options,
-    )
+            states = propagate(maps, x0, run.n_steps, u, offset=offset)
+            options["substeps"] = sub
+    if run.method != "exact":
+        rtol, atol = _tolerances(model, p.mesh, run.rtol, run.atol, options)
+        method = _SCIPY_METHODS[run.method]
+        states = _solve_scipy(model, p.mesh, f, run.t, x0, u, method, rtol, atol)
+    return run.result(states, options)
 
 
 #: The largest |eigenvalue| x sample period the exact maps are trusted at. The scaling and
@@ -667,54 +722,33 @@ def _tolerances(
     return rtol, atol
 
 
-def _simulate_contact(
-    params: GearboxParams,
-    model: GearboxModel,
-    mesh: MeshStiffness,
-    law: ContactLaw,
-    f: float,
-    spm: int,
-    sub: int,
-    t: NDArray[np.float64],
-    x0: NDArray[np.float64],
-    n_steps: int,
-    u: NDArray[np.float64],
-    method: str,
-    periodic: bool,
-    settle: float,
-    rtol: float,
-    atol: float | ArrayLike | None,
-) -> Simulation:
+def _simulate_contact(run: _Run) -> Simulation:
     """:func:`simulate` with backlash or a transmission error (the contact law)."""
-    options: dict[str, Any] = {"backlash": law.backlash}
+    p, model = run.problem, run.model
+    u = model.nominal_input
+    x0 = run.x0
+    options: dict[str, Any] = {"backlash": p.law.backlash}
     with single_thread():
-        if periodic:
+        if run.periodic:
             # The periodic orbit of drive-side contact; if it separates, the run starts
             # there and its transient settles (the metrics' window starts at settle).
-            x0 = contact_periodic_state(model, mesh, law, f, spm, sub, u)
-        if method == "exact":
-            run = propagate_contact(model, mesh, law, f, spm, sub, x0, n_steps, u)
-            options["substeps"] = sub
+            x0 = contact_periodic_state(p, u)
+        if run.method == "exact":
+            contact = propagate_contact(p, x0, run.n_steps, u)
+            options["substeps"] = p.substeps
         else:
-            rtol, atol = _tolerances(model, mesh, rtol, atol, options)
-            run = solve_contact_scipy(
-                model, mesh, law, f, spm, sub, x0, n_steps, u, _SCIPY_METHODS[method], rtol, atol
+            rtol, atol = _tolerances(model, p.mesh, run.rtol, run.atol, options)
+            method = _SCIPY_METHODS[run.method]
+            contact = solve_contact_scipy(
+                p, x0, run.n_steps, u, method=method, rtol=rtol, atol=atol
             )
-    _check_finite(run.states, method)
-    return Simulation(
-        params=params,
-        mesh=mesh,
-        mesh_frequency=f,
-        samples_per_mesh=spm,
-        method=method,
-        t=t,
-        elastic_states=run.states,
-        settle_time=settle,
-        solver_options=options,
-        contact=law,
-        regimes=run.regimes,
-        event_times=run.event_times,
-        event_regimes=run.event_regimes,
+    return run.result(
+        contact.states,
+        options,
+        contact=p.law,
+        regimes=contact.regimes,
+        event_times=contact.event_times,
+        event_regimes=contact.event_regimes,
     )
 
 

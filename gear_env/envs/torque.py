@@ -18,7 +18,14 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from gear_env.dynamics.contact import DRIVE, REGIME_NAMES, ContactLaw, ContactStepper, period_map
+from gear_env.dynamics.contact import (
+    DRIVE,
+    REGIME_NAMES,
+    ContactLaw,
+    ContactProblem,
+    ContactStepper,
+    period_map,
+)
 from gear_env.envs.actuator import augment
 from gear_env.envs.config import TorqueConfig
 from gear_env.envs.core import FUSED_CACHE_SIZE, OBSERVATION_BOUND, SpurGearTask
@@ -250,7 +257,7 @@ class TorqueTask(SpurGearTask):
         key = ("contact", p.point)
         stepper = self._fused.get(key)
         if stepper is None or stepper.model is not p.model:
-            stepper = ContactStepper(
+            problem = ContactProblem(
                 p.model,
                 p.mesh,
                 self._law(p),
@@ -258,6 +265,7 @@ class TorqueTask(SpurGearTask):
                 self.samples_per_mesh,
                 p.mesh.default_substeps,
             )
+            stepper = ContactStepper(problem)
             self._fused[key] = stepper
             if len(self._fused) > 2 * FUSED_CACHE_SIZE:
                 self._fused.popitem(last=False)
