@@ -149,6 +149,7 @@ def _seed_list(seeds: Sequence[int]) -> list[int]:
 def run_trials(
     kind: str,
     out: str | os.PathLike[str],
+    *,
     algo: str = "ppo",
     action_mode: str | None = None,
     seeds: Sequence[int] = (0,),

@@ -252,3 +252,69 @@ def test_geometric_section_is_consistent(run):
             if float(r["mesh_frequency"]) == m["mesh_frequency"]
         ]
         assert m["best_value"] == pytest.approx(min(sel), rel=1e-12)
+
+
+def _summary(**changes):
+    """A StudySummary of the paper's stiffness tables with made-up dynamics."""
+    from gear_env.study.paper_runs import preset
+    from gear_env.study.report_summary import StudySummary
+
+    params = preset("paper")
+    tables = {f: stiffness_table(params, CONTACT_RATIOS, f) for f in (570.0, 833.0)}
+    k_lo = mesh_stiffness_model(params, 2.5).levels
+    checks = {
+        "dynamic_factor_above_2": float(k_lo[0] / k_lo[1]),
+        "jump_ratio_above_2": float(k_lo[0] / k_lo[1]),
+        "jump_ratio_below_2": params.k_max / params.k_min,
+        "harmonics_at_eps_2_max_over_dk": 0.0,
+        "mean_stiffness_increasing": True,
+        "mean_stiffness": [1.0, 2.0],
+        "exact_vs_bdf_max_rel_error": 1e-9,
+        "energy_residual_rel": 1e-9,
+        "periodic_vs_1s_max_rel_gap": 1e-3,
+        "geometry": {"1.6456": "h_a = 1.0000"},
+    }
+    transient = [
+        {"preset": "balanced", "mesh_frequency": 570.0, "contact_ratio": e, "dynamic_factor": 1.4}
+        for e in CONTACT_RATIOS
+    ]
+    fields = dict(
+        params=params,
+        duration=1.0,
+        transient=transient,
+        tables=tables,
+        verdicts=[{"supports_near_2": True}, {"supports_near_2": False}],
+        fine_best=[],
+        checks=checks,
+        metric_figs=[],
+        natural_frequency=3700.0,
+        grid_eps=[1.6456, 2.0],
+        grid_f=[570.0, 833.0],
+    )
+    fields.update(changes)
+    return StudySummary(**fields)
+
+
+def test_the_summary_states_what_the_numbers_say():
+    c = _summary().conclusions()
+    assert c["n_support"] == 1 and c["n_verdicts"] == 2
+    assert c["model_tables_frequency_free"] and c["paper_tables_differ"]
+    assert c["levels_below_2"] and c["levels_above_2"]
+    assert c["harmonics_vanish_at_2"] and c["dynamic_factor_is_step"]
+    # other numbers, other statements
+    base = _summary()
+    shifted = {570.0: base.tables[570.0], 833.0: [dict(r) for r in base.tables[833.0]]}
+    shifted[833.0][0]["rect_max"] *= 1.01
+    other = _summary(
+        tables=shifted,
+        checks={**base.checks, "dynamic_factor_above_2": 2.5, "mean_stiffness_increasing": False},
+    )
+    c = other.conclusions()
+    assert not c["model_tables_frequency_free"] and not c["dynamic_factor_is_step"]
+    text = other._summary_md(c)
+    assert "are not outputs of its own eqs. 17-18" not in text
+    assert "does not grow monotonically" in text and "it measures the vibration" in text
+    assert "are not outputs of its own eqs. 17-18" in base._summary_md(base.conclusions())
+    # the template is package data, filled without a placeholder left
+    rendered = _summary(transient=[], verdicts=[]).render()
+    assert "$" not in rendered and rendered.startswith("# The paper's contact-ratio study")

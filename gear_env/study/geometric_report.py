@@ -31,12 +31,16 @@ from gear_env.study.geometric import (
 from gear_env.study.paper import CONTACT_RATIOS, MESH_FREQUENCIES
 from gear_env.study.paper_runs import preset, run_parallel
 from gear_env.study.report_io import METRICS, md_table, write_csv
+from gear_env.study.report_summary import template
 from gear_env.support.plotting import pyplot, save_figure
 
 __all__ = ["GEOMETRIC_SWEEP_POINTS", "geometric_section"]
 
 #: Contact ratios of the geometric sweep (plus the paper's reachable ones).
 GEOMETRIC_SWEEP_POINTS = 100
+#: A mean stiffness that stays within this fraction of its first value over the sweep is
+#: "not softer" (the generated teeth's stays within 1 %; the radial flank's falls 13 %).
+MEAN_FLAT = 0.05
 #: Metrics of the geometric sweep (labels, units and scales from report_io.METRICS).
 _KEYS = ("y1_rms", "dte_ptp", "dynamic_factor")
 
@@ -53,14 +57,14 @@ def geometric_section(
     out: Path,
     jobs: int | Executor,
     quiet: bool,
-    seed_model_rows: Sequence[dict[str, Any]],
+    paper_model_rows: Sequence[dict[str, Any]],
     n_points: int = GEOMETRIC_SWEEP_POINTS,
 ) -> tuple[str, dict[str, Any]]:
     """Run the geometric study into ``out``; return its markdown and its summary.
 
     The study runs with the generated root fillet (``mesh="potential_energy"``, the
     default) and, beside it, with the radial flank of the model it replaced
-    (``"potential_energy_radial"``). ``seed_model_rows`` are the steady-state rows of
+    (``"potential_energy_radial"``). ``paper_model_rows`` are the steady-state rows of
     the paper's stiffness model (the fine sweep, balanced preset), drawn beside them.
     """
     base = preset("balanced")
@@ -87,63 +91,82 @@ def geometric_section(
     write_csv(out / "geometric_stiffness_radial.csv", old["stiffness"])
     write_csv(out / "geometric_sweep_radial.csv", old["dynamics"])
     _fig_stiffness(runs, base, out)
-    _fig_dynamics(runs, seed_model_rows, out)
+    _fig_dynamics(runs, paper_model_rows, out)
     iso_rows = _iso_comparison(base)
     faults = _fig_faults(base, out)
 
-    s: list[str] = []
-    add = s.append
-    add("## With stiffness from the geometry\n")
-    add(
-        "The paper sets the contact ratio by the addendum but keeps k_min and k_max fixed. "
-        "Here every contact ratio has its own teeth (equal addenda h_a, dedendum h_a + "
-        f"{TIP_CLEARANCE} so the tip clearance stays standard) and its own mesh stiffness "
-        "from the potential-energy method: Hertzian contact, bending, shear and axial "
-        "compression of both teeth, fillet foundation of Sainsot et al. (2004); face width "
-        "16 mm, E = 206.8 GPa, bores 12.5 / 20 mm (docs/model.md). The teeth are those a "
-        "basic rack generates (ISO 53 profile A: 20 deg, tip radius 0.38 modules, or the "
-        "full round tip where 0.38 does not fit the deeper rack of longer teeth; its "
-        "addendum is the dedendum): the involute down to the form circle and the trochoid "
-        "root fillet below it. Beside it, the model of release 0.1, which continued "
-        "the flank below the base circle as a radial line with no fillet "
-        '(`mesh="potential_energy_radial"`). Balanced preset, periodic steady state.\n'
+    text = template("geometric.md").substitute(
+        tip_clearance=TIP_CLEARANCE,
+        iso_table=_iso_table(iso_rows),
+        iso_reading=_iso_reading(iso_rows),
+        findings=_findings(runs, base),
+        minima_table=_minima_table(runs),
+        minima_reading=_minimum_sentence(runs),
+        paper_ratios_table=_paper_ratios_table(new),
+        faults_table=_faults_table(faults),
     )
-    add("**The paper's pair (19/48 teeth, eps = 1.6456) beside ISO 6336-1 Method B:**\n")
-    add(
-        md_table(
-            [
-                "tooth root",
-                "k mean [N/m]",
-                "1-pair level [N/m]",
-                "2-pair level [N/m]",
-                "single pair max [N/m]",
-                "mean / c_gamma",
-                "single max / c'",
-            ],
-            [
-                [
-                    r["root"],
-                    f"{r['mean']:.4g}",
-                    f"{r['single_level']:.4g}",
-                    f"{r['double_level']:.4g}",
-                    f"{r['pair_max']:.4g}",
-                    f"{r['mean_ratio']:.3f}",
-                    f"{r['single_ratio']:.3f}",
-                ]
-                for r in iso_rows["rows"]
-            ],
-        )
-        + "\n"
-    )
-    add(
+    unreachable = [e for e in CONTACT_RATIOS if e >= new["reach"]]
+    summary = {
+        "contact_ratios": new["grid"],
+        "reachable_contact_ratio": new["reach"],
+        "tip_interference_contact_ratio": old["reach"],
+        "unreachable_seed_contact_ratios": unreachable,
+        "extremes": new["minima"],
+        "extremes_radial": old["minima"],
+        "iso_6336": iso_rows,
+        "tip_clearance_modules": TIP_CLEARANCE,
+        "example_geometry": geometry_for_contact_ratio(base, new["reachable"][-1]).to_dict(),
+        "faults": faults,
+    }
+    return text, summary
+
+
+def _iso_table(iso_rows: dict[str, Any]) -> str:
+    header = ["tooth root", "k mean [N/m]", "1-pair level [N/m]", "2-pair level [N/m]"]
+    header += ["single pair max [N/m]", "mean / c_gamma", "single max / c'"]
+    rows = [
+        [
+            r["root"],
+            f"{r['mean']:.4g}",
+            f"{r['single_level']:.4g}",
+            f"{r['double_level']:.4g}",
+            f"{r['pair_max']:.4g}",
+            f"{r['mean_ratio']:.3f}",
+            f"{r['single_ratio']:.3f}",
+        ]
+        for r in iso_rows["rows"]
+    ]
+    return md_table(header, rows)
+
+
+def _iso_reading(iso_rows: dict[str, Any]) -> str:
+    """ISO's two numbers, and how the two roots compare (the root angle says why)."""
+    generated, radial = iso_rows["rows"][0], iso_rows["rows"][1]
+    ratio = generated["mean"] / radial["mean"]
+    text = (
         f"ISO 6336-1 Method B: c' = {iso_rows['iso_single']:.4g} N/m (single pair), "
         f"c_gamma_alpha = {iso_rows['iso_mesh']:.4g} N/m (mean). The 1- and 2-pair levels "
         "are the means of k over the single- and double-contact phases. The generated root "
-        f"is {iso_rows['rows'][0]['mean'] / iso_rows['rows'][1]['mean']:.3f} times as stiff "
-        "as the radial flank: the fillet thickens the root (root half angle "
-        f"{iso_rows['theta_generated']:.4f} rad against {iso_rows['theta_radial']:.4f}), "
-        "which stiffens the foundation and the bending of the lower tooth.\n"
+        f"is {ratio:.3f} times as stiff as the radial flank"
     )
+    thicker = iso_rows["theta_generated"] > iso_rows["theta_radial"]
+    if ratio > 1.0 and thicker:
+        text += (
+            ": the fillet thickens the root (root half angle "
+            f"{iso_rows['theta_generated']:.4f} rad against {iso_rows['theta_radial']:.4f}), "
+            "which stiffens the foundation and the bending of the lower tooth."
+        )
+    else:
+        text += (
+            f" (root half angle {iso_rows['theta_generated']:.4f} rad against "
+            f"{iso_rows['theta_radial']:.4f})."
+        )
+    return text
+
+
+def _findings(runs: dict[str, Any], base: Any) -> str:
+    """What the sweep of the generated teeth shows, each statement from its numbers."""
+    new, old = runs["potential_energy"], runs["potential_energy_radial"]
     f_new, l_new = new["stiffness"][0], new["stiffness"][-1]
     f_old, l_old = old["stiffness"][0], old["stiffness"][-1]
     k_top = max(new["stiffness"], key=lambda r: r["k_mean"])
@@ -155,36 +178,58 @@ def geometric_section(
     per_pair_old = (l_old["k_mean"] / l_old["contact_ratio"]) / (
         f_old["k_mean"] / f_old["contact_ratio"]
     )
-    add(
-        f"- **Longer teeth are not softer in the mean.** With the generated root the mean "
-        f"stiffness stays within {_spread(new['stiffness']):.1%} over eps = "
-        f"{f_new['contact_ratio']:.4f} to {l_new['contact_ratio']:.4f} ({f_new['k_mean']:.4g} "
-        f"N/m, largest {k_top['k_mean']:.4g} at {k_top['contact_ratio']:.4f}, "
-        f"{l_new['k_mean']:.4g} at the end), where the radial flank made it fall from "
-        f"{f_old['k_mean']:.4g} to {l_old['k_mean']:.4g} N/m over eps up to "
-        f"{l_old['contact_ratio']:.4f}. The mean is eps times the path average of the "
-        f"single-pair stiffness: longer teeth bend more (the path average falls to "
-        f"{per_pair:.3f} of its value, and the largest single-pair stiffness from "
-        f"{f_new['pair_k_max']:.4g} to {l_new['pair_k_max']:.4g} N/m), but more pairs share "
-        f"the load (eps grows by {l_new['contact_ratio'] / f_new['contact_ratio'] - 1:.1%}). "
-        "The thick generated root makes the first loss smaller than with the radial flank "
-        f"({per_pair_old:.3f} there, over a longer sweep), so the two nearly cancel; the "
-        "claim rested on the root model.\n"
-        f"- **Reach.** The generated teeth reach eps = {new['reach']:.4f}: beyond it the "
-        "deeper rack of the longer teeth undercuts the 19-tooth pinion into its active "
-        "flank (the gear's tip would meet the fillet; refused, "
-        "`gear_env.model.tooth_form.tooth_form_problems`). The radial flank reached tip "
-        f"interference at {old['reach']:.4f}. Contact ratios "
-        f"{', '.join(f'{e:.4f}' for e in unreachable)} are out of reach.\n"
-        f"- The geometric stiffness is about {f_new['k_mean'] / base.k_max:.2f} of the paper's "
-        f"k_max at eps = {f_new['contact_ratio']:.4f}: the paper's formula uses b = 0.16 m, "
-        "ten times the face width.\n"
-        f"- Its first mesh harmonic is smallest at eps = {h1_best['contact_ratio']:.4f} "
-        f"({h1_best['k_h1']:.3g} N/m, against {f_new['k_h1']:.3g} N/m at "
-        f"{f_new['contact_ratio']:.4f}); unlike the rectangular wave, no harmonic vanishes "
-        "exactly: the single-pair stiffness varies along the path.\n"
+    spread = _spread(new["stiffness"])
+    flat = spread < MEAN_FLAT
+    head = (
+        "Longer teeth are not softer in the mean."
+        if flat
+        else "Longer teeth change the mean stiffness."
     )
-    add("Where the dynamic figures are smallest (steady state, balanced preset):\n")
+    mean = (
+        f"- **{head}** With the generated root the mean stiffness stays within "
+        f"{spread:.1%} over eps = {f_new['contact_ratio']:.4f} to "
+        f"{l_new['contact_ratio']:.4f} ({f_new['k_mean']:.4g} N/m, largest "
+        f"{k_top['k_mean']:.4g} at {k_top['contact_ratio']:.4f}, {l_new['k_mean']:.4g} at the "
+        f"end), where the radial flank made it go from {f_old['k_mean']:.4g} to "
+        f"{l_old['k_mean']:.4g} N/m over eps up to {l_old['contact_ratio']:.4f}. The mean is "
+        "eps times the path average of the single-pair stiffness: longer teeth bend more "
+        f"(the path average goes to {per_pair:.3f} of its value, and the largest single-pair "
+        f"stiffness from {f_new['pair_k_max']:.4g} to {l_new['pair_k_max']:.4g} N/m), but "
+        "more pairs share the load (eps grows by "
+        f"{l_new['contact_ratio'] / f_new['contact_ratio'] - 1:.1%})."
+    )
+    if per_pair > per_pair_old:
+        mean += (
+            " The thick generated root makes the first loss smaller than with the radial "
+            f"flank ({per_pair_old:.3f} there, over a longer sweep)"
+            + (", so the two nearly cancel; the claim rested on the root model." if flat else ".")
+        )
+    unlike = (
+        "unlike the rectangular wave, no harmonic vanishes exactly: the single-pair "
+        "stiffness varies along the path"
+        if h1_best["k_h1"] > 0.0
+        else "it vanishes there"
+    )
+    return "\n".join(
+        [
+            mean,
+            f"- **Reach.** The generated teeth reach eps = {new['reach']:.4f}: beyond it the "
+            "deeper rack of the longer teeth undercuts the 19-tooth pinion into its active "
+            "flank (the gear's tip would meet the fillet; refused, "
+            "`gear_env.model.tooth_form.tooth_form_problems`). The radial flank reached tip "
+            f"interference at {old['reach']:.4f}. Contact ratios "
+            f"{', '.join(f'{e:.4f}' for e in unreachable)} are out of reach.",
+            f"- The geometric stiffness is about {f_new['k_mean'] / base.k_max:.2f} of the "
+            f"paper's k_max at eps = {f_new['contact_ratio']:.4f}: the paper's formula uses "
+            "b = 0.16 m, ten times the face width.",
+            f"- Its first mesh harmonic is smallest at eps = {h1_best['contact_ratio']:.4f} "
+            f"({h1_best['k_h1']:.3g} N/m, against {f_new['k_h1']:.3g} N/m at "
+            f"{f_new['contact_ratio']:.4f}); {unlike}.",
+        ]
+    )
+
+
+def _minima_table(runs: dict[str, Any]) -> str:
     rows = [
         [
             _ROOT_NAMES[mesh],
@@ -197,22 +242,11 @@ def geometric_section(
         for mesh in _MESHES
         for m in runs[mesh]["minima"]
     ]
-    add(
-        md_table(
-            [
-                "tooth root",
-                "f_mesh [Hz]",
-                "metric",
-                "minimised at CR",
-                "minimum",
-                "maximised at CR",
-            ],
-            rows,
-        )
-        + "\n"
-    )
-    add(_minimum_sentence(runs) + "\n")
-    add("The paper's contact ratios with the generated root:\n")
+    header = ["tooth root", "f_mesh [Hz]", "metric", "minimised at CR", "minimum"]
+    return md_table([*header, "maximised at CR"], rows)
+
+
+def _paper_ratios_table(new: dict[str, Any]) -> str:
     table = []
     for e in new["reachable"]:
         k = next(r for r in new["stiffness"] if abs(r["contact_ratio"] - e) < 1e-9)
@@ -234,54 +268,24 @@ def geometric_section(
         table.append(cells)
     header = ["CR", "h_a", "k_min [N/m]", "k_max [N/m]", "k_mean [N/m]", "k_h1 [N/m]"]
     header += [f"y1 RMS {f:g} Hz [um]" for f in MESH_FREQUENCIES]
-    add(md_table(header, table) + "\n")
-    add("### Tooth faults\n")
-    add(
-        "One pinion tooth with a 2 mm root crack (45 deg, from the fillet's 30-degree "
-        "tangent point) or a 2 mm x 4 mm spall at the pitch circle (generated root, "
-        "standard addenda, eps = 1.6456, 570 Hz, steady state over 10 pinion "
-        "revolutions). The stiffness then repeats once per revolution (19 mesh periods) "
-        "and y1 carries lines at the pinion shaft rate f_s = 30 Hz around the mesh "
-        "harmonics. Amplitude of y1 at the lines, relative to the first mesh harmonic:\n"
+    return md_table(header, table)
+
+
+def _faults_table(faults: dict[str, dict[str, float]]) -> str:
+    rows = [
+        [
+            name,
+            f"{r['k_mean']:.5g}",
+            f"{r['k_min']:.4g}",
+            f"{r['lower']:.2e}",
+            f"{r['upper']:.2e}",
+            f"{r['shaft']:.2e}",
+        ]
+        for name, r in faults.items()
+    ]
+    return md_table(
+        ["pinion", "k mean [N/m]", "k min [N/m]", "f_m - f_s", "f_m + f_s", "f_s"], rows
     )
-    add(
-        md_table(
-            ["pinion", "k mean [N/m]", "k min [N/m]", "f_m - f_s", "f_m + f_s", "f_s"],
-            [
-                [
-                    name,
-                    f"{r['k_mean']:.5g}",
-                    f"{r['k_min']:.4g}",
-                    f"{r['lower']:.2e}",
-                    f"{r['upper']:.2e}",
-                    f"{r['shaft']:.2e}",
-                ]
-                for name, r in faults.items()
-            ],
-        )
-        + "\n"
-    )
-    add(
-        "![tooth faults](geometric_faults.png)\n\n"
-        "![stiffness from the geometry](geometric_stiffness.png)\n\n"
-        "![dynamics with the geometric stiffness](geometric_dynamics.png)\n\n"
-        "Files: `geometric_stiffness.csv` and `geometric_sweep.csv` (generated root: "
-        "stiffness figures and steady-state metrics per contact ratio), "
-        "`geometric_stiffness_radial.csv` and `geometric_sweep_radial.csv` (radial flank).\n"
-    )
-    summary = {
-        "contact_ratios": new["grid"],
-        "reachable_contact_ratio": new["reach"],
-        "tip_interference_contact_ratio": old["reach"],
-        "unreachable_seed_contact_ratios": unreachable,
-        "extremes": new["minima"],
-        "extremes_radial": old["minima"],
-        "iso_6336": iso_rows,
-        "tip_clearance_modules": TIP_CLEARANCE,
-        "example_geometry": geometry_for_contact_ratio(base, new["reachable"][-1]).to_dict(),
-        "faults": faults,
-    }
-    return "\n".join(s), summary
 
 
 def _minimum_sentence(runs) -> str:
@@ -299,15 +303,21 @@ def _minimum_sentence(runs) -> str:
         m["worst_contact_ratio"] for m in new["minima"] if m["metric"] in ("y1_rms", "dte_ptp")
     ]
     old_best = sorted({round(p[3], 4) for p in parts if p[1] == "radial"})
-    return (
+    text = (
         f"With the generated root, {len(at_end)} of the 4 y1 RMS and DTE minima (2 metrics x "
         f"2 frequencies) sit at the end of the reachable range, eps = {end:.4f}, after their "
         f"largest values at eps {min(worst):.4f} to {max(worst):.4f}; the radial flank's "
-        f"minima, at eps {', '.join(f'{e:.4f}' for e in old_best)}, lie beyond that reach. "
-        'The "close to 2 is best" result needs teeth that reach 2 (a positive profile '
-        "shift on the pinion, or a rack that undercuts it less), which this study's "
-        "equal-addenda family does not have."
+        f"minima are at eps {', '.join(f'{e:.4f}' for e in old_best)}"
     )
+    beyond = all(e > new["reach"] for e in old_best)
+    text += ", beyond that reach." if beyond else "."
+    if new["reach"] < 2.0:
+        text += (
+            ' The "close to 2 is best" result needs teeth that reach 2 (a positive profile '
+            "shift on the pinion, or a rack that undercuts it less), which this study's "
+            f"equal-addenda family does not have (it reaches {new['reach']:.4f})."
+        )
+    return text
 
 
 def _spread(rows: Sequence[dict[str, Any]]) -> float:

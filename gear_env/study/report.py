@@ -22,7 +22,7 @@ from gear_env.model.params import GearboxParams
 from gear_env.stiffness.registry import DEFAULT_N_HARMONICS, mesh_stiffness_model
 from gear_env.study.executors import Executor, make_executor
 from gear_env.study.geometric_report import GEOMETRIC_SWEEP_POINTS, geometric_section
-from gear_env.study.paper import CONTACT_RATIOS, MESH_FREQUENCIES, TABLE_2_ERRATA
+from gear_env.study.paper import CONTACT_RATIOS, MESH_FREQUENCIES
 from gear_env.study.paper_runs import (
     PRESETS,
     SteadyTask,
@@ -34,7 +34,8 @@ from gear_env.study.paper_runs import (
     stiffness_table,
     transient_metrics,
 )
-from gear_env.study.report_io import METRICS, md_table, write_csv
+from gear_env.study.report_io import METRICS, write_csv
+from gear_env.study.report_summary import NEAR_TWO, StudySummary
 from gear_env.support.atomic import atomic_directory, prepare_output
 from gear_env.support.blas import single_thread
 from gear_env.support.plotting import pyplot, save_figure
@@ -50,14 +51,8 @@ FINE_CONTACT_RATIOS: tuple[float, ...] = tuple(
 FINE_MESH_FREQUENCIES: tuple[float, ...] = tuple(
     float(x) for x in np.union1d(np.arange(200.0, 2000.1, 50.0), MESH_FREQUENCIES)
 )
-#: "Close to 2" in the paper's sense: the sweep points within 0.07 of 2.
-NEAR_TWO = 0.07
 #: Values within this fraction of the minimum are reported as ties of the minimum.
 TIE = 0.005
-
-
-def _fmt(x: float, digits: int = 4) -> str:
-    return f"{x:.{digits}g}"
 
 
 # ---------------------------------------------------------------------- the study
@@ -312,239 +307,6 @@ def _fig_heatmap(
     save_figure(fig, out / "fig_fine_sweep.png")
 
 
-# ---------------------------------------------------------------------- the report
-def _report_md(
-    duration: float,
-    transient: list[dict[str, Any]],
-    tables: dict[float, list[dict[str, float]]],
-    verdicts: list[dict[str, Any]],
-    fine_best: list[dict[str, Any]],
-    checks: dict[str, Any],
-    metric_figs: list[str],
-    fn_example: list[float],
-    grid_eps: Sequence[float],
-    grid_f: Sequence[float],
-    geometric_md: str = "",
-) -> str:
-    s: list[str] = []
-    add = s.append
-    n_support = sum(v["supports_near_2"] for v in verdicts)
-    add("# The paper's contact-ratio study, reproduced\n")
-    add(
-        'Command: `spurgear reproduce` (this directory). Seed: "Effect of contact ratio on '
-        'spur gears using model-based analysis and simulation" (6-DOF spur gearbox, '
-        "eqs. 1-18, Table 1). Model, conventions and errata: `docs/model.md`.\n"
-    )
-    add("## Summary\n")
-    add(
-        f"- Of the {len(verdicts)} (preset, frequency, metric) combinations of the paper's "
-        f"sweep, {n_support} have their minimum at a contact ratio within {NEAR_TWO} of 2 "
-        "(1.9456, 2.0056 or 2.0656). Per metric below.\n"
-        '- The paper\'s Tables 2-3 ("minimum and maximum tooth stiffness") are not outputs '
-        "of its own eqs. 17-18: the model's stiffness extremes depend on the contact ratio "
-        "only through the wave's levels and do not depend on the mesh frequency at all, "
-        "while the paper's tables differ between 570 and 833 Hz.\n"
-        "- With k_max and k_min held fixed (the paper's assumption), the mean stiffness "
-        "grows with the contact ratio and every stiffness harmonic vanishes at eps = 2; "
-        "the dynamic response follows the harmonics, not the extremes.\n"
-        "- The dynamic factor is the exception: above eps = 2 it is "
-        f"{checks['dynamic_factor_above_2']:.3f} (median) whatever the contact ratio and "
-        "frequency. The rectangular wave steps the stiffness under a held deflection: the "
-        "deflection settles under two pairs, then the third pair enters and the force steps "
-        "by (k_min + 2 dk) / (k_min + dk) = "
-        f"{checks['jump_ratio_above_2']:.4f} (below 2, likewise by k_max / k_min = "
-        f"{checks['jump_ratio_below_2']:.3f}, approached when the single-pair zone is long). "
-        "That step belongs to the idealised wave (real pairs take load gradually); it is not "
-        "a vibration, and the dynamic factor's verdict here is no evidence either way.\n"
-    )
-    add("## Setup\n")
-    add(
-        "- Presets: `paper` is Table 1 literally (M1 = 11.9 N m, M2 = 48.8 N m: the torques do "
-        "not balance and the train decelerates at 1350.5 rad/s^2; the 30 Hz input would stop "
-        "in 0.14 s, while the mesh switches on the clock, as in the paper). `balanced` is the "
-        "same with M2 = M1 Rb2/Rb1 = 30.06 N m, a steady operating point.\n"
-        f"- Protocol (the paper's): static start (preload under the nominal torques with the "
-        f"mean stiffness, nominal speeds), {duration:g} s at 64 samples per mesh period, exact "
-        "piecewise-LTI propagation, rectangular stiffness (eq. 17 generalised to eps >= 2), "
-        "metrics over the second half. Contact ratio set directly, k_max and k_min fixed.\n"
-        "- Metrics: RMS and peak-to-peak of the dynamic part of y1 (y1 minus its mean), DTE "
-        "(mesh deflection) peak-to-peak, dynamic factor (max mesh force / static mesh force), "
-        "y1 amplitude at mesh harmonics 1-5 (DFT over whole mesh periods).\n"
-    )
-    add("## Fig. 2 and Fig. 3 analogues: the perfect-gear response\n")
-    add("![y1 time response](fig2_y1_time.png)\n")
-    add("![y1 spectrum](fig3_y1_psd.png)\n")
-    add("## Fig. 4 analogue: the mesh stiffness\n")
-    add("![k(t)](fig4_stiffness_time.png)\n")
-    add("## Tables 2 and 3 analogues: minimum and maximum tooth stiffness\n")
-    add(
-        "Definition used here: the extremes over a mesh period of k(t) from the paper's "
-        f"eq. 18 with {DEFAULT_N_HARMONICS} harmonics (the truncated series overshoots "
-        "the rectangular levels, Gibbs); the rectangular wave's own extremes are shown "
-        "beside. Relative difference = (paper - Fourier) / Fourier. Table 2's printed "
-        + ", ".join(f"{v:.3g}" for v in TABLE_2_ERRATA.values())
-        + " are read as 10^8 (errata).\n"
-    )
-    for number, f in zip((2, 3), MESH_FREQUENCIES, strict=True):
-        add(f"### Table {number} analogue, {f:g} Hz (N/m)\n")
-        rows = [
-            [
-                f"{r['contact_ratio']:.4f}",
-                f"{r['rect_min']:.3e}",
-                f"{r['rect_max']:.3e}",
-                f"{r['fourier_min']:.3e}",
-                f"{r['fourier_max']:.3e}",
-                f"{r['paper_min']:.3e}",
-                f"{r['paper_max']:.3e}",
-                f"{100 * r['rel_diff_min']:+.1f}%",
-                f"{100 * r['rel_diff_max']:+.1f}%",
-            ]
-            for r in tables[f]
-        ]
-        add(
-            md_table(
-                [
-                    "CR",
-                    "rect min",
-                    "rect max",
-                    "Fourier min",
-                    "Fourier max",
-                    "paper min",
-                    "paper max",
-                    "diff min",
-                    "diff max",
-                ],
-                rows,
-            )
-            + "\n"
-        )
-        add(f"![Fig. {number + 3} analogue](fig{number + 3}_stiffness_{f:g}Hz.png)\n")
-    add(
-        'The paper reads these tables as "contact ratio close to 2 gives the highest tooth '
-        'stiffness". In eqs. 17-18 the extremes are set by k_min, k_max and the number of '
-        "pairs in contact: for 1 < eps < 2 the rectangular wave spans k_min..k_max whatever "
-        "eps is, and above 2 it spans k_min + dk..k_min + 2 dk. The jump at 2 is the third "
-        "pair, not an optimum.\n"
-    )
-    add("## What the paper should have measured: the dynamic response\n")
-    for name in PRESETS:
-        for f in MESH_FREQUENCIES:
-            sel = [r for r in transient if r["preset"] == name and r["mesh_frequency"] == f]
-            add(f"### {name}, {f:g} Hz\n")
-            header = ["CR"] + [f"{METRICS[k][0]} [{METRICS[k][1]}]" for k in METRICS]
-            rows = [
-                [f"{r['contact_ratio']:.4f}"] + [_fmt(r[k] * METRICS[k][2]) for k in METRICS]
-                for r in sel
-            ]
-            add(md_table(header, rows) + "\n")
-    add("### Verdict per metric\n")
-    rows = [
-        [
-            v["preset"],
-            f"{v['mesh_frequency']:g}",
-            METRICS[v["metric"]][0],
-            f"{v['best_contact_ratio']:.4f}",
-            v["ties_within_0.5%"] or "-",
-            f"{v['worst_contact_ratio']:.4f}",
-            "yes" if v["supports_near_2"] else "no",
-        ]
-        for v in verdicts
-    ]
-    add(
-        md_table(
-            [
-                "preset",
-                "f_mesh [Hz]",
-                "metric",
-                "minimised at CR",
-                "within 0.5% of the minimum",
-                "maximised at CR",
-                "supports 'CR close to 2 is best'",
-            ],
-            rows,
-        )
-        + "\n"
-    )
-    for fig in metric_figs:
-        add(f"![{fig}]({fig})\n")
-    add("## Finer sweep and speed sweep\n")
-    add(
-        f"{len(grid_eps)} contact ratios from {min(grid_eps):g} to {max(grid_eps):g} and "
-        f"{len(grid_f)} mesh frequencies from {min(grid_f):g} to {max(grid_f):g} Hz, on "
-        "the periodic steady-state orbit (found from the exact one-period map, so no "
-        "transient and no settle time), balanced load. Dashed lines: mesh frequencies at "
-        "which a harmonic i f_m meets the natural frequency f_n of the time-averaged "
-        f"model (the mesh mode, f_n = {fn_example[0]:.0f} Hz at eps = {grid_eps[0]:g}).\n"
-    )
-    add("![heat map](fig_heatmap_dynamic_factor.png)\n")
-    add("![fine sweep](fig_fine_sweep.png)\n")
-    rows = [
-        [
-            f"{b['mesh_frequency']:g}",
-            METRICS[b["metric"]][0],
-            f"{b['best_contact_ratio']:.4f}",
-            _fmt(b["best_value"] * METRICS[b["metric"]][2]),
-            f"{b['worst_contact_ratio']:.4f}",
-        ]
-        for b in fine_best
-    ]
-    add(
-        md_table(["f_mesh [Hz]", "metric", "minimised at CR", "minimum", "maximised at CR"], rows)
-        + "\n"
-    )
-    if geometric_md:
-        add(geometric_md)
-    add("## Physics checks (computed in this run)\n")
-    add(
-        f"- Harmonics of the rectangular stiffness at eps = 2: largest of 50 is "
-        f"{checks['harmonics_at_eps_2_max_over_dk']:.1e} of dk (they vanish at integer eps).\n"
-        f"- Mean stiffness grows with the contact ratio over the sweep: "
-        f"{'yes' if checks['mean_stiffness_increasing'] else 'NO'} "
-        f"({checks['mean_stiffness'][0]:.4g} to {checks['mean_stiffness'][-1]:.4g} N/m).\n"
-        f"- Exact propagation against scipy BDF (rtol 1e-8), 0.02 s, eps = 1.6456, 570 Hz: "
-        f"largest difference {checks['exact_vs_bdf_max_rel_error']:.1e} of peak-to-peak on "
-        "y1, DTE and mesh force.\n"
-        f"- Energy balance (input work = stored + dissipated - injected at switches), "
-        f"undeformed start: residual {checks['energy_residual_rel']:.1e} of the largest term.\n"
-        f"- The paper's 1 s protocol against the periodic steady state, balanced load, 18 "
-        f"points: largest relative gap {checks['periodic_vs_1s_max_rel_gap']:.1e} on y1 RMS, "
-        "DTE peak-to-peak and dynamic factor.\n"
-    )
-    add("### Geometry of the sweep (equal addenda, dedendum 1.25 modules)\n")
-    add("The paper varies the addendum to set the contact ratio. What the addendum would be:\n")
-    add(
-        md_table(
-            ["CR", "addendum coefficient or why not"],
-            [[f"{float(k):.4f}", v] for k, v in checks["geometry"].items()],
-        )
-        + "\n"
-    )
-    add("## The paper's errata, as applied here\n")
-    add(
-        "- Diametral pitch 0.2032 m^-1 read as 8 teeth/inch: module 3.175 mm.\n"
-        '- Coupling damping 5.0e5 "Nm/rad" read as N m s/rad.\n'
-        "- b = 0.16 m kept in k_max = 14e9 (E/2.1e11) b s (face width 0.016 m): k_max = "
-        "1.0368e9 N/m, k_min = 5.677e8 N/m, the magnitude of Tables 2-3.\n"
-        "- M2 = 48.8 N m does not balance M1 = 11.9 N m (needs 30.06): both presets run.\n"
-        "- Eq. 2 sign fixed: m2 y2'' = -(F_k + F_c) - F_l - F_lc (energy consistency).\n"
-        "- Eq. 15 k_p read as k_g (equal).\n"
-        "- k_m = k_min + (eps - 1) dk (the printed k_m is garbled).\n"
-        "- Eq. 17 generalised to eps >= 2: ceil(eps) pairs for frac(eps) of the period, "
-        "floor(eps) for the rest.\n"
-        "- Table 2's 9.95e9 and 9.56e9 read as 10^8.\n"
-        "- ode15s is BDF/NDF (not Runge-Kutta); the exact propagator is used, BDF cross-checks.\n"
-        "- Angles are deviations from the nominal rotation.\n"
-    )
-    add("## Files\n")
-    add(
-        "`metrics.csv` (the paper's protocol, both presets), `stiffness_570Hz.csv`, "
-        "`stiffness_833Hz.csv`, `verdicts.csv`, `fine_sweep.csv` (steady state over "
-        "contact ratio x mesh frequency), `natural_frequencies.csv`, `summary.json` "
-        "(checks, verdicts, settings).\n"
-    )
-    return "\n".join(s)
-
-
 def reproduce(
     out: str | os.PathLike[str] = "runs/paper",
     duration: float = 1.0,
@@ -727,21 +489,21 @@ def _run(
         "geometric": geometric,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    (out / "report.md").write_text(
-        _report_md(
-            duration,
-            transient,
-            tables,
-            verdicts,
-            fine_best,
-            checks,
-            metric_figs,
-            lines[grid_eps[0]],
-            grid_eps,
-            grid_f,
-            geometric_md,
-        )
+    report = StudySummary(
+        params=params,
+        duration=duration,
+        transient=transient,
+        tables=tables,
+        verdicts=verdicts,
+        fine_best=fine_best,
+        checks=checks,
+        metric_figs=metric_figs,
+        natural_frequency=lines[grid_eps[0]][0],
+        grid_eps=grid_eps,
+        grid_f=grid_f,
+        geometric_md=geometric_md,
     )
+    (out / "report.md").write_text(report.render())
 
 
 def __getattr__(name: str) -> object:
