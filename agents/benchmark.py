@@ -692,7 +692,7 @@ def run_benchmark(
     # `evaluate` folder, and this command's files there are its own.
     accept = ("benchmark", "evaluate")
     _check_replace(out, summary["command"], force)
-    with results_directory(out, "benchmark", accept=accept):
+    with results_directory(out, "benchmark", accept=accept, replace=True):
         pass
     curves, sweeps = {}, {}
     for name in names:
@@ -753,7 +753,7 @@ def run_benchmark(
         for run in runs:
             _publish(run, out / "models" / name / run.name)
     write_manifest(out / "models")
-    with results_directory(out, "benchmark", accept=accept) as write:
+    with results_directory(out, "benchmark", accept=accept, replace=True) as write:
         write("agents_learning_curves.png", lambda p: _plot_curves(curves, p))
         write("agents_speed_sweep.png", lambda p: _plot_sweeps(sweeps, p))
         write("agents.json", json.dumps(summary, indent=2, default=_json) + "\n")

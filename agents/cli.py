@@ -112,10 +112,10 @@ def _load_run(run: Path, trust: bool) -> Any:
     return load_agent(run, trust=trust)
 
 
-def _evaluate_run(run: Path, episodes: int, seed: int, trust: bool) -> Path:
+def _evaluate_run(run: Path, episodes: int, seed: int, trust: bool, replace: bool) -> Path:
     from agents.evaluate import evaluate_run
 
-    return evaluate_run(run, episodes=episodes, seed=seed, trust=trust)
+    return evaluate_run(run, episodes=episodes, seed=seed, trust=trust, replace=replace)
 
 
 def _cmd_convert_run(args: argparse.Namespace) -> int:

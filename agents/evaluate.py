@@ -62,10 +62,12 @@ def evaluate_run(
     seed: int = 0,
     out: str | Path | None = None,
     trust: bool = False,
+    replace: bool = False,
 ) -> Path:
     """Evaluate a run's agent with the protocol, beside every baseline; returns the table.
 
-    ``trust``: see :func:`agents.train.load_agent`.
+    ``trust``: see :func:`agents.train.load_agent`. ``out`` (default the run) keeps an
+    earlier evaluation unless ``replace`` (``--force``).
 
     Torque mode: :func:`baselines.evaluate.evaluate` for the agent and each controller
     on the same seeds, a table (Markdown and JSON) and ``y1_control.png``. Contact-ratio
@@ -85,8 +87,8 @@ def evaluate_run(
     if config["action_mode"] == "torque":
         results = [evaluate(make_policy(name), episodes=episodes, seed=seed) for name in POLICIES]
         results.append(evaluate(agent, episodes=episodes, seed=seed, env_kwargs=agent.env_kwargs))
-        path = write_table(results, out, "evaluation")
-        with results_directory(out, "evaluate") as write:
+        path = write_table(results, out, "evaluation", replace=replace)
+        with results_directory(out, "evaluate", replace=replace) as write:
             write(
                 "y1_control.png",
                 lambda p: plot_y1(
@@ -113,7 +115,7 @@ def evaluate_run(
         f"{100 * r['optimal_fraction']:.0f}% | {r['mean_reward']:.4f} |"
         for name, r in rows.items()
     ]
-    with results_directory(out, "evaluate") as write:
+    with results_directory(out, "evaluate", replace=replace) as write:
         path = write("evaluation.md", "\n".join(lines) + "\n")
         write("evaluation.json", json.dumps(rows, indent=2) + "\n")
     return path

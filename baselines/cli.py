@@ -22,13 +22,14 @@ from gear_env.cli import (
     params_from_args,
 )
 from gear_env.stiffness.registry import mesh_names
+from gear_env.support.atomic import OutputExistsError
 from gear_env.support.validation import InputError
 
 __all__ = ["RUN_EVALUATORS", "RUN_LOADERS", "add_commands"]
 
-#: ``evaluate(run_dir, episodes, seed, trust) -> table path`` for ``spurgear evaluate RUN_DIR``,
-#: registered by the layers that train (the last one wins).
-RUN_EVALUATORS: list[Callable[[Path, int, int, bool], Path]] = []
+#: ``evaluate(run_dir, episodes, seed, trust, replace) -> table path`` for ``spurgear evaluate
+#: RUN_DIR``, registered by the layers that train (the last one wins).
+RUN_EVALUATORS: list[Callable[[Path, int, int, bool, bool], Path]] = []
 #: ``load(run_dir, trust) -> policy`` for ``spurgear evaluate RUN_DIR --set ...``: a policy with
 #: ``name``, ``env_id`` (its registered task) and ``env_kwargs`` (its own arguments),
 #: registered by the layers that train (the last one wins).
@@ -139,25 +140,35 @@ def _cmd_evaluate_sets(args: argparse.Namespace) -> int:
             raise InputError(f"--env {env_id!r} is not a gear_env task") from None
         if mode != "torque":
             raise InputError(f"--env {env_id!r} is a design task: the sets score torque control")
+
+    def placed(env_id: str | None, set_name: str) -> tuple[Any, Path]:
+        s = evaluation_set(set_name)
+        if env_id is not None and env_id != s.env_id:
+            s = dataclasses.replace(s, env_id=env_id)
+        return s, args.out if len(env_ids) == 1 else args.out / s.env_id
+
+    tables = [args.out / "summary.md"]
+    for env_id in env_ids:
+        for set_name in _set_names(args.eval_set):
+            s, out = placed(env_id, set_name)
+            tables += [out / f"scores_{s.name}.md", out / f"reference_{s.name}.md"]
+    _refuse_existing(tables, args.force)
     summary: dict[str, dict[str, dict[str, Any]]] = {}
     for env_id in env_ids:
         for set_name in _set_names(args.eval_set):
-            s = evaluation_set(set_name)
-            if env_id is not None and env_id != s.env_id:
-                s = dataclasses.replace(s, env_id=env_id)
+            s, out = placed(env_id, set_name)
             names = _set_baselines(s.env_id) if args.policy == "all" else [args.policy]
             refs = reference_table(s, steps=args.steps)
             scores = {n: score_set(make_policy(n), s, refs, steps=args.steps) for n in names}
             for name, items in scores.items():
                 _print_score(s.env_id, set_name, name, items)
             note = f"Episodes of {args.steps} steps." if args.steps else ""
-            out = args.out if len(env_ids) == 1 else args.out / s.env_id
-            path = write_set_tables(s, refs, scores, out, note)
+            path = write_set_tables(s, refs, scores, out, note, replace=args.force)
             print(f"wrote {path}")
             summary.setdefault(s.env_id, {})[set_name] = {
                 name: aggregate(items) for name, items in scores.items()
             }
-    path = write_summary(summary, args.out)
+    path = write_summary(summary, args.out, replace=args.force)
     print(f"wrote {path}")
     return 0
 
@@ -181,16 +192,19 @@ def _evaluate_run_on_sets(args: argparse.Namespace) -> int:
     if args.env and args.env != agent.env_id:
         raise InputError(f"--env: the run was trained on {agent.env_id}; its sets run there")
     names = _set_baselines(agent.env_id)
-    for set_name in _set_names(args.eval_set):
-        s, observation = set_for_task(set_name, agent.env_id, agent.env_kwargs)
+    placed = [set_for_task(n, agent.env_id, agent.env_kwargs) for n in _set_names(args.eval_set)]
+    files = [args.out / f"{k}_{s.name}.md" for s, _ in placed for k in ("scores", "reference")]
+    _refuse_existing(files, args.force)
+    for s, observation in placed:
         refs = reference_table(s, steps=args.steps)
         scores = {agent.name: score_set(agent, s, refs, args.steps, env_kwargs=observation)}
         scores |= {n: score_set(make_policy(n), s, refs, steps=args.steps) for n in names}
-        _print_score(s.env_id, set_name, agent.name, scores[agent.name])
+        _print_score(s.env_id, s.name, agent.name, scores[agent.name])
         note = f"Agent: {args.policy}." + (
             f" Episodes of {args.steps} steps." if args.steps else ""
         )
-        print(f"wrote {write_set_tables(s, refs, scores, args.out, note)}")
+        path = write_set_tables(s, refs, scores, args.out, note, replace=args.force)
+        print(f"wrote {path}")
     return 0
 
 
@@ -245,7 +259,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
                 f"{args.policy} is a directory: evaluating a trained run needs the agents "
                 "layer (pip install 'gear_env[agents]')"
             )
-        path = RUN_EVALUATORS[-1](Path(args.policy), args.episodes, args.seed, args.trust)
+        run = Path(args.policy)
+        _refuse_existing([run / "evaluation.md"], args.force)
+        path = RUN_EVALUATORS[-1](run, args.episodes, args.seed, args.trust, args.force)
         print(path.read_text())
         print(f"wrote {path}")
         return 0
@@ -258,6 +274,12 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     _check_episodes(args, len(names))
     env_kwargs = dict(RANDOM_OPERATING_POINTS) if args.random_operating_points else {}
     fault = fault_from_args(args, args.mesh)
+    tag = "_random" if args.random_operating_points else ""
+    tag += _MESH_TAGS.get(args.mesh, f"_{args.mesh}")
+    if fault is not None:
+        tag += f"_{type(fault).__name__.lower()}"
+    table = f"evaluate_{args.policy}{tag}_seed{args.seed}"
+    _refuse_existing([args.out / f"{table}.md"], args.force)
     if args.mesh != "rectangular":
         env_kwargs["mesh"] = args.mesh
     if fault is not None:
@@ -277,14 +299,19 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             f"{r.reduction_db:6.2f} dB, |a| {r.mean_abs_action:.3f}, "
             f"saturated {100 * r.saturated_fraction:.1f}%"
         )
-    tag = "_random" if args.random_operating_points else ""
-    tag += _MESH_TAGS.get(args.mesh, f"_{args.mesh}")
-    if fault is not None:
-        tag += f"_{type(fault).__name__.lower()}"
     note = f"Environment: SpurGear-v0 with {env_kwargs}" if env_kwargs else ""
-    path = write_table(results, args.out, f"evaluate_{args.policy}{tag}_seed{args.seed}", note)
+    path = write_table(results, args.out, table, note, replace=args.force)
     print(f"wrote {path}")
     return 0
+
+
+def _refuse_existing(paths: list[Path], force: bool) -> None:
+    """Refuse, before any work, tables the command would replace without ``--force``."""
+    found = [p for p in paths if p.exists()]
+    if found and not force:
+        raise OutputExistsError(
+            f"{found[0]} exists: pass --force to replace it, or choose another --out"
+        )
 
 
 def add_commands(sub: Any) -> None:
@@ -335,6 +362,9 @@ def add_commands(sub: Any) -> None:
         "(comma-separated; each gets a subfolder of --out when there are several)",
     )
     ev.add_argument("--out", type=Path, default=Path("runs/evaluate"))
+    ev.add_argument(
+        "--force", action="store_true", help="replace the tables this command wrote before"
+    )
     ev.add_argument(
         "--trust",
         action="store_true",

@@ -147,14 +147,19 @@ def evaluate(
 
 
 def write_table(
-    results: list[EvaluationResult], directory: str | Path, name: str, note: str = ""
+    results: list[EvaluationResult],
+    directory: str | Path,
+    name: str,
+    note: str = "",
+    *,
+    replace: bool = False,
 ) -> Path:
     """Write ``{name}.md`` and ``{name}.json`` into ``directory``; returns the .md path.
 
     ``note``, if given, is a line under the title (for example the environment's
     arguments). The files are written atomically with
     :func:`gear_env.support.atomic.results_directory`: a table of the same name is replaced only
-    in a directory spurgear made.
+    with ``replace`` (``--force``), in a directory spurgear made.
     """
     from gear_env.support.atomic import results_directory
 
@@ -174,7 +179,7 @@ def write_table(
     if note:
         text += note + "\n\n"
     text += header + rows
-    with results_directory(directory, "evaluate") as write:
+    with results_directory(directory, "evaluate", replace=replace) as write:
         md = write(f"{name}.md", text)
         write(f"{name}.json", json.dumps([asdict(r) for r in results], indent=2) + "\n")
     return md

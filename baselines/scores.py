@@ -335,8 +335,11 @@ def write_set_tables(
     scores: dict[str, list[Score]],
     directory: Any,
     note: str = "",
+    *,
+    replace: bool = False,
 ) -> Any:
-    """Write ``reference_{set}`` and ``scores_{set}`` (.md and .json) into ``directory``.
+    """Write ``reference_{set}`` and ``scores_{set}`` (.md and .json) into ``directory``
+    (existing ones replaced only with ``replace``, the command's ``--force``).
 
     The reference table holds each episode's open-loop and optimal return and y1 RMS (what
     another code needs to normalise its own returns); the scores table each policy's
@@ -395,7 +398,7 @@ def write_set_tables(
         "aggregate": {name: aggregate(items) for name, items in scores.items()},
         "scores": {name: as_dicts(items) for name, items in scores.items()},
     }
-    with results_directory(directory, "evaluate") as write:
+    with results_directory(directory, "evaluate", replace=replace) as write:
         write(f"reference_{s.name}.md", ref_md)
         write(f"reference_{s.name}.json", json.dumps(as_dicts(references), indent=2) + "\n")
         path = write(f"scores_{s.name}.md", md)
@@ -403,7 +406,9 @@ def write_set_tables(
     return path
 
 
-def write_summary(summary: dict[str, dict[str, dict[str, Any]]], directory: Any) -> Any:
+def write_summary(
+    summary: dict[str, dict[str, dict[str, Any]]], directory: Any, *, replace: bool = False
+) -> Any:
     """Write ``summary.md``: per task and policy, each set's score IQM and dB reduction.
 
     ``summary[env_id][set][policy]`` is an :func:`aggregate`. Rows: the optimum's dB per
@@ -436,5 +441,5 @@ def write_summary(summary: dict[str, dict[str, dict[str, Any]]], directory: Any)
                     f"{agg['score_min']:.2f})"
                 )
             md += f"| `{env_id}` | {policy} | " + " | ".join(cells) + " |\n"
-    with results_directory(directory, "evaluate") as write:
+    with results_directory(directory, "evaluate", replace=replace) as write:
         return write("summary.md", md)

@@ -194,7 +194,14 @@ def test_cli_modal_and_evaluate(tmp_path, capsys):
         assert (tmp_path / "m" / name).stat().st_size > 500, name
     args = ["evaluate", "zero", "--episodes", "2", "--steps", "32", "--out", str(tmp_path / "e")]
     assert main(args) == 0
-    assert (tmp_path / "e" / "evaluate_zero_seed0.md").exists()
+    table = tmp_path / "e" / "evaluate_zero_seed0.md"
+    first = table.read_text()
+    # a second run keeps the table unless asked, and says so before it simulates
+    assert main(args) != 0
+    assert "pass --force" in capsys.readouterr().err
+    assert table.read_text() == first
+    assert main([*args, "--force"]) == 0
+    assert table.exists()
 
 
 def test_modal_table_and_study_agree_on_the_vibration_modes(balanced):

@@ -497,13 +497,17 @@ def test_result_folders_replace_only_their_own_files(tmp_path):
     mine = tmp_path / "results"
     with results_directory(mine, "evaluate") as write:
         write("t.md", "1")
-    with results_directory(mine, "evaluate") as write:
+    # replaced only when asked (the command's --force)
+    with results_directory(mine, "evaluate") as write, pytest.raises(OutputError, match="--force"):
+        write("t.md", "2")
+    assert (mine / "t.md").read_text() == "1"
+    with results_directory(mine, "evaluate", replace=True) as write:
         write("t.md", "2")
     assert (mine / "t.md").read_text() == "2"
     theirs = tmp_path / "theirs"
     theirs.mkdir()
     (theirs / "t.md").write_text("keep")
-    with results_directory(theirs, "evaluate") as write:
+    with results_directory(theirs, "evaluate", replace=True) as write:
         write("new.md", "added")  # adding is fine
         with pytest.raises(OutputError, match="refusing to replace it"):
             write("t.md", "overwritten")
@@ -516,14 +520,15 @@ def test_result_folders_replace_only_their_own_files(tmp_path):
         write("scores.md", "1")
     with results_directory(nested.parent, "evaluate") as write:
         write("summary.md", "1")
-    with results_directory(nested.parent, "evaluate") as write:
+    with results_directory(nested.parent, "evaluate", replace=True) as write:
         write("summary.md", "2")
     assert (nested.parent / "summary.md").read_text() == "2"
     # ... but a parent that existed keeps its files
     with results_directory(theirs / "sub", "evaluate") as write:
         write("x.md", "1")
-    with results_directory(theirs, "evaluate") as write, pytest.raises(OutputError):
-        write("t.md", "overwritten")
+    with results_directory(theirs, "evaluate", replace=True) as write:
+        with pytest.raises(OutputError):
+            write("t.md", "overwritten")
 
 
 # ---------------------------------------------------------------- kills

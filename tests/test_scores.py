@@ -110,6 +110,13 @@ def test_evaluate_set_command_writes_reference_and_score_tables(tmp_path, capsys
     assert "| `SpurGearBenchmark-v0` | optimum |" in summary
     assert "| `SpurGearBenchmark-v0` | periodic-lqr | 1.00 (" in summary
     capsys.readouterr()
+    again = ["evaluate", "zero", "--set", "nominal", "--steps", "64", "--out", str(out)]
+    assert main(again) != 0  # the tables are kept unless --force
+    assert "pass --force" in capsys.readouterr().err
+    assert "| periodic-lqr | 1.000" in (out / "scores_nominal.md").read_text()
+    assert main([*again, "--force"]) == 0
+    assert "| zero |" in (out / "scores_nominal.md").read_text()
+    capsys.readouterr()
     assert main(["evaluate", "zero", "--set", "nominal,bogus", "--out", str(out)]) != 0
     assert "unknown evaluation set 'bogus'" in capsys.readouterr().err
     bad = ["evaluate", "zero", "--set", "nominal", "--random-operating-points", "--out", str(out)]

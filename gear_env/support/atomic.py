@@ -309,15 +309,17 @@ def results_directory(
     directory: str | os.PathLike[str],
     command: str,
     accept: tuple[str, ...] = ("evaluate", "train"),
+    replace: bool = False,
 ) -> Iterator[Callable[[str, str | bytes | Callable[[Path], object]], Path]]:
     """A directory that collects result files; yields ``write(name, data)``.
 
     A directory that does not exist is created with the marker of ``command``, and so
     are the parents the call creates. Each
     file is written atomically (a temporary file, then a rename). A new file may be
-    added to any directory, but an existing file is replaced only in a directory whose
-    marker names one of ``accept`` (a folder of someone else's keeps its files). The
-    directory is locked while the block runs.
+    added to any directory, but an existing file is replaced only when ``replace`` is
+    True (the command's ``--force``) and in a directory whose marker names one of
+    ``accept`` (a folder of someone else's keeps its files). The directory is locked
+    while the block runs.
 
     ``data`` is text, bytes, or a function that writes the file at the path it is given
     (for example ``fig.savefig``).
@@ -351,6 +353,10 @@ def results_directory(
                 raise OutputExistsError(
                     f"{path} exists in a folder spurgear did not make (no {MARKER}); "
                     "refusing to replace it: choose another --out"
+                )
+            if os.path.lexists(path) and not replace:
+                raise OutputExistsError(
+                    f"{path} exists: pass --force to replace it, or choose another --out"
                 )
             tmp = directory / f".{name}.tmp-{os.getpid()}{Path(name).suffix}"
             try:
