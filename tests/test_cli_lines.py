@@ -4,13 +4,21 @@ reader who copies it is not told "required: --out" or "unrecognized arguments".
 
 Fenced and indented command blocks, and inline `spurgear ...` spans that carry a flag;
 usage synopses (with [...], A|B, RUN, N placeholders or ...) are left out.
+
+The slow smoke test runs each line as written, its sizes made small (``_SMALL``,
+``_ADD``), in a fresh layout per page: it exits 0, changes no existing file unless it
+carries ``--force``, and creates only what git ignores.
 """
 
 from __future__ import annotations
 
+import hashlib
 import re
 import shlex
+import shutil
+import subprocess
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -59,3 +67,107 @@ def test_a_documented_command_line_parses(line, capsys):
         if exc.code == 0:  # --help
             return
         pytest.fail(f"{line!r} does not parse: {capsys.readouterr().err.strip()} ({exc.code})")
+
+
+# ------------------------------------------------------------------ the lines, run
+
+#: Sizes that make each documented line a smoke run (flag -> small value); flags a line
+#: does not carry are added where the command has them.
+_SMALL = {
+    "--timesteps": "512",
+    "--episodes": "2",
+    "--trials": "2",
+    "--seeds": "0:2",
+    "--points": "3",
+}
+_ADD: dict[str, list[tuple[str, ...]]] = {
+    "train": [("--timesteps", "512"), ("--n-envs", "2")],
+    "evaluate": [("--steps", "16")],
+    "benchmark": [("--quick",), ("--entries", "ppo_full_state")],
+    "tune": [("--timesteps", "512"), ("--n-envs", "2"), ("--eval-freq", "256")],
+    "speed-sweep": [("--settle", "2"), ("--measure", "2")],
+    "sweep": [("--duration", "0.02")],
+    "reproduce": [("--duration", "0.02"), ("--quiet",)],
+}
+
+
+def _small(line: str) -> list[str]:
+    """The arguments of ``line`` at smoke-test sizes (an axis of a sweep: two values)."""
+    argv = shlex.split(line)[1:]
+    for i, token in enumerate(argv[:-1]):
+        if token in _SMALL:
+            argv[i + 1] = _SMALL[token]
+        elif token == "--axis":
+            name, _, grid = argv[i + 1].partition("=")
+            low, high, _ = grid.split(":")
+            argv[i + 1] = f"{name}={low}:{high}:2"
+    for group in _ADD.get(argv[0], []):
+        if group[0] not in argv:
+            argv += list(group)
+    return argv
+
+
+def _unique(lines: list) -> list:
+    """Each line once (a line shown on several pages runs on the first), with its page."""
+    seen: dict[str, Any] = {}
+    for p in lines:
+        page = p.id.split(":")[0]
+        seen.setdefault(p.values[0], pytest.param(page, p.values[0], id=p.id))
+    return list(seen.values())
+
+
+def _digests(root: Path) -> dict[str, str]:
+    return {
+        str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(root.rglob("*"))
+        if p.is_file() and ".lock" not in p.name
+    }
+
+
+@pytest.fixture(scope="module")
+def checkouts(tmp_path_factory):
+    """Per page, a directory laid out like a fresh clone for its commands (the
+    hyperparameter files and a copy of the published results, which the lines read), in
+    which the page's lines run in their order."""
+    made: dict[str, dict[str, Any]] = {}
+
+    def checkout(page: str) -> dict[str, Any]:
+        if page not in made:
+            root = tmp_path_factory.mktemp(page.replace(".", "_"))
+            shutil.copytree(ROOT / "agents" / "hyperparams", root / "agents" / "hyperparams")
+            shutil.copytree(ROOT / "runs" / "results", root / "runs" / "results")
+            made[page] = {"root": root, "digests": _digests(root)}
+        return made[page]
+
+    return checkout
+
+
+@pytest.mark.slow
+@pytest.mark.e2e
+@pytest.mark.xdist_group("ray")
+@pytest.mark.parametrize(("page", "line"), _unique(LINES))
+def test_a_documented_command_line_runs_at_small_sizes(page, line, checkouts, monkeypatch):
+    """Every documented line runs as written (sizes made small) in a fresh layout; one
+    without --force changes no file that was there before it (the published tables and
+    models are replaced only when asked), and what it creates git ignores."""
+    from gear_env.cli import main
+
+    checkout = checkouts(page)
+    root = checkout["root"]
+    monkeypatch.chdir(root)
+    argv = _small(line)
+    assert main(argv) == 0, argv
+    after = _digests(root)
+    if "--force" not in argv and "--overwrite" not in argv:
+        changed = [k for k, v in checkout["digests"].items() if after.get(k) != v]
+        assert not changed, f"{line!r} replaced {changed[:5]}"
+    created = sorted(set(after) - set(checkout["digests"]))
+    if created:  # what a run leaves is ignored by git, so a clone stays clean
+        found = subprocess.run(
+            ["git", "-C", str(ROOT), "check-ignore", "--no-index", "--stdin"],
+            input="\n".join(created),
+            capture_output=True,
+            text=True,
+        ).stdout.split()
+        assert sorted(found) == created, f"{line!r} left {sorted(set(created) - set(found))}"
+    checkout["digests"] = after
