@@ -98,8 +98,8 @@ BASELINES = ("feedforward", "fxlms")
 #: The training speeds of the benchmark ids [Hz] (shaded in the sweep's figure).
 BENCHMARK_SPEEDS = BENCHMARK["mesh_frequency_range"]
 #: Design tasks: held-out operating points (the first of an episode reset with seed
-#: DESIGN_SEED + i; training uses the run's seed + env index, its evaluation seed + 1000,
-#: the protocol 10000 + i).
+#: DESIGN_SEED + i; training uses the run seed's independent streams
+#: (gear_env.support.seeding), the protocol 10000 + i).
 DESIGN_POINTS = 64
 DESIGN_SEED = 20_000
 QUICK_DESIGN_POINTS = 4

@@ -47,7 +47,6 @@ from stable_baselines3.common.callbacks import (
     EvalCallback,
 )
 from stable_baselines3.common.vec_env import (
-    DummyVecEnv,
     VecEnv,
     VecFrameStack,
     VecMonitor,
@@ -66,7 +65,7 @@ from agents.run_files import (
     save_normalization,
     verify_manifest,
 )
-from agents.vec_env import SpurGearVecEnv
+from agents.vec_env import SeededDummyVecEnv, SpurGearVecEnv
 from gear_env.envs.registration import IDS, action_mode_of
 from gear_env.support.atomic import (
     OutputExistsError,
@@ -234,19 +233,22 @@ def make_env(
      the task on top of the id's registered arguments. The native batch
     (:class:`SpurGearVecEnv`) steps every id but those with backlash, which its contact
     law is not batched for: they run as SB3's ``DummyVecEnv`` of single environments
-    (the same trajectories, slower).
+    (the same trajectories, slower). Either is seeded from the run seed's independent
+    streams ("train", or "evaluation" when not ``training``).
     """
     task = _task(task)
     kwargs: dict[str, Any] = {**task.kwargs, **(env_kwargs or {})}
+    inner: SpurGearVecEnv | SeededDummyVecEnv
     if float(kwargs.get("backlash", 0.0)) > 0.0:
         steps = task.episode_steps
-        inner: VecEnv = DummyVecEnv(
+        inner = SeededDummyVecEnv(
             [lambda: gym.make(task.env_id, max_episode_steps=steps, **(env_kwargs or {}))] * n_envs
         )
     else:
         inner = SpurGearVecEnv(
             n_envs, max_episode_steps=task.episode_steps, action_mode=task.action_mode, **kwargs
         )
+    inner.stream = "train" if training else "evaluation"
     venv: VecEnv = VecMonitor(inner)
     venv.seed(seed)
     if normalize:
@@ -606,7 +608,8 @@ def train(
     timesteps, n_envs : int, optional
         Override the hyperparameter file's ``n_timesteps`` and ``n_envs`` (each >= 1).
     seed : int, optional
-        Seeds the algorithm and the environments (environment i: seed + i), >= 0;
+        Seeds the algorithm and the environments (independent streams of
+        ``SeedSequence(seed)``: :func:`gear_env.support.seeding.stream_seeds`), >= 0;
         default 0. A resumed run keeps its own (another one is refused).
     out : path
         Run directory. Refused if it holds anything, unless ``resume``.
@@ -811,11 +814,12 @@ def _settings(
 
 
 def _make_envs(settings: TrainingSettings) -> tuple[VecEnv, VecEnv]:
-    """The training environments and the evaluation environment (seed + 1000)."""
+    """The training environments and the evaluation environment: the run seed's
+    "train" and "evaluation" streams (:func:`gear_env.support.seeding.stream_seeds`)."""
     common = dict(env_kwargs=settings.env_kwargs, frame_stack=settings.frame_stack)
     env = make_env(settings.task, settings.n_envs, settings.seed, settings.normalize, **common)
     eval_env = make_env(
-        settings.task, 1, settings.seed + 1000, settings.normalize, training=False, **common
+        settings.task, 1, settings.seed, settings.normalize, training=False, **common
     )
     return env, eval_env
 

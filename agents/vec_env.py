@@ -8,6 +8,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode
+from stable_baselines3.common.vec_env import DummyVecEnv
 from stable_baselines3.common.vec_env.base_vec_env import (
     VecEnv,
     VecEnvIndices,
@@ -17,18 +18,46 @@ from stable_baselines3.common.vec_env.base_vec_env import (
 
 from gear_env.envs.registration import DEFAULT_MAX_EPISODE_STEPS
 from gear_env.envs.vector import VECTOR_ENVS
+from gear_env.support.seeding import STREAMS, stream_seeds
 from gear_env.support.validation import InputError
 
-__all__ = ["SpurGearVecEnv"]
+__all__ = ["IndependentSeeds", "SeededDummyVecEnv", "SpurGearVecEnv"]
 
 
-class SpurGearVecEnv(VecEnv):
+class IndependentSeeds:
+    """``seed(s)`` of an SB3 VecEnv from independent streams (mixed in before the VecEnv).
+
+    SB3 seeds environment i with ``s + i``, so the environments of runs ``s`` and ``s + 1``
+    overlap; here environment i gets :func:`gear_env.support.seeding.stream_seeds`
+    ``(s, self.stream, num_envs)[i]``. ``stream`` is the run's purpose ("train", or
+    "evaluation" for the evaluation environment). SB3 calls ``seed`` with the model's
+    seed when the model is built, so the training envs are seeded so whatever builds it.
+    """
+
+    stream = "train"
+    num_envs: int
+    _seeds: list[int | None]
+
+    def seed(self, seed: int | None = None) -> Sequence[int | None]:
+        if seed is None:
+            return super().seed(None)  # type: ignore[misc]
+        if self.stream not in STREAMS:
+            raise InputError(f"stream must be one of {', '.join(STREAMS)}, got {self.stream!r}")
+        self._seeds = list(stream_seeds(seed, self.stream, self.num_envs))
+        return self._seeds
+
+
+class SeededDummyVecEnv(IndependentSeeds, DummyVecEnv):
+    """SB3's ``DummyVecEnv`` seeded from independent streams (:class:`IndependentSeeds`)."""
+
+
+class SpurGearVecEnv(IndependentSeeds, VecEnv):
     """``num_envs`` SpurGear-v0 environments stepped as one batch, for SB3 algorithms.
 
     Same trajectories as ``DummyVecEnv([lambda: gym.make("SpurGear-v0", ...)] * n)``
     (a test), at the batched environment's speed. Resets are same-step, with
     ``info["terminal_observation"]`` and ``info["TimeLimit.truncated"]`` as SB3 expects;
-    ``seed(s)`` seeds environment i with ``s + i``.
+    ``seed(s)`` seeds environment i from an independent stream (:class:`IndependentSeeds`).
 
     Parameters
     ----------

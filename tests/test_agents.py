@@ -291,6 +291,7 @@ def test_phase_linear_policy_represents_the_periodic_optimum():
 
 def test_frame_stacking_in_training_and_in_the_agent_policy_agree():
     from agents.train import AgentPolicy, make_env
+    from gear_env.support.seeding import stream_seeds
 
     class Recorder:
         def __init__(self):
@@ -305,7 +306,7 @@ def test_frame_stacking_in_training_and_in_the_agent_policy_agree():
     recorder = Recorder()
     policy = AgentPolicy(recorder, None, env_id="SpurGearSensors-v0", frame_stack=3)
     obs_v = venv.reset()
-    obs, info = env.reset(seed=5)
+    obs, info = env.reset(seed=stream_seeds(5, "train", 1)[0])  # the batch's environment 0
     policy.reset(env)
     for _ in range(5):
         action = policy.act(obs, info)

@@ -5,10 +5,8 @@ import numpy as np
 import pytest
 
 pytest.importorskip("stable_baselines3")  # the [agents] extra
-from stable_baselines3.common.vec_env import DummyVecEnv
-
 import gear_env  # noqa: F401
-from agents.vec_env import SpurGearVecEnv
+from agents.vec_env import SeededDummyVecEnv, SpurGearVecEnv
 
 
 @pytest.mark.parametrize(
@@ -22,7 +20,7 @@ from agents.vec_env import SpurGearVecEnv
 def test_adapter_equals_dummy_vec_env(kw):
     n = 3
     ours = SpurGearVecEnv(n, max_episode_steps=30, **kw)
-    ref = DummyVecEnv(
+    ref = SeededDummyVecEnv(  # SB3's DummyVecEnv, seeded from the same streams
         [lambda: gym.make("SpurGear-v0", max_episode_steps=30, **kw) for _ in range(n)]
     )
     ours.seed(5)
