@@ -96,7 +96,10 @@ def _cmd_modal(args: argparse.Namespace) -> int:
 def _set_names(text: str) -> list[str]:
     from gear_env.envs.evaluation_sets import evaluation_set, evaluation_set_names
 
-    names = list(evaluation_set_names()) if text == "all" else text.split(",")
+    # "all" keeps its meaning of release 0.1, the version-1 sets; "v2" is version 2's
+    # unsealed sets (train and validation of each task, on their own tasks).
+    groups = {"all": evaluation_set_names(version=1), "v2": evaluation_set_names(version=2)}
+    names = list(groups[text]) if text in groups else text.split(",")
     for name in names:
         evaluation_set(name)  # an unknown name is refused before any work
     return names
@@ -352,9 +355,11 @@ def add_commands(sub: Any) -> None:
     ev.add_argument(
         "--set",
         dest="eval_set",
-        help="score on frozen evaluation set(s) of SpurGearBenchmark-v0 instead: nominal, "
-        "train, heldout, faults, comma-separated, or all (normalised score: 0 open loop, "
-        "1 the periodic optimum)",
+        help="score on frozen evaluation set(s) instead: version 1's nominal, train, "
+        "heldout, faults (all: these four), version 2's TASK-train and TASK-validation "
+        "(TASK benchmark, sensors or fault; v2: these six), comma-separated (normalised "
+        "score: 0 open loop, 1 the periodic optimum); the sealed TASK-test sets are the "
+        "report's",
     )
     ev.add_argument(
         "--env",
