@@ -110,7 +110,7 @@ def _cmd_evaluate_sets(args: argparse.Namespace) -> int:
 
     import gymnasium as gym
 
-    from baselines.policies import ALL_POLICIES, make_policy
+    from baselines.policies import KNOWN_POLICIES, make_policy
     from baselines.scores import (
         aggregate,
         reference_table,
@@ -121,7 +121,7 @@ def _cmd_evaluate_sets(args: argparse.Namespace) -> int:
     from gear_env.envs.evaluation_sets import evaluation_set
     from gear_env.envs.registration import action_mode_of
 
-    known = ALL_POLICIES
+    known = KNOWN_POLICIES
     if Path(args.policy).is_dir():
         return _evaluate_run_on_sets(args)
     if args.policy not in (*known, "all"):
@@ -251,7 +251,7 @@ def _check_episodes(args: argparse.Namespace, policies: int) -> None:
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from baselines.controllers import POLICIES
     from baselines.evaluate import RANDOM_OPERATING_POINTS, evaluate, write_table
-    from baselines.policies import make_policy
+    from baselines.policies import ORACLES, make_policy
 
     if args.eval_set is not None:
         return _cmd_evaluate_sets(args)
@@ -268,10 +268,10 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         print(path.read_text())
         print(f"wrote {path}")
         return 0
-    if args.policy not in (*POLICIES, "all"):
+    if args.policy not in (*POLICIES, *ORACLES, "all"):
         raise InputError(
-            f"policy must be a run directory or one of {', '.join(POLICIES)}, all; "
-            f"got {args.policy!r}"
+            f"policy must be a run directory or one of {', '.join((*POLICIES, *ORACLES))}, "
+            f"all; got {args.policy!r}"
         )
     names = list(POLICIES) if args.policy == "all" else [args.policy]
     _check_episodes(args, len(names))

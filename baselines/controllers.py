@@ -338,6 +338,8 @@ class PeriodicLQRPolicy:
         # besides P and s, whose entries span 20 decades once the lag's torque (N m)
         # joins the metres.
         size = state_sizes(p, system)
+        values = np.zeros((spm, n_x, n_x))
+        vectors = np.zeros((spm, n_x))
         for _ in range(self.max_periods):
             p_start, s_start = p_next.copy(), s_next.copy()
             gains_start, ff_start = gains.copy(), ff.copy()
@@ -353,6 +355,7 @@ class PeriodicLQRPolicy:
                 p_next = 0.5 * (p_next + p_next.T)
                 s_next = phi.T @ (w @ (d[j] - g * f) + gamma * s_next)
                 gains[j], ff[j] = k, f
+                values[j], vectors[j] = p_next, s_next
             change = max(
                 np.abs(p_next - p_start).max() / max(np.abs(p_next).max(), 1e-300),
                 np.abs(s_next - s_start).max() / max(np.abs(s_next).max(), 1e-300),
@@ -367,6 +370,9 @@ class PeriodicLQRPolicy:
             raise RuntimeError("periodic Riccati recursion did not converge")
         self.gains, self.feedforward, self.static = gains, ff, xs
         self.value_matrix = p_next
+        # The cost-to-go from phase j, V_j(z) = z^T P_j z + 2 s_j^T z + const (z = X - X_s):
+        # an MPC's terminal cost (baselines.oracle).
+        self.value_matrices, self.value_vectors = values, vectors
 
     def act(self, obs: NDArray[np.float32], info: dict[str, Any]) -> NDArray[np.float32]:
         j = info["phase"]

@@ -5,14 +5,17 @@ return R of a policy is placed between two references run on the same episode:
 
     score = (R - R_open) / (R_opt - R_open),
 
-0 for the open loop (:class:`~baselines.controllers.ZeroPolicy`) and 1 for the periodic
-optimum (:class:`~baselines.controllers.PeriodicLQRPolicy` on the exact maps of that
-point with its true parameters and the actuator, the reward's own weights and the
-agents' discount 0.99: the optimal policy of the discounted problem while the action
-bound is inactive, so it is a reference, not an upper bound, of the undiscounted
-return). Beside it, the y1 reduction 20 log10(rms_open / rms) in dB. The references per
-episode are published (:func:`reference_table`) so that other codes can normalise their
-own returns.
+0 for the open loop (:class:`~baselines.controllers.ZeroPolicy`) and 1 for the
+reference. For a version-1 set that is the periodic optimum
+(:class:`~baselines.controllers.PeriodicLQRPolicy` on the exact maps of that point with
+its true parameters and the actuator, the reward's own weights and the agents' discount
+0.99: the optimal policy of the discounted problem while the action bound is inactive,
+so it is a reference, not an upper bound, of the undiscounted return). For a version-2
+set it is the constrained MPC of :mod:`baselines.oracle`, which is that LQR where no
+constraint binds and respects the torque bound, the rate limit and the contact where
+one does. Beside it, the y1 reduction 20 log10(rms_open / rms) in dB. The references
+per episode are published (:func:`reference_table`) so that other codes can normalise
+their own returns.
 
 Aggregates over the episodes of a set follow rliable (Agarwal et al., NeurIPS 2021): the
 interquartile mean (the mean of the middle 50 %, ``scipy.stats.trim_mean(x, 0.25)``)
@@ -33,6 +36,7 @@ from scipy import stats
 
 import gear_env  # noqa: F401  (registers the ids)
 from baselines.controllers import PeriodicLQRPolicy, Policy, ZeroPolicy
+from baselines.oracle import ConstrainedMPCPolicy
 from gear_env.envs.evaluation_sets import EvaluationSet
 from gear_env.envs.evaluation_sets import evaluation_set as _shipped
 from gear_env.model.gearbox import Y1
@@ -41,6 +45,7 @@ from gear_env.support.validation import InputError
 __all__ = [
     "BOOTSTRAP_RESAMPLES",
     "OBSERVATION_ONLY",
+    "OPTIMUM",
     "EpisodeResult",
     "Reference",
     "Score",
@@ -173,13 +178,33 @@ def set_for_task(
     return s, observation
 
 
-def reference_table(evaluation_set: EvaluationSet, steps: int | None = None) -> list[Reference]:
-    """The open-loop and optimal returns and y1 RMS of every episode of the set."""
+#: The score's 1 by set version: the periodic LQR for version 1 (as its tables were
+#: published), the constrained MPC for version 2 (equal to it where no constraint binds,
+#: above it where the torque bound, a rate limit or the contact does).
+OPTIMUM = {1: "periodic-lqr", 2: "mpc"}
+
+
+def _optimum(name: str) -> Policy:
+    if name == "periodic-lqr":
+        return PeriodicLQRPolicy()
+    if name == "mpc":
+        return ConstrainedMPCPolicy()
+    raise InputError(f"optimum must be one of periodic-lqr, mpc, got {name!r}")
+
+
+def reference_table(
+    evaluation_set: EvaluationSet, steps: int | None = None, optimum: str | None = None
+) -> list[Reference]:
+    """The open-loop and optimal returns and y1 RMS of every episode of the set.
+
+    ``optimum``: the reference policy, by default the set version's (:data:`OPTIMUM`).
+    """
     env = _make(evaluation_set, steps)
+    name = optimum or OPTIMUM[min(evaluation_set.version, max(OPTIMUM))]
     out = []
     for i, options, seed in evaluation_set.episodes():
         zero = run_episode(env, ZeroPolicy(), options, seed)
-        best = run_episode(env, PeriodicLQRPolicy(), options, seed)
+        best = run_episode(env, _optimum(name), options, seed)
         out.append(
             Reference(
                 evaluation_set.name,
