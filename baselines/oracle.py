@@ -15,14 +15,14 @@ negative force ends the episode, and with backlash the linear maps are exact onl
 drive contact), or the cost threshold ``info["cost"]`` uses (``force_floor="cost"``: the
 constrained, safe-RL reference).
 
-**MPC** (:class:`ConstrainedMPCPolicy`, ``"mpc"``). At each step, over a horizon of H steps
-from the current phase, it minimises the discounted cost the reward prices,
-sum_t gamma^t (z_(t+1)^T Q z_(t+1) + R a_t^2), plus gamma^H times the periodic LQR's cost-to-go
-V_(j+H)(z_H), subject to the constraints; it applies the first action. Because the
-terminal cost is the unconstrained problem's exact value function, the plan's first
-action is the periodic LQR's whenever the unconstrained plan violates nothing: then it
-is taken in closed form (no solver), so that the MPC equals the LQR to rounding (a
-test). Otherwise a convex QP in the H actions (the states eliminated: the condensed
+**MPC** (:class:`ConstrainedMPCPolicy`, ``"mpc"``). At each step, over a horizon of H
+steps from the current phase, it minimises the discounted cost the reward prices,
+sum_t gamma^t (z_(t+1)^T Q z_(t+1) + R a_t^2), plus gamma^H times the periodic LQR's
+cost-to-go V_(j+H)(z_H), subject to the constraints; it applies the first action.
+Because the terminal cost is the unconstrained problem's exact value function, the
+unconstrained plan is the LQR's closed loop over the horizon: when that keeps every
+constraint, the MPC takes the LQR's action itself, bit for bit (a test), with no
+solver. Otherwise a convex QP in the H actions (the states eliminated: the condensed
 form, built once per starting phase) is solved by OSQP. The force constraints carry
 slack variables priced at :data:`SLACK_PRICE` per newton (an exact penalty), so a state
 from which contact cannot be kept still gets the least-violating plan.
@@ -190,6 +190,33 @@ def _condense(m: _Maps, lqr: PeriodicLQRPolicy, j0: int, horizon: int, gamma: fl
     return _Condensed(hess, lin_z, lin_1, fa, fz, f1, np.linalg.inv(hess))
 
 
+@dataclass(frozen=True)
+class _ClosedLoop:
+    """The LQR's closed loop over the horizon from one starting phase: actions
+    a_t = act_z z0 + act_1 and forces after each step F_t = force_z z0 + force_1."""
+
+    act_z: NDArray[np.float64]
+    act_1: NDArray[np.float64]
+    force_z: NDArray[np.float64]
+    force_1: NDArray[np.float64]
+
+
+def _closed_loop(m: _Maps, lqr: PeriodicLQRPolicy, j0: int, horizon: int) -> _ClosedLoop:
+    n_ph, n = m.phi.shape[0], m.phi.shape[1]
+    c_mat, c_vec = np.eye(n), np.zeros(n)  # z_t = C z0 + c
+    act_z, act_1 = np.zeros((horizon, n)), np.zeros(horizon)
+    force_z, force_1 = np.zeros((horizon, n)), np.zeros(horizon)
+    for t in range(horizon):
+        j = (j0 + t) % n_ph
+        k, f = lqr.gains[j], lqr.feedforward[j]
+        act_z[t], act_1[t] = -k @ c_mat, -k @ c_vec - f
+        force_z[t] = m.force_z[j] @ c_mat + m.force_a[j] * act_z[t]
+        force_1[t] = m.force_z[j] @ c_vec + m.force_a[j] * act_1[t] + m.force_1[j]
+        c_mat = m.phi[j] @ c_mat + np.outer(m.gam[j], act_z[t])
+        c_vec = m.phi[j] @ c_vec + m.gam[j] * act_1[t] + m.drift[j]
+    return _ClosedLoop(act_z, act_1, force_z, force_1)
+
+
 class _FixedPatternQP:
     """An OSQP problem whose matrices keep one sparsity pattern: P's upper triangle over
     the actions, A's structural entries (the force rows' lower triangle, which holds for
@@ -272,6 +299,7 @@ class ConstrainedMPCPolicy:
         self._rate = _rate_limit(env)
         self._floor = force_floor(env, self.floor)
         self._cache: dict[int, _Condensed] = {}
+        self._loops: dict[int, _ClosedLoop] = {}
         self._last = 0.0  # the environment's last applied action (0 after a reset)
         self._solver: Any = None
         self._plan: NDArray[np.float64] | None = None
@@ -283,19 +311,34 @@ class ConstrainedMPCPolicy:
             c = self._cache[j0] = _condense(self._maps, self._lqr, j0, self._h, self.gamma)
         return c
 
-    def plan(self, z0: NDArray[np.float64], j0: int) -> NDArray[np.float64]:
-        """The H actions of the plan from deviation state ``z0`` at phase ``j0``."""
-        c = self._condensed(j0)
-        q = c.lin_z @ z0 + c.lin_1
-        a = -c.hess_inv @ q
-        force = c.force_a @ a + c.force_z @ z0 + c.force_1
+    def _closed(self, j0: int) -> _ClosedLoop:
+        c = self._loops.get(j0)
+        if c is None:
+            c = self._loops[j0] = _closed_loop(self._maps, self._lqr, j0, self._h)
+        return c
+
+    def _admissible(self, a: NDArray[np.float64], force: NDArray[np.float64]) -> bool:
         rate_ok = self._rate == math.inf or (
             abs(a[0] - self._last) <= self._rate and np.all(np.abs(np.diff(a)) <= self._rate)
         )
-        if np.all(np.abs(a) <= 1.0) and rate_ok and np.all(force >= self._floor):
+        return bool(np.all(np.abs(a) <= 1.0) and rate_ok and np.all(force >= self._floor))
+
+    def plan(self, z0: NDArray[np.float64], j0: int) -> NDArray[np.float64]:
+        """The H actions of the plan from deviation state ``z0`` at phase ``j0``.
+
+        The unconstrained plan is the LQR's closed loop over the horizon (the terminal
+        cost is its value function): if it keeps every constraint, its first action is
+        the LQR's own, computed as the LQR computes it (the same bits). Otherwise the
+        condensed QP is solved.
+        """
+        loop = self._closed(j0)
+        a = loop.act_z @ z0 + loop.act_1
+        if self._admissible(a, loop.force_z @ z0 + loop.force_1):
+            a[0] = -self._lqr.gains[j0] @ z0 - self._lqr.feedforward[j0]
             return a
         self.solves += 1
-        return self._solve(c, q, z0)
+        c = self._condensed(j0)
+        return self._solve(c, c.lin_z @ z0 + c.lin_1, z0)
 
     def _solve(self, c: _Condensed, q: NDArray[np.float64], z0: NDArray[np.float64]) -> Any:
         """The constrained plan, by OSQP: one solver per episode, its matrices' values

@@ -63,15 +63,14 @@ def _tail_rms(y1, period):
 
 
 def test_the_mpc_is_the_periodic_lqr_where_no_constraint_binds():
-    """On the benchmark task nothing binds: the MPC takes the unconstrained plan's first
-    action, the LQR's, in closed form. The two differ by the rounding of two ways to the
-    same number, below two float32 spacings of the actions (at most 1)."""
+    """On the benchmark task nothing binds: the LQR's closed loop keeps every constraint
+    over each horizon, and the MPC takes the LQR's own action, bit for bit."""
     env = gym.make("SpurGearBenchmark-v0", max_episode_steps=256)
     mpc = ConstrainedMPCPolicy()
     a, b = _run(env, PeriodicLQRPolicy(), 256), _run(env, mpc, 256)
     assert mpc.solves == 0
-    np.testing.assert_allclose(b["a"], a["a"], rtol=0, atol=2 * 2.0**-23)
-    assert b["r"].sum() == pytest.approx(a["r"].sum(), rel=1e-6)
+    np.testing.assert_array_equal(b["a"], a["a"])
+    np.testing.assert_array_equal(b["r"], a["r"])
 
 
 def test_the_periodic_optimum_is_the_steady_state_it_claims():
