@@ -255,7 +255,7 @@ class _FixedPatternQP:
         self.solver.update(q=q, l=lo, u=hi, Px=hess[self._p_idx], Ax=a_dense[self._a_idx])
 
     def solve(self, what: str) -> NDArray[np.float64]:
-        res = self.solver.solve()
+        res = self.solver.solve(raise_error=False)  # the status is checked here
         if res.info.status not in ("solved", "solved inaccurate"):
             raise RuntimeError(f"{what} was not solved: OSQP says {res.info.status!r}")
         return np.asarray(res.x)
@@ -484,7 +484,7 @@ def constrained_periodic_optimum(env: Any, floor: str = "contact") -> PeriodicOp
         np.concatenate(high),
         **OSQP_SETTINGS,
     )
-    res = solver.solve()
+    res = solver.solve(raise_error=False)  # the status is checked below
     if res.info.status not in ("solved", "solved inaccurate"):
         raise RuntimeError(
             f"the periodic optimum's QP was not solved: OSQP says {res.info.status!r}"
