@@ -38,6 +38,7 @@ __all__ = [
     "ENTROPY",
     "EPISODE_SEEDS",
     "SPLITS",
+    "WIDER",
     "TaskDesign",
     "draw_points",
     "render",
@@ -103,44 +104,21 @@ class TaskDesign:
         return {k: v for k, v in fixed.items() if k not in self.training_box()}
 
 
-#: The tasks with version-2 sets. The wider boxes reach half a range width beyond the
-#: speed and load ranges, twice the model spreads, and crack depths from 0.25 mm to 3.5 mm
+#: The wider box of the benchmark ids' extrapolation sets: half a range width beyond the
+#: speed and load ranges, twice the model spreads.
+WIDER = {
+    "mesh_frequency": (300.0, 900.0),
+    "load_torque": (15.0, 45.0),
+    "mesh_stiffness_scale": (0.8, 1.2),
+    "damping_scale": (0.6, 1.4),
+    "bearing_stiffness_scale": (0.8, 1.2),
+}
+#: The tasks with version-2 sets; the fault task's cracks reach from 0.25 mm to 3.5 mm
 #: (the radial-flank tooth models cracks up to 3.6 mm, its centre line).
 DESIGNS = (
-    TaskDesign(
-        "SpurGearBenchmark-v0",
-        "benchmark",
-        {
-            "mesh_frequency": (300.0, 900.0),
-            "load_torque": (15.0, 45.0),
-            "mesh_stiffness_scale": (0.8, 1.2),
-            "damping_scale": (0.6, 1.4),
-            "bearing_stiffness_scale": (0.8, 1.2),
-        },
-    ),
-    TaskDesign(
-        "SpurGearSensors-v0",
-        "sensors",
-        {
-            "mesh_frequency": (300.0, 900.0),
-            "load_torque": (15.0, 45.0),
-            "mesh_stiffness_scale": (0.8, 1.2),
-            "damping_scale": (0.6, 1.4),
-            "bearing_stiffness_scale": (0.8, 1.2),
-        },
-    ),
-    TaskDesign(
-        "SpurGearFault-v0",
-        "fault",
-        {
-            "mesh_frequency": (300.0, 900.0),
-            "load_torque": (15.0, 45.0),
-            "mesh_stiffness_scale": (0.8, 1.2),
-            "damping_scale": (0.6, 1.4),
-            "bearing_stiffness_scale": (0.8, 1.2),
-            "fault_size": (0.25e-3, 3.5e-3),
-        },
-    ),
+    TaskDesign("SpurGearBenchmark-v0", "benchmark", WIDER),
+    TaskDesign("SpurGearSensors-v0", "sensors", WIDER),
+    TaskDesign("SpurGearFault-v0", "fault", {**WIDER, "fault_size": (0.25e-3, 3.5e-3)}),
 )
 
 
