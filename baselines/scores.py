@@ -115,6 +115,11 @@ class Score:
     cost: float
     saturated: float
     terminated: bool
+    steps: int
+    #: The cost per step (``cost / steps``) and how far it exceeds the set's budget
+    #: (0 within it; None for a set without one, version 1).
+    cost_rate: float
+    violation: float | None
 
 
 #: Environment arguments that change only what a policy observes, not the task: a policy
@@ -266,10 +271,17 @@ def score_set(
                 r.cost,
                 r.saturated,
                 r.terminated,
+                r.steps,
+                r.cost / r.steps,
+                _violation(r.cost / r.steps, evaluation_set.cost_budget),
             )
         )
     env.close()
     return out
+
+
+def _violation(rate: float, budget: float | None) -> float | None:
+    return None if budget is None else max(0.0, rate - budget)
 
 
 def interquartile_mean(values: Any) -> float:
@@ -327,7 +339,9 @@ def stratified_iqm(matrix: Any, seed: int = 0) -> tuple[float, tuple[float, floa
 
 
 def aggregate(scores: list[Score]) -> dict[str, Any]:
-    """IQM, its 95 % CI, the mean and the worst of the score and of the dB reduction."""
+    """IQM, its 95 % CI, the mean and the worst of the score and of the dB reduction;
+    the cost rate's mean and worst; with a cost budget, the mean violation and the
+    fraction of episodes within it."""
     out: dict[str, Any] = {"episodes": len(scores)}
     for key in ("score", "reduction_db", "optimum_reduction_db"):
         values = [getattr(s, key) for s in scores]
@@ -336,6 +350,12 @@ def aggregate(scores: list[Score]) -> dict[str, Any]:
         out[f"{key}_mean"] = float(np.mean(values))
         out[f"{key}_min"] = float(np.min(values))
     out["terminated"] = sum(s.terminated for s in scores)
+    rates = [s.cost_rate for s in scores]
+    out["cost_rate_mean"], out["cost_rate_max"] = float(np.mean(rates)), float(np.max(rates))
+    if scores and scores[0].violation is not None:
+        violations = [s.violation or 0.0 for s in scores]
+        out["violation_mean"] = float(np.mean(violations))
+        out["within_budget"] = float(np.mean([v == 0.0 for v in violations]))
     return out
 
 
@@ -390,11 +410,23 @@ def write_set_tables(
             f"{r.open_y1_rms * 1e9:.5g} | {r.optimum_y1_rms * 1e9:.5g} | "
             f"{r.optimum_reduction_db:.2f} |\n"
         )
+    budget = s.cost_budget
+    optimum = "the periodic optimum" if s.version < 2 else "the constrained optimum (MPC)"
     md = head + (
-        "Normalised score: 0 = open loop, 1 = the periodic optimum of the point "
+        f"Normalised score: 0 = open loop, 1 = {optimum} of the point "
         "(baselines/scores.py). IQM over the set's episodes with its 95 % bootstrap "
-        "interval, and the worst episode's.\n\n| policy | score IQM [95% CI] | worst score | "
-        "reduction IQM [dB] | optimum [dB] | ended early |\n|---|---|---|---|---|---|\n"
+        "interval, and the worst episode's."
+        + (
+            ""
+            if budget is None
+            else f" Cost: the fraction of steps with info['cost'] (budget {budget:g})."
+        )
+        + "\n\n| policy | score IQM [95% CI] | worst score | "
+        "reduction IQM [dB] | optimum [dB] | ended early |"
+        + ("" if budget is None else " cost rate, mean | within budget |")
+        + "\n|---|---|---|---|---|---|"
+        + ("" if budget is None else "---|---|")
+        + "\n"
     )
     rows = ""
     for name, items in scores.items():
@@ -403,8 +435,11 @@ def write_set_tables(
             f"| {name} | {agg['score_iqm']:.3f}{_ci_text(agg['score_ci95'], '.3f')} | "
             f"{agg['score_min']:.3f} | {agg['reduction_db_iqm']:.2f}"
             f"{_ci_text(agg['reduction_db_ci95'], '.2f')} | "
-            f"{agg['optimum_reduction_db_iqm']:.2f} | {agg['terminated']}/{agg['episodes']} |\n"
+            f"{agg['optimum_reduction_db_iqm']:.2f} | {agg['terminated']}/{agg['episodes']} |"
         )
+        if budget is not None:
+            md += f" {agg['cost_rate_mean']:.4f} | {100 * agg['within_budget']:.0f}% |"
+        md += "\n"
         for x in items:
             rows += (
                 f"| {name} | {x.label} | {x.seed} | {x.score:.3f} | {x.reduction_db:.2f} | "

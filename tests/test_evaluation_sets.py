@@ -143,3 +143,32 @@ def test_the_evaluate_command_scores_the_unsealed_version_two_sets(capsys, tmp_p
         scores = json.loads((out / f"scores_{name}.json").read_text())
         assert scores["aggregate"]["zero"]["score_iqm"] == pytest.approx(0.0, abs=1e-9)
     assert not list(out.glob("*-test*"))
+
+
+def test_version_two_scores_carry_the_cost_rate_and_its_violation():
+    """A faulted extrapolation point where the open loop costs: its score row has the
+    cost rate and the violation of the set's budget; the LQR's row none."""
+    import dataclasses
+
+    from baselines.controllers import ZeroPolicy
+    from baselines.policies import make_policy
+    from baselines.scores import _make, aggregate, run_episode, score_set
+
+    s = evaluation_set("fault-validation")
+    assert s.cost_budget == 0.01 and evaluation_set("faults").cost_budget is None
+    env = _make(s, None)
+    costly = [
+        (p, seed)
+        for _, p, seed in s.episodes()
+        if (r := run_episode(env, ZeroPolicy(), p, seed)).cost / r.steps > s.cost_budget
+    ]
+    assert costly, "no faulted validation episode exceeds the budget in the open loop"
+    point, seed = costly[0]
+    one = dataclasses.replace(s, points=(point,), seeds=(seed,), distributions=("x",))
+    zero = score_set(make_policy("zero"), one)[0]
+    assert zero.cost_rate == pytest.approx(zero.cost / zero.steps)
+    assert zero.violation == pytest.approx(zero.cost_rate - 0.01) and zero.violation > 0
+    lqr = score_set(make_policy("periodic-lqr"), one)
+    agg = aggregate(lqr)
+    assert lqr[0].violation == 0.0 and agg["within_budget"] == 1.0
+    assert aggregate([zero])["within_budget"] == 0.0

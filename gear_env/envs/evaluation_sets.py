@@ -26,7 +26,13 @@ from typing import Any
 from gear_env.envs.core import CONTEXTS, REFERENCE_CONTACT_RATIO
 from gear_env.envs.plant import SCALES
 from gear_env.envs.registration import IDS
-from gear_env.support.validation import InputError, integer, mapping, positive_number
+from gear_env.support.validation import (
+    InputError,
+    integer,
+    mapping,
+    positive_number,
+    real_number,
+)
 
 __all__ = ["EvaluationSet", "evaluation_set", "evaluation_set_names"]
 
@@ -64,6 +70,9 @@ class EvaluationSet:
         The report's set (read with ``unseal=True`` only).
     distributions : tuple of str
         Version 2: per point, ``interpolation`` or ``extrapolation``; () for version 1.
+    cost_budget : float or None
+        Version 2: the largest fraction of an episode's steps that may cost
+        (``info["cost"]``); None for version 1.
     """
 
     name: str
@@ -76,6 +85,7 @@ class EvaluationSet:
     split: str = ""
     sealed: bool = False
     distributions: tuple[str, ...] = ()
+    cost_budget: float | None = None
 
     def episodes(self) -> list[tuple[int, dict[str, float], int]]:
         """(point index, reset options, seed) of every episode of the set, in order."""
@@ -124,7 +134,13 @@ def _parse(name: str, raw: Any, file_version: int) -> EvaluationSet:
     raw = mapping(where, raw)
     known = {"version", "env_id", "description", "seeds", "points", "env_kwargs"}
     if file_version >= 2:
-        known = (known - {"points"}) | {"split", "sealed", "interpolation", "extrapolation"}
+        known = (known - {"points"}) | {
+            "split",
+            "sealed",
+            "interpolation",
+            "extrapolation",
+            "cost_budget",
+        }
     unknown = set(raw) - known
     if unknown:
         raise InputError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}")
@@ -144,8 +160,9 @@ def _parse(name: str, raw: Any, file_version: int) -> EvaluationSet:
         raise InputError(f"{where}: seeds must be a non-empty list")
     env_id = str(raw.get("env_id", "SpurGearBenchmark-v0"))
     required = _contexts_of(env_id) if file_version >= 2 else None
-    split, sealed = "", False
+    split, sealed, budget = "", False, None
     if file_version >= 2:
+        budget = real_number(f"{where} cost_budget", raw.get("cost_budget"), low=0.0, high=1.0)
         split = str(raw.get("split"))
         if split not in SPLITS:
             raise InputError(f"{where}: split must be one of {', '.join(SPLITS)}, got {split!r}")
@@ -163,6 +180,7 @@ def _parse(name: str, raw: Any, file_version: int) -> EvaluationSet:
         split=split,
         sealed=sealed,
         distributions=distributions,
+        cost_budget=budget,
     )
 
 

@@ -33,6 +33,7 @@ from gear_env.envs.registration import IDS
 from gear_env.support.validation import InputError
 
 __all__ = [
+    "COST_BUDGET",
     "DECIMALS",
     "DESIGNS",
     "ENTROPY",
@@ -52,6 +53,11 @@ SPLITS = {"train": (8, 0), "validation": (16, 16), "test": (32, 32)}
 #: The reset seeds of each split's episodes (every point runs with each): disjoint
 #: between splits, and from the 128-bit training streams (gear_env.support.seeding).
 EPISODE_SEEDS = {"train": (100,), "validation": (200, 201), "test": (300, 301, 302)}
+#: The cost budget of every version-2 set: the largest fraction of an episode's steps
+#: that may cost (``info["cost"]``: the mesh force below its floor, or an impact). One
+#: step in a hundred. Measured on the validation sets: the periodic LQR never costs;
+#: the open loop exceeds the budget in 4 of the 64 faulted episodes (docs/environment.md).
+COST_BUDGET = 0.01
 #: Decimal places each context is written with (Hz, N m, 1, m).
 DECIMALS = {
     "mesh_frequency": 1,
@@ -219,6 +225,7 @@ def render() -> str:
                 f'box, {n_ext} beyond it; {episodes} episode{"s" if episodes > 1 else ""} each"'
             )
             out.append(f"seeds = [{', '.join(str(s) for s in EPISODE_SEEDS[split])}]")
+            out.append(f"cost_budget = {_number(COST_BUDGET)}")
             for distribution, count in zip(
                 ("interpolation", "extrapolation"), SPLITS[split], strict=True
             ):
