@@ -178,7 +178,7 @@ def load_spec(path: str | Path | None = None) -> dict[str, Entry]:
         load_hyperparams(str(item["algo"]), task.env_id, config)  # refuses a bad entry now
         report = tuple(str(s) for s in item.get("report", ["heldout"]))
         for name_ in report:
-            evaluation_set(name_)
+            _report_set(name_)
         timesteps = item.get("timesteps")
         out[name] = Entry(
             name=name,
@@ -193,6 +193,13 @@ def load_spec(path: str | Path | None = None) -> dict[str, Entry]:
             report=report,
         )
     return out
+
+
+def _report_set(name: str) -> Any:
+    """A report set by name, a sealed one included: this command is the report, the one
+    reader of the version-2 test sets (tests/test_evaluation_sets.py holds the rest of
+    agents/ and baselines/ to that)."""
+    return evaluation_set(name, unseal=True)
 
 
 def _quick_timesteps(entry: Entry) -> int:
@@ -337,7 +344,7 @@ def _speed_sweep(
     """Score (IQM over the seeds, band) against the mesh frequency, the rest of the first
     report set's first point kept (its load, gearbox and fault): how far the agents carry
     beyond the speeds they trained on."""
-    base = evaluation_set(entry.report[0])
+    base = _report_set(entry.report[0])
     sweep = dataclasses.replace(
         base,
         name="speed_sweep",
@@ -458,7 +465,7 @@ def _score_entry(
     results: dict[str, Any] = {}
     aggregates: dict[str, Any] = {}
     for set_name in entry.report:
-        judge = SetJudge(set_name, entry.env, env_kwargs, steps=steps)
+        judge = SetJudge(_report_set(set_name), entry.env, env_kwargs, steps=steps)
         per_seed = [judge.scores(a) for a in agents]
         score = np.array([[s.score for s in seed] for seed in per_seed])
         db = np.array([[s.reduction_db for s in seed] for seed in per_seed])
@@ -771,5 +778,5 @@ def _json(value: Any) -> Any:
 def evaluate_published(model_dir: str | Path, set_name: str = "heldout", steps: int | None = None):
     """The scores of a published model (``OUT/models/ENTRY/seed_NNN``) on a frozen set."""
     agent = load_agent(model_dir, "model")  # checks the folder's manifest first
-    judge = SetJudge(set_name, agent.env_id, agent.env_kwargs, steps=steps)
+    judge = SetJudge(_report_set(set_name), agent.env_id, agent.env_kwargs, steps=steps)
     return judge.scores(agent)

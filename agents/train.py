@@ -66,6 +66,7 @@ from agents.run_files import (
     verify_manifest,
 )
 from agents.vec_env import SeededDummyVecEnv, SpurGearVecEnv
+from gear_env.envs.evaluation_sets import task_set
 from gear_env.envs.registration import IDS, action_mode_of
 from gear_env.support.atomic import (
     OutputExistsError,
@@ -264,11 +265,13 @@ def make_env(
 class ProtocolMetrics(BaseCallback):
     """After each evaluation: the protocol's metrics for the current model, logged.
 
-    Torque mode: the model on the frozen ``train`` set on the run's own task
-    (:class:`agents.selection.SetJudge`): the normalised score's and the dB reduction's
-    IQM over the set, the optimum's dB, the saturated fraction. The model with the best
-    score so far is kept in ``best/`` (with its statistics and ``best/selection.json``):
-    the checkpoint is selected on ``train``, never on ``heldout``. Contact-ratio mode:
+    Torque mode: the model on the frozen selection set on the run's own task
+    (:class:`agents.selection.SetJudge`): the task's version-2 ``TASK-train`` set where it
+    has one (``benchmark-train``, ...), else version 1's ``train``. The normalised score's
+    and the dB reduction's IQM over the set, the optimum's dB, the saturated fraction.
+    The model with the best score so far is kept in ``best/`` (with its statistics and
+    ``best/selection.json``, which names the set): the checkpoint is selected on a train
+    set, never on a validation or test set. Contact-ratio mode:
     mean regret against the brute-force best design on 16 operating points (EvalCallback
     keeps ``best/`` there). Written to TensorBoard and ``eval/protocol.jsonl``.
     """
@@ -291,8 +294,13 @@ class ProtocolMetrics(BaseCallback):
         self.best = best
         self._judge: Any = None
         self.best_score = -np.inf
+        # Selection on the task's version-2 train set where it has one (release 0.2),
+        # else on version 1's; a resumed run keeps the set its best was selected on.
+        self.selection_set = task_set(task.env_id, "train") or "train"
         if best is not None and (best / "selection.json").exists():
-            self.best_score = float(json.loads((best / "selection.json").read_text())["score"])
+            recorded = json.loads((best / "selection.json").read_text())
+            self.best_score = float(recorded["score"])
+            self.selection_set = str(recorded.get("set", "train"))
 
     def _on_step(self) -> bool:
         policy = AgentPolicy(
@@ -306,7 +314,7 @@ class ProtocolMetrics(BaseCallback):
             from agents.selection import SetJudge
 
             if self._judge is None:
-                self._judge = SetJudge("train", self.task.env_id, self.env_kwargs)
+                self._judge = SetJudge(self.selection_set, self.task.env_id, self.env_kwargs)
             metrics = self._judge.metrics(policy)
             if self.best is not None and metrics["score"] > self.best_score:
                 self.best_score = metrics["score"]
@@ -329,7 +337,7 @@ class ProtocolMetrics(BaseCallback):
         vecnorm = unwrap_vec_normalize(self.training_env)
         if vecnorm is not None:
             save_normalization(vecnorm, self.best / NORMALIZATION)
-        record = {"timesteps": int(self.num_timesteps), "set": "train", **metrics}
+        record = {"timesteps": int(self.num_timesteps), "set": self.selection_set, **metrics}
         (self.best / "selection.json").write_text(json.dumps(record, indent=2) + "\n")
 
 

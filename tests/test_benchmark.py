@@ -102,12 +102,15 @@ def test_quick_benchmark_runs_end_to_end(tmp_path):
     assert set(design["baselines"]) == {"lowest design", "highest design"}
     assert (out / "models" / "ppo_design" / "seed_000" / "model.zip").exists()
     assert "## Design tasks" in path.read_text()
-    # Selection on train: each run's best/ is its evaluation with the highest train score.
+    # Selection on the task's version-2 train set: each run's best/ is its evaluation with
+    # the highest score there.
     for seed in ("seed_000", "seed_001"):
         run = work / "ppo_full_state" / "runs" / seed
         rows = [json.loads(x) for x in (run / "eval" / "protocol.jsonl").read_text().splitlines()]
         chosen = json.loads((run / "best" / "selection.json").read_text())
-        assert chosen["score"] == max(r["score"] for r in rows) and chosen["set"] == "train"
+        assert (
+            chosen["score"] == max(r["score"] for r in rows) and chosen["set"] == "benchmark-train"
+        )
     # A published model loads and scores to the numbers of the summary, bit for bit.
     model = out / "models" / "ppo_full_state" / "seed_001"
     scores = evaluate_published(model, "heldout", steps=256)

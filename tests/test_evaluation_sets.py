@@ -172,3 +172,21 @@ def test_version_two_scores_carry_the_cost_rate_and_its_violation():
     agg = aggregate(lqr)
     assert lqr[0].violation == 0.0 and agg["within_budget"] == 1.0
     assert aggregate([zero])["within_budget"] == 0.0
+
+
+def test_each_task_names_its_version_two_sets_and_the_report_may_unseal_them(tmp_path):
+    from agents.benchmark import load_spec
+    from gear_env.envs.evaluation_sets import task_set
+
+    assert task_set("SpurGearBenchmark-v0", "train") == "benchmark-train"
+    assert task_set("SpurGearFault-v0", "test") == "fault-test"
+    assert task_set("SpurGear-v0", "train") is None  # selection falls back to version 1
+    with pytest.raises(InputError, match="split must be one of"):
+        task_set("SpurGear-v0", "heldout")
+    # the report's spec may name a sealed set (the report is its one reader)
+    spec = tmp_path / "benchmark.toml"
+    spec.write_text(
+        'version = 1\n[entries.a]\nalgo = "ppo"\nenv = "SpurGearBenchmark-v0"\n'
+        'config = "ppo.yml"\nseeds = 1\nreport = ["benchmark-test"]\n'
+    )
+    assert load_spec(spec)["a"].report == ("benchmark-test",)

@@ -34,7 +34,7 @@ from gear_env.support.validation import (
     real_number,
 )
 
-__all__ = ["EvaluationSet", "evaluation_set", "evaluation_set_names"]
+__all__ = ["EvaluationSet", "evaluation_set", "evaluation_set_names", "task_set"]
 
 #: Values of the contexts a point may leave unset.
 NOMINAL = {"contact_ratio": REFERENCE_CONTACT_RATIO, **dict.fromkeys(SCALES, 1.0)}
@@ -229,3 +229,14 @@ def evaluation_set(name: str, *, unseal: bool = False) -> EvaluationSet:
             f"scores on it; decide on {name.rsplit('-', 1)[0]}-validation"
         )
     return sets[name]
+
+
+def task_set(env_id: str, split: str) -> str | None:
+    """The name of ``env_id``'s version-2 set of ``split`` (``train``, ``validation``,
+    ``test``), or None for an id without version-2 sets."""
+    if split not in SPLITS:
+        raise InputError(f"split must be one of {', '.join(SPLITS)}, got {split!r}")
+    for name, s in _all_sets().items():
+        if s.version >= 2 and s.env_id == env_id and s.split == split:
+            return name
+    return None
