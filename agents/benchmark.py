@@ -480,7 +480,10 @@ def _score_entry(
                 "score_iqm": interquartile_mean([s.score for s in items]),
                 "reduction_db_iqm": interquartile_mean([s.reduction_db for s in items]),
                 "scores": as_dicts(items),
+                "matrix": np.array([[s.score for s in items]]),
             }
+        stats = _statistics(score, {k: v.pop("matrix") for k, v in others.items()})
+        stats["cost"] = _cost(per_seed, judge.set.cost_budget)
         aggregates[set_name] = {
             "set_version": judge.set.version,
             "seeds": len(runs),
@@ -497,6 +500,7 @@ def _score_entry(
                 k: {"score_iqm": v["score_iqm"], "reduction_db_iqm": v["reduction_db_iqm"]}
                 for k, v in others.items()
             },
+            "statistics": stats,
         }
         results[set_name] = {
             "agents": {
@@ -506,6 +510,44 @@ def _score_entry(
             "baselines": {k: v["scores"] for k, v in others.items()},
         }
     return aggregates, results
+
+
+#: Thresholds of the performance profiles (normalised score).
+PROFILE_TAUS = tuple(round(0.1 * k, 1) for k in range(13))
+
+
+def _statistics(score: Any, baselines: dict[str, Any]) -> dict[str, Any]:
+    """rliable's estimates of a (seeds, episodes) score matrix (baselines.statistics):
+    IQM, mean, median and optimality gap with 10 000-resample stratified intervals, the
+    probability that a seed beats each baseline on an episode, the performance profile."""
+    from baselines.statistics import aggregate_estimates, improvement_estimate, profile_estimates
+
+    def pair(estimate: Any) -> dict[str, Any]:
+        return {"point": estimate[0], "ci95": estimate[1]}
+
+    profile, band = profile_estimates(score, PROFILE_TAUS)
+    return {
+        "aggregates": {k: pair(v) for k, v in aggregate_estimates(score).items()},
+        "improvement_over": {
+            k: pair(improvement_estimate(score, m)) for k, m in baselines.items()
+        },
+        "profile": {
+            "tau": list(PROFILE_TAUS),
+            "fraction": profile.tolist(),
+            "band": None if band is None else band.tolist(),
+        },
+    }
+
+
+def _cost(per_seed: list[Any], budget: float | None) -> dict[str, Any]:
+    """The agents' cost per step over every (seed, episode), and against the budget."""
+    rates = np.array([s.cost_rate for seed in per_seed for s in seed])
+    out: dict[str, Any] = {"budget": budget, "rate_mean": float(rates.mean())}
+    out["rate_max"] = float(rates.max())
+    if budget is not None:
+        out["within_budget"] = float(np.mean(rates <= budget))
+        out["violation_mean"] = float(np.mean(np.maximum(rates - budget, 0.0)))
+    return out
 
 
 def _wall_times(runs: list[Path]) -> list[float]:
@@ -526,9 +568,10 @@ def _markdown(summary: dict[str, Any]) -> str:
         f"Command: `{summary['command']}`."
         + (" Quick mode: a pipeline check, not a result." if summary["quick"] else ""),
         "",
-        "Per entry, every training seed's checkpoint selected on the frozen `train` set, "
-        "scored on every episode of the report set. Normalised score: 0 = open loop, "
-        "1 = the periodic optimum of the episode. IQM over (seeds x episodes) with its 95 % "
+        "Per entry, every training seed's checkpoint selected on its task's frozen train "
+        "set, scored on every episode of the report set. Normalised score: 0 = open loop, "
+        "1 = the set version's reference of the episode (version 1: the periodic optimum; "
+        "version 2: the constrained MPC). IQM over (seeds x episodes) with its 95 % "
         "stratified-bootstrap interval (rliable's protocol); '% of optimum dB': the agent's "
         "dB reduction over the optimum's on the same episode, IQM.",
         "",
@@ -561,6 +604,7 @@ def _markdown(summary: dict[str, Any]) -> str:
                 f"{fx['score_iqm']:.3f} ({fx['reduction_db_iqm']:.1f} dB) | {lqg_text} | "
                 f"{wall.mean():.1f} (max {wall.max():.1f}) |"
             )
+    lines += _statistics_markdown(summary)
     if summary["designs"]:
         lines += [
             "",
@@ -607,6 +651,48 @@ def _markdown(summary: dict[str, Any]) -> str:
                     f"{row['reduction_db_iqm']:.2f} |"
                 )
     return "\n".join(lines) + "\n"
+
+
+def _statistics_markdown(summary: dict[str, Any]) -> list[str]:
+    """The rliable estimates of every entry and set, to two decimals."""
+    from baselines.statistics import format_estimate
+
+    lines = [
+        "",
+        "## Statistics (rliable's recommendations)",
+        "",
+        "Over (seeds x episodes): IQM, mean, median and optimality gap (1 - the mean of "
+        "min(score, 1)) with 95 % stratified-bootstrap intervals of 10 000 resamples; "
+        "P(agent > baseline): the probability that a seed's score beats the baseline's on "
+        "an episode; the cost rate: the fraction of steps with info['cost'], against the "
+        "set's budget where it has one.",
+        "",
+        "| entry | set | IQM | mean | median | optimality gap | P(> feedforward) | "
+        "P(> FxLMS) | cost rate (within budget) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, e in summary["entries"].items():
+        for set_name, a in e["aggregates"].items():
+            st = a.get("statistics")
+            if st is None:
+                continue
+            agg, imp, cost = st["aggregates"], st["improvement_over"], st["cost"]
+
+            def text(d: dict[str, Any]) -> str:
+                return format_estimate((d["point"], d["ci95"]))
+
+            budget = (
+                ""
+                if cost["budget"] is None
+                else f" ({100 * cost['within_budget']:.0f}% within {cost['budget']:g})"
+            )
+            lines.append(
+                f"| {name} | {set_name} | {text(agg['iqm'])} | {text(agg['mean'])} | "
+                f"{text(agg['median'])} | {text(agg['optimality_gap'])} | "
+                f"{text(imp['feedforward'])} | {text(imp['fxlms'])} | "
+                f"{cost['rate_mean']:.4f}{budget} |"
+            )
+    return lines
 
 
 #: Default folders: (published, training runs), and those of a quick run.

@@ -188,13 +188,27 @@ def improvement_estimate(
     x: Any, y: Any, *, resamples: int = STRATIFIED_RESAMPLES, seed: int = 0
 ) -> Estimate:
     """P(X > Y) (:func:`probability_of_improvement`) and its 95 % interval: each task's
-    runs of X and of Y are resampled, independently. None: neither has two runs."""
+    runs of X and of Y are resampled, independently (a side with one run, a deterministic
+    controller, is held fixed). None: neither has two runs."""
     a, b = _matrix(x, "x"), _matrix(y, "y")
     point = probability_of_improvement(a, b)
     _resamples(resamples)
     if max(a.shape[0], b.shape[0]) < 2 or np.ptp(np.concatenate([a.ravel(), b.ravel()])) == 0:
         return point, None
     tasks = a.shape[1]
+    if min(a.shape[0], b.shape[0]) == 1:
+        # One run (a deterministic controller) has nothing to resample: held fixed.
+        moving, fixed = (a, b) if a.shape[0] > 1 else (b, a)
+        sign = 1.0 if moving is a else -1.0
+        still = fixed.T  # (tasks, 1)
+
+        def one_sided(*columns: Any, axis: int = -1) -> Any:
+            s = _by_task(columns, axis)
+            p = _improvement(s, np.broadcast_to(still, (*s.shape[:-1], 1)))
+            return p if sign > 0 else 1.0 - p
+
+        ci = _bootstrap(tuple(moving.T), one_sided, resamples, seed).confidence_interval
+        return point, (float(ci.low), float(ci.high))
 
     def statistic(*columns: Any, axis: int = -1) -> Any:
         return _improvement(_by_task(columns[:tasks], axis), _by_task(columns[tasks:], axis))

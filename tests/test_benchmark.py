@@ -93,6 +93,12 @@ def test_quick_benchmark_runs_end_to_end(tmp_path):
     assert agg["seeds"] == 2 and agg["episodes"] == len(evaluation_set("heldout").episodes())
     assert agg["score_ci95"] is not None and agg["score_ci95"][0] <= agg["score_iqm"]
     assert "ppo_full_state" in path.read_text() and (out / "agents_learning_curves.png").exists()
+    # rliable's estimates beside it: the same IQM, the cost rate, P(agent > baseline)
+    st = agg["statistics"]
+    assert st["aggregates"]["iqm"]["point"] == pytest.approx(agg["score_iqm"], abs=1e-12)
+    assert 0.0 <= st["improvement_over"]["fxlms"]["point"] <= 1.0
+    assert st["cost"]["budget"] is None and st["cost"]["rate_mean"] >= 0.0  # a v1 set
+    assert "## Statistics (rliable's recommendations)" in path.read_text()
     sweep = entry["speed_sweep"]
     assert sweep["mesh_frequency"] == [400.0, 600.0, 900.0] and len(sweep["iqm"]) == 3
     assert (out / "agents_speed_sweep.png").stat().st_size > 5000

@@ -147,6 +147,28 @@ def test_improvement_and_profile_intervals_agree_with_rliables():
         assert abs(band[1, i] - pcis["a"][1, i]) <= _window(dist[:, i], 0.975, b, b_rliable)
 
 
+def test_improvement_over_one_deterministic_run_agrees_with_rliable():
+    """A classical controller is one run: rliable resamples it trivially, this side holds
+    it fixed; the intervals agree to the resampling error."""
+    x, y = _scores(9), _scores(10, runs=1, shift=-0.02)
+    b, b_rliable = STRATIFIED_RESAMPLES, 2000
+    point, ci = improvement_estimate(x, y, seed=0)
+    assert point == pytest.approx(metrics.probability_of_improvement(x, y), abs=1e-14)
+    _, theirs = rliable_library.get_interval_estimates(
+        {"xy": [x, y]},
+        lambda a, c: np.array([metrics.probability_of_improvement(a, c)]),
+        reps=b_rliable,
+        random_state=np.random.RandomState(0),
+    )
+    low, high = theirs["xy"][:, 0]
+    rx = _resampled(x, b_rliable, np.random.default_rng(11))
+    dist = [probability_of_improvement(a, y) for a in rx]
+    assert abs(ci[0] - low) <= _window(dist, 0.025, b, b_rliable)
+    assert abs(ci[1] - high) <= _window(dist, 0.975, b, b_rliable)
+    mirrored = improvement_estimate(y, x, seed=0)
+    assert mirrored[0] == pytest.approx(1 - point, abs=1e-14)
+
+
 def test_one_run_has_no_interval_and_input_is_checked():
     x = _scores(6, runs=1)
     assert all(ci is None for _, ci in aggregate_estimates(x).values())
