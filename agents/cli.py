@@ -133,7 +133,7 @@ def add_commands(sub: Any) -> None:
     RUN_EVALUATORS.append(_evaluate_run)
     RUN_LOADERS.append(_load_run)
     tr = sub.add_parser("train", help="train a Stable-Baselines3 agent (agents)")
-    tr.add_argument("--algo", choices=("ppo", "sac"), default="ppo")
+    tr.add_argument("--algo", choices=("ppo", "sac", "td3"), default="ppo")
     tr.add_argument(
         "--action-mode",
         choices=("torque", "contact_ratio"),
@@ -163,7 +163,7 @@ def add_commands(sub: Any) -> None:
         "OUT/runs/. Rerun the same command to resume. See docs/scale-out.md.",
     )
     tu.add_argument("kind", choices=("seeds", "search"))
-    tu.add_argument("--algo", choices=("ppo", "sac"), default="ppo")
+    tu.add_argument("--algo", choices=("ppo", "sac", "td3"), default="ppo")
     tu.add_argument("--action-mode", choices=("torque", "contact_ratio"))
     tu.add_argument("--env", help="a registered gear_env id (default: the mode's)")
     tu.add_argument("--seeds", type=_seeds, default=[0], help="A,B,C or LOW:HIGH (default 0)")

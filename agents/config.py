@@ -235,6 +235,8 @@ def resolve_entry(entry: Any, where: str, algo_parameters: set[str]) -> dict[str
         "frame_stack",
         *algo_parameters,
     }
+    if "action_noise" in algo_parameters:  # rl-zoo3's exploration noise of TD3 and SAC
+        known |= set(NOISE_KEYS)
     hp: dict[str, Any] = {}
     for key, value in entry.items():
         at = f"{where}: {key}"
@@ -270,4 +272,42 @@ def resolve_entry(entry: Any, where: str, algo_parameters: set[str]) -> dict[str
         )
     if "policy" in hp and not isinstance(hp["policy"], str):
         raise InputError(f"{where}: policy must be a policy name, got {hp['policy']!r}")
+    _check_noise(hp, where)
     return hp
+
+
+#: rl-zoo3's keys for an off-policy algorithm's exploration noise, and their kinds.
+NOISE_KEYS = ("noise_type", "noise_std")
+NOISE_TYPES = ("normal", "ornstein-uhlenbeck")
+
+
+def _check_noise(hp: dict[str, Any], where: str) -> None:
+    if ("noise_type" in hp) != ("noise_std" in hp):
+        raise InputError(f"{where}: noise_type and noise_std go together")
+    if "noise_type" not in hp:
+        return
+    if hp["noise_type"] not in NOISE_TYPES:
+        raise InputError(
+            f"{where}: noise_type must be one of {', '.join(NOISE_TYPES)}, "
+            f"got {hp['noise_type']!r}"
+        )
+    std = hp["noise_std"]
+    if (
+        isinstance(std, bool)
+        or not isinstance(std, int | float)
+        or not (math.isfinite(std) and std > 0)
+    ):
+        raise InputError(f"{where}: noise_std must be a positive number, got {std!r}")
+
+
+def action_noise(hp: dict[str, Any], n_actions: int) -> Any:
+    """The SB3 action noise rl-zoo3 builds from ``noise_type`` and ``noise_std`` (None
+    without them): Gaussian, or Ornstein-Uhlenbeck, of that standard deviation on each
+    of the ``n_actions`` actions."""
+    if "noise_type" not in hp:
+        return None
+    import numpy as np
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+    kind = NormalActionNoise if hp["noise_type"] == "normal" else OrnsteinUhlenbeckActionNoise
+    return kind(mean=np.zeros(n_actions), sigma=float(hp["noise_std"]) * np.ones(n_actions))

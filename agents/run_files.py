@@ -35,6 +35,7 @@ import numpy as np
 from stable_baselines3.common.utils import FloatSchedule
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
+from agents.config import action_noise
 from gear_env.support.memory import check_memory
 from gear_env.support.validation import InputError
 
@@ -171,7 +172,8 @@ def _stand_ins(cls: type, hyperparams: dict[str, Any], spaces: tuple[Any, Any]) 
         # statistics and the last observation at the next learn().
         "rollout_buffer_class": None,
         "replay_buffer_class": None,
-        "action_noise": None,
+        # the exploration noise training used (rl-zoo3's noise_type and noise_std)
+        "action_noise": action_noise(hyperparams, int(np.prod(spaces[1].shape or (1,)))),
         "_last_obs": None,
         "_last_episode_starts": None,
         "_last_original_obs": None,

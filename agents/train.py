@@ -39,7 +39,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import yaml
-from stable_baselines3 import PPO, SAC
+from stable_baselines3 import PPO, SAC, TD3
 from stable_baselines3.common.callbacks import (
     BaseCallback,
     CallbackList,
@@ -54,7 +54,7 @@ from stable_baselines3.common.vec_env import (
     unwrap_vec_normalize,
 )
 
-from agents.config import parse_expression, read_config, resolve_entry
+from agents.config import NOISE_KEYS, action_noise, parse_expression, read_config, resolve_entry
 from agents.run_files import (
     NORMALIZATION,
     UntrustedFileError,
@@ -94,7 +94,9 @@ __all__ = [
     "train",
 ]
 
-ALGOS = {"ppo": PPO, "sac": SAC}
+ALGOS = {"ppo": PPO, "sac": SAC, "td3": TD3}
+#: The off-policy algorithms: a continuous action only.
+OFF_POLICY = ("sac", "td3")
 #: Environment id per action mode (the keys of the hyperparameter files), when no
 #: ``env_id`` is given.
 ENV_IDS = {"torque": "SpurGear-v0", "contact_ratio": "SpurGearContactRatio-v0"}
@@ -108,6 +110,7 @@ _NOT_ALGO_KEYS = (
     "env_wrapper",
     "frame_stack",
     "env_kwargs",
+    *NOISE_KEYS,
 )
 
 
@@ -170,10 +173,10 @@ def _algo_parameters(algo: str) -> set[str]:
 def _check_modes(algo: str, task: Task) -> None:
     if algo not in ALGOS:
         raise InputError(f"algo must be one of {', '.join(ALGOS)}, got {algo!r}")
-    if algo == "sac" and task.action_mode != "torque":
+    if algo in OFF_POLICY and task.action_mode != "torque":
         design = task.kwargs.get("design_space") == "continuous"
         if not design:
-            raise InputError("SAC needs a continuous action: use it in torque mode")
+            raise InputError(f"{algo.upper()} needs a continuous action: use it in torque mode")
 
 
 def _raw_entry(algo: str, task: Task | str, path: str | Path | None) -> tuple[dict, str]:
@@ -609,7 +612,7 @@ def train(
 
     Parameters
     ----------
-    algo : {"ppo", "sac"}
+    algo : {"ppo", "sac", "td3"}
     action_mode : {"torque", "contact_ratio"}, optional
         Without ``env_id``: its id (``SpurGear-v0``, ``SpurGearContactRatio-v0``; torque
         by default). With it: must be the id's mode if given.
@@ -836,6 +839,10 @@ def _new_model(run: Path, settings: TrainingSettings, env: VecEnv, verbose: int)
     """The algorithm's model for a new run, and the run's ``config.yml``."""
     cls = ALGOS[settings.algo]
     hp = settings.hp
+    kwargs = settings.algo_kwargs
+    noise = action_noise(hp, int(np.prod(env.action_space.shape or (1,))))
+    if noise is not None:
+        kwargs["action_noise"] = noise
     try:
         model = cls(
             hp.get("policy", "MlpPolicy"),
@@ -844,7 +851,7 @@ def _new_model(run: Path, settings: TrainingSettings, env: VecEnv, verbose: int)
             device="cpu",
             tensorboard_log=str(run / "tb"),
             verbose=verbose,
-            **settings.algo_kwargs,
+            **kwargs,
         )
     except (AssertionError, TypeError, ValueError, KeyError) as exc:
         raise InputError(f"{settings.where}: refused by {cls.__name__}: {exc}") from None

@@ -74,6 +74,13 @@ SEARCH_SPACES: dict[str, dict[str, tuple[str, Any]]] = {
         "gamma": ("choice", ([0.9, 0.95, 0.99],)),
         "train_freq": ("choice", ([1, 4, 8],)),
     },
+    "td3": {
+        "learning_rate": ("loguniform", (1e-5, 1e-3)),
+        "batch_size": ("choice", ([64, 128, 256, 512],)),
+        "tau": ("choice", ([0.005, 0.01, 0.02, 0.05],)),
+        "gamma": ("choice", ([0.9, 0.95, 0.99],)),
+        "noise_std": ("choice", ([0.05, 0.1, 0.2, 0.3],)),
+    },
 }
 _RUNS = "runs"
 _EXPERIMENT = "tune"

@@ -336,3 +336,47 @@ def test_a_frame_stacked_normalised_run_trains_resumes_and_loads(tmp_path):
     assert agent.act(obs, info).shape == (1,)
     with pytest.raises(ValueError, match="SpurGearSensors-v0 is a torque task"):
         train("ppo", "contact_ratio", env_id="SpurGearSensors-v0", out=tmp_path / "x")
+
+
+def test_td3_trains_with_its_exploration_noise_resumes_and_loads(tmp_path):
+    """TD3 with rl-zoo3's noise_type/noise_std: the model explores with that Gaussian
+    noise, a resumed run gets the same noise back (rebuilt from config.yml, nothing
+    unpickled), and the agent loads and acts."""
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    from agents.run_files import load_model
+    from agents.train import ALGOS
+    from gear_env.support.validation import InputError
+
+    out = tmp_path / "td3"
+    config = tmp_path / "td3.yml"
+    config.write_text(
+        "SpurGearBacklash-v0:\n  policy: 'MlpPolicy'\n  learning_starts: 64\n"
+        "  noise_type: 'normal'\n  noise_std: 0.2\n"
+    )
+    train("td3", env_id="SpurGearBacklash-v0", timesteps=256, seed=0, out=out, config=config)
+    train("td3", env_id="SpurGearBacklash-v0", timesteps=384, out=out, resume=True)
+    assert json.loads((out / "train.json").read_text())[-1]["timesteps"] == 384
+    hp = load_hyperparams("td3", "SpurGearBacklash-v0", config)
+    env = gym.make("SpurGearBacklash-v0", max_episode_steps=8)
+    spaces = (env.observation_space, env.action_space)
+    model = load_model(ALGOS["td3"], out / "model.zip", hyperparams=hp, spaces=spaces)
+    assert isinstance(model.action_noise, NormalActionNoise)
+    assert "sigma=[0.2]" in repr(model.action_noise)
+    agent = load_agent(out)
+    obs, info = env.reset(seed=0)
+    agent.reset(env)
+    assert agent.act(obs, info).shape == (1,)
+    bad = {
+        "noise_type: 'normal'": "noise_type and noise_std go together",
+        "noise_type: 'pink'\n  noise_std: 0.1": "noise_type must be one of",
+        "noise_type: 'normal'\n  noise_std: -1": "noise_std must be a positive number",
+    }
+    for text, message in bad.items():
+        config.write_text(f"SpurGearBacklash-v0:\n  {text}\n")
+        with pytest.raises(InputError, match=message):
+            load_hyperparams("td3", "SpurGearBacklash-v0", config)
+    config.write_text("SpurGearBacklash-v0:\n  noise_type: 'normal'\n  noise_std: 0.1\n")
+    with pytest.raises(InputError, match="unknown setting"):  # PPO takes no action noise
+        load_hyperparams("ppo", "SpurGearBacklash-v0", config)
+    assert load_hyperparams("td3", "SpurGearBenchmark-v0")["noise_std"] == 0.1
