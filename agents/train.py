@@ -274,7 +274,9 @@ class ProtocolMetrics(BaseCallback):
     and the dB reduction's IQM over the set, the optimum's dB, the saturated fraction.
     The model with the best score so far is kept in ``best/`` (with its statistics and
     ``best/selection.json``, which names the set): the checkpoint is selected on a train
-    set, never on a validation or test set. Contact-ratio mode:
+    set, never on a validation or test set. With ``validation`` (a search's trials) the
+    task's version-2 validation set scores it too: ``validation_score`` and
+    ``validation_reduction_db``, what a search is judged on. Contact-ratio mode:
     mean regret against the brute-force best design on 16 operating points (EvalCallback
     keeps ``best/`` there). Written to TensorBoard and ``eval/protocol.jsonl``.
     """
@@ -287,9 +289,13 @@ class ProtocolMetrics(BaseCallback):
         on_evaluation: Callable[[int, dict[str, float]], object] | None = None,
         best: Path | None = None,
         frame_stack: int | None = None,
+        validation: bool = False,
     ):
         super().__init__()
         self.frame_stack = frame_stack
+        # Also the task's version-2 validation set (a search's judge), where it has one.
+        self.validation_set = task_set(task.env_id, "validation") if validation else None
+        self._validation_judge: Any = None
         self.on_evaluation = on_evaluation
         self.env_kwargs = dict(env_kwargs or {})
         self.task = task
@@ -322,6 +328,13 @@ class ProtocolMetrics(BaseCallback):
             if self.best is not None and metrics["score"] > self.best_score:
                 self.best_score = metrics["score"]
                 self._save_best(metrics)
+            if self.validation_set is not None:
+                if self._validation_judge is None:
+                    self._validation_judge = SetJudge(
+                        self.validation_set, self.task.env_id, self.env_kwargs
+                    )
+                seen = self._validation_judge.metrics(policy)
+                metrics |= {f"validation_{k}": seen[k] for k in ("score", "reduction_db")}
         else:
             from baselines.evaluate import contact_ratio_regret
 
@@ -607,6 +620,7 @@ def train(
     env_id: str | None = None,
     threads: int | None = 1,
     trust: bool = False,
+    validation: bool = False,
 ) -> Path:
     """Train an agent and write its run directory (see the module docstring).
 
@@ -645,6 +659,10 @@ def train(
     trust : bool
         On ``resume``: read checkpoints' statistics that only a pickle holds (runs written
         before the npz files), with a warning (:mod:`agents.run_files`).
+    validation : bool
+        Also score each evaluation on the task's version-2 validation set
+        (``validation_score``, ``validation_reduction_db`` in the metrics; a search's
+        trials are judged on them). Selection stays on the train set.
 
     Notes
     -----
@@ -692,6 +710,7 @@ def train(
                 done=done,
                 progress_bar=progress_bar,
                 on_evaluation=on_evaluation,
+                validation=validation,
             )
         except BaseException:
             if created and not _checkpoints(run):
@@ -879,6 +898,7 @@ def _learn(
     done: int,
     progress_bar: bool,
     on_evaluation: Callable[[int, dict[str, float]], object] | None = None,
+    validation: bool = False,
 ) -> None:
     task, algo, freq, total = settings.task, settings.algo, settings.freq, settings.total
     env_kwargs, frame_stack, resume = settings.env_kwargs, settings.frame_stack, settings.resume
@@ -901,6 +921,7 @@ def _learn(
             on_evaluation=on_evaluation,
             best=run / "best" if torque else None,
             frame_stack=frame_stack,
+            validation=validation,
         ),
         callback_on_new_best=None
         if torque

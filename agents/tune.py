@@ -11,8 +11,9 @@ like any other run. Two kinds (``spurgear tune seeds|search``):
     ``trials`` trials whose settings Optuna proposes (Tune's :class:`OptunaSearch`, TPE)
     over :data:`SEARCH_SPACES`, stopped early by the asynchronous successive-halving
     scheduler (:class:`ASHAScheduler`) on the protocol's metric at each evaluation.
-    The search runs on the task's training environment and is judged on the frozen
-    ``train`` set (never on ``heldout``).
+    The search runs on the task's training environment and is judged on the task's
+    version-2 ``validation`` set where it has one (``validation_score``; each run's
+    checkpoint is still selected on its train set), else on version 1's ``train``.
 
 Each trial reports the protocol's metrics after every evaluation (in torque mode the
 normalised ``score`` on the ``train`` set, higher is better, beside its ``reduction_db``;
@@ -47,14 +48,32 @@ from agents.train import (
     resolve_task,
     train,
 )
+from gear_env.envs.evaluation_sets import task_set
 from gear_env.study.executors import RayExecutor, check_ray_address
 from gear_env.support.validation import InputError, integer
 
-__all__ = ["KINDS", "METRIC", "SEARCH_SPACES", "run_trials"]
+__all__ = ["KINDS", "METRIC", "SEARCH_SPACES", "VALIDATION_METRIC", "run_trials"]
 
 KINDS = ("seeds", "search")
 #: The reported metric each mode is judged on, and its direction.
 METRIC = {"torque": ("score", "max"), "contact_ratio": ("mean_regret", "min")}
+#: What a search on a task with version-2 sets is judged on instead: its validation set
+#: (every decision a developer makes is taken there; the train set only selects a run's
+#: checkpoint, the test set is the report's).
+VALIDATION_METRIC = ("validation_score", "max")
+
+
+def _metric(kind: str, settings: dict[str, Any]) -> tuple[str, str]:
+    """The metric trials of ``kind`` are judged on, and its direction."""
+    if (
+        kind == "search"
+        and settings["action_mode"] == "torque"
+        and task_set(settings["env_id"], "validation") is not None
+    ):
+        return VALIDATION_METRIC
+    return METRIC[settings["action_mode"]]
+
+
 #: The search spaces (Tune's distributions by name: kind and arguments). Modest ranges
 #: around the shipped settings, the shapes rl-zoo3's samplers use.
 SEARCH_SPACES: dict[str, dict[str, tuple[str, Any]]] = {
@@ -132,6 +151,7 @@ def _trial(config: dict[str, Any]) -> None:
         resume=resume,
         eval_freq=config["eval_freq"],
         on_evaluation=report,
+        validation=bool(config.get("validation", False)),
     )
     if not last:  # resumed a run with nothing left to train
         _report_last(run)
@@ -261,7 +281,7 @@ def _fit(
     from ray.tune.schedulers import ASHAScheduler
     from ray.tune.search.optuna import OptunaSearch
 
-    metric, mode = METRIC[settings["action_mode"]]
+    metric, mode = _metric(kind, settings)
     base = {
         "root": str(out),
         "algo": settings["algo"],
@@ -270,6 +290,7 @@ def _fit(
         "n_envs": settings["n_envs"],
         "config": settings["config"],
         "eval_freq": settings["eval_freq"],
+        "validation": metric == VALIDATION_METRIC[0],
     }
     trainable = tune.with_resources(_trial, {"cpu": 1})
     # A seed grid's state is its run directories: every trial resumes its run or, when
@@ -323,6 +344,8 @@ def _fit(
         metrics = result.metrics or {}
         row["timesteps"] = metrics.get("timesteps")
         row[metric] = metrics.get(metric)
+        if metric != "score" and "score" in metrics:  # the train set's, for the record
+            row["score"] = metrics["score"]
         row["error"] = "" if result.error is None else str(result.error).splitlines()[0]
         rows.append(row)
     return sorted(rows, key=lambda r: str(r["trial"]))
@@ -333,7 +356,7 @@ def _write_summary(
 ) -> None:
     from baselines.scores import interquartile_mean, iqm_confidence_interval
 
-    metric, mode = METRIC[settings["action_mode"]]
+    metric, mode = _metric(kind, settings)
     values = [r[metric] for r in rows if isinstance(r.get(metric), (int, float))]
     lines = [
         f"# spurgear tune {kind}: {settings['algo']} on {settings['env_id']}",

@@ -380,3 +380,33 @@ def test_td3_trains_with_its_exploration_noise_resumes_and_loads(tmp_path):
     with pytest.raises(InputError, match="unknown setting"):  # PPO takes no action noise
         load_hyperparams("ppo", "SpurGearBacklash-v0", config)
     assert load_hyperparams("td3", "SpurGearBenchmark-v0")["noise_std"] == 0.1
+
+
+def test_searches_are_judged_on_validation_where_the_task_has_it():
+    from agents.tune import VALIDATION_METRIC, _metric
+
+    settings = {"action_mode": "torque", "env_id": "SpurGearBenchmark-v0"}
+    assert _metric("search", settings) == VALIDATION_METRIC
+    assert _metric("seeds", settings) == ("score", "max")
+    assert _metric("search", {**settings, "env_id": "SpurGear-v0"}) == ("score", "max")
+
+
+@pytest.mark.slow  # 64 full-length validation episodes an evaluation: about a minute
+def test_a_run_scored_on_validation_reports_it_and_selects_on_train(tmp_path):
+    """train(validation=True), what a search's trials run: each evaluation is scored on
+    the task's validation set too, while best/ is still chosen on its train set."""
+    out = tmp_path / "run"
+    train(
+        "ppo",
+        env_id="SpurGearBenchmark-v0",
+        timesteps=512,
+        n_envs=2,
+        seed=0,
+        out=out,
+        eval_freq=512,
+        validation=True,
+    )
+    rows = [json.loads(x) for x in (out / "eval" / "protocol.jsonl").read_text().splitlines()]
+    assert rows and all(np.isfinite(r["validation_score"]) for r in rows)
+    chosen = json.loads((out / "best" / "selection.json").read_text())
+    assert chosen["set"] == "benchmark-train"
