@@ -85,11 +85,7 @@ def force_floor(env: Any, which: str = "contact") -> float:
     ``info["cost"]`` (``cost``: the task's ``cost_fraction`` of the static force)."""
     if which not in FLOORS:
         raise InputError(f"force_floor must be one of {', '.join(FLOORS)}, got {which!r}")
-    if which == "contact":
-        return 0.0
-    e = env.unwrapped
-    p = e.plant
-    return float(e.cost_fraction * p.mesh.mean * float(p.force_row @ p.static))
+    return 0.0 if which == "contact" else env.unwrapped.force_floor
 
 
 def _rate_limit(env: Any) -> float:

@@ -244,6 +244,12 @@ class SpurGearTask(gym.Env):
         return self._z[:N_STATE].copy()
 
     @property
+    def force_floor(self) -> float:
+        """The mesh force below which a torque step costs (``info["cost"]``), N: the
+        task's ``cost_fraction`` of the episode's static mesh force."""
+        return float(self._force_floor)
+
+    @property
     def augmented_state(self) -> NDArray[np.float64]:
         """The plant and actuator state X (:mod:`gear_env.envs.actuator`), a copy."""
         return self._z[self.layout.z_state].copy()

@@ -203,7 +203,7 @@ class SpurGearVectorEnv(VectorEnv):
             self._phases[i] = env.phase
             self._aligned = None  # a reset env may start in another phase
             self._contexts[i] = env._context_obs
-            self._floor[i] = env._force_floor
+            self._floor[i] = env.force_floor
             self._last[i] = 0.0
             self._max_change[i] = env._max_change
             self._rate_limited[i] = 0
