@@ -118,17 +118,21 @@ def test_intervals_agree_with_rliables_to_the_resampling_error():
         assert abs(ours[name][1][1] - high) <= _window(dist, 0.975, b, b), name
 
 
+def _rliable_improvement_interval(x: np.ndarray, y: np.ndarray, reps: int) -> np.ndarray:
+    _, theirs = rliable_library.get_interval_estimates(
+        {"xy": [x, y]},
+        lambda a, c: np.array([metrics.probability_of_improvement(a, c)]),
+        reps=reps,
+        random_state=np.random.RandomState(0),
+    )
+    return theirs["xy"][:, 0]
+
+
 def test_improvement_and_profile_intervals_agree_with_rliables():
     x, y = _scores(4), _scores(5, shift=-0.03)
     b, b_rliable = STRATIFIED_RESAMPLES, 2000  # rliable's P(X > Y) loops over tasks in Python
     point, ci = improvement_estimate(x, y, seed=0)
-    _, theirs = rliable_library.get_interval_estimates(
-        {"xy": [x, y]},
-        lambda a, c: np.array([metrics.probability_of_improvement(a, c)]),
-        reps=b_rliable,
-        random_state=np.random.RandomState(0),
-    )
-    low, high = theirs["xy"][:, 0]
+    low, high = _rliable_improvement_interval(x, y, b_rliable)
     rng = np.random.default_rng(8)
     rx, ry = _resampled(x, b_rliable, rng), _resampled(y, b_rliable, rng)
     dist = [probability_of_improvement(a, c) for a, c in zip(rx, ry, strict=True)]
@@ -154,13 +158,7 @@ def test_improvement_over_one_deterministic_run_agrees_with_rliable():
     b, b_rliable = STRATIFIED_RESAMPLES, 2000
     point, ci = improvement_estimate(x, y, seed=0)
     assert point == pytest.approx(metrics.probability_of_improvement(x, y), abs=1e-14)
-    _, theirs = rliable_library.get_interval_estimates(
-        {"xy": [x, y]},
-        lambda a, c: np.array([metrics.probability_of_improvement(a, c)]),
-        reps=b_rliable,
-        random_state=np.random.RandomState(0),
-    )
-    low, high = theirs["xy"][:, 0]
+    low, high = _rliable_improvement_interval(x, y, b_rliable)
     rx = _resampled(x, b_rliable, np.random.default_rng(11))
     dist = [probability_of_improvement(a, y) for a in rx]
     assert abs(ci[0] - low) <= _window(dist, 0.025, b, b_rliable)
