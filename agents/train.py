@@ -375,6 +375,8 @@ class AgentPolicy:
     ):
         self.frame_stack = frame_stack if frame_stack and frame_stack > 1 else None
         self._frames: np.ndarray | None = None
+        self._batch_frames: np.ndarray | None = None
+        self._batch = 0
         self.model = model
         self.vecnormalize = vecnormalize
         self.name = name
@@ -399,6 +401,32 @@ class AgentPolicy:
             x = self._frames
         action, _ = self.model.predict(x, deterministic=True)
         return np.asarray(action)[0]
+
+    def reset_batch(self, n: int) -> None:
+        """Start ``n`` episodes side by side (:func:`baselines.scores.run_episodes`)."""
+        self._batch_frames = None
+        self._batch = integer("episodes", n, low=1)
+
+    def act_batch(self, obs: np.ndarray) -> np.ndarray:
+        """The actions of a batch of observations, (episodes, n) -> (episodes, m), as
+        :meth:`act` gives each (one forward pass; each episode keeps its own frames)."""
+        x = np.asarray(obs, dtype=np.float32)
+        if x.ndim != 2 or x.shape[0] != self._batch:
+            raise InputError(
+                f"act_batch takes ({self._batch}, n) observations, got shape {x.shape}"
+            )
+        if self.vecnormalize is not None:
+            x = self.vecnormalize.normalize_obs(x)
+        if self.frame_stack is not None:
+            if self._batch_frames is None:
+                self._batch_frames = np.zeros(
+                    (x.shape[0], x.shape[1] * self.frame_stack), dtype=np.float32
+                )
+            self._batch_frames = np.roll(self._batch_frames, -x.shape[1], axis=1)
+            self._batch_frames[:, -x.shape[1] :] = x
+            x = self._batch_frames
+        action, _ = self.model.predict(x, deterministic=True)
+        return np.asarray(action)
 
 
 def load_agent(run: str | Path, which: str = "model", trust: bool = False) -> AgentPolicy:

@@ -27,11 +27,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import gymnasium as gym
 import numpy as np
+from numpy.typing import NDArray
 from scipy import stats
 
 import gear_env  # noqa: F401  (registers the ids)
@@ -45,7 +47,9 @@ from gear_env.support.validation import InputError
 __all__ = [
     "BOOTSTRAP_RESAMPLES",
     "OBSERVATION_ONLY",
+    "BATCH_EPISODES",
     "OPTIMUM",
+    "BatchPolicy",
     "EpisodeResult",
     "Reference",
     "Score",
@@ -55,6 +59,7 @@ __all__ = [
     "iqm_confidence_interval",
     "reference_table",
     "run_episode",
+    "run_episodes",
     "score_set",
     "set_for_task",
     "stratified_iqm",
@@ -156,6 +161,92 @@ def run_episode(
     return EpisodeResult(ret, math.sqrt(sq / n), cost, clipped / n, bool(terminated), n)
 
 
+#: Episodes a batched policy runs side by side at most (memory: one environment each).
+BATCH_EPISODES = 256
+
+
+class BatchPolicy(Protocol):
+    """A policy that acts on many episodes at once (a trained network: one forward pass
+    for a batch instead of one per episode). ``act`` and ``reset`` as :class:`Policy`."""
+
+    name: str
+
+    def reset_batch(self, n: int) -> None: ...
+
+    def act_batch(self, obs: NDArray[np.float32]) -> NDArray[np.float32]: ...
+
+
+def run_episodes(
+    make_env: Callable[[], gym.Env],
+    policy: Policy,
+    episodes: list[tuple[dict[str, float], int]],
+) -> list[EpisodeResult]:
+    """:func:`run_episode` of ``policy`` on each (options, seed), in order.
+
+    A policy with ``act_batch`` (:class:`BatchPolicy`) runs up to
+    :data:`BATCH_EPISODES` episodes side by side, one environment each (``make_env``
+    builds them) and one ``act_batch`` call a step for all of them; an episode that
+    has ended is no longer stepped. Each environment computes what it would alone: the
+    results differ from one at a time only through the policy's own arithmetic on a batch
+    (a float32 network's matrix products summed in another order). Any other policy runs
+    the episodes one after the other in one environment.
+    """
+    if not hasattr(policy, "act_batch"):
+        env = make_env()
+        try:
+            return [run_episode(env, policy, options, seed) for options, seed in episodes]
+        finally:
+            env.close()
+    out: list[EpisodeResult] = []
+    for start in range(0, len(episodes), BATCH_EPISODES):
+        out += _run_batch(make_env, policy, episodes[start : start + BATCH_EPISODES])
+    return out
+
+
+def _run_batch(
+    make_env: Callable[[], gym.Env], policy: Any, episodes: list[tuple[dict[str, float], int]]
+) -> list[EpisodeResult]:
+    envs = [make_env() for _ in episodes]
+    try:
+        first = [env.reset(seed=seed, options=options) for env, (options, seed) in zip(
+            envs, episodes, strict=True
+        )]
+        obs = np.stack([o for o, _ in first])
+        policy.reset_batch(len(envs))
+        static = [env.unwrapped.plant.static[Y1] for env in envs]
+        n = len(envs)
+        ret, cost, sq = np.zeros(n), np.zeros(n), np.zeros(n)
+        clipped, steps = np.zeros(n, dtype=int), np.zeros(n, dtype=int)
+        ended = np.zeros(n, dtype=bool)
+        terminated = np.zeros(n, dtype=bool)
+        while not ended.all():
+            actions = policy.act_batch(obs)
+            for k in np.flatnonzero(~ended):
+                o, reward, term, trunc, info = envs[k].step(actions[k])
+                obs[k] = o
+                ret[k] += float(reward)
+                cost[k] += float(info["cost"])
+                clipped[k] += bool(info["clipped"])
+                sq[k] += (float(info["state"][Y1]) - static[k]) ** 2
+                steps[k] += 1
+                terminated[k] = term
+                ended[k] = term or trunc
+    finally:
+        for env in envs:
+            env.close()
+    return [
+        EpisodeResult(
+            float(ret[k]),
+            math.sqrt(sq[k] / steps[k]),
+            float(cost[k]),
+            int(clipped[k]) / int(steps[k]),
+            bool(terminated[k]),
+            int(steps[k]),
+        )
+        for k in range(n)
+    ]
+
+
 def set_for_task(
     frozen: EvaluationSet | str, env_id: str, env_kwargs: dict[str, Any] | None = None
 ) -> tuple[EvaluationSet, dict[str, Any]]:
@@ -251,10 +342,14 @@ def score_set(
         )
     if references is None:
         references = reference_table(evaluation_set, steps)
-    env = _make(evaluation_set, steps, extra)
+    episodes = list(evaluation_set.episodes())
+    results = run_episodes(
+        lambda: _make(evaluation_set, steps, extra),
+        policy,
+        [(options, seed) for _, options, seed in episodes],
+    )
     out = []
-    for ref, (i, options, seed) in zip(references, evaluation_set.episodes(), strict=True):
-        r = run_episode(env, policy, options, seed)
+    for ref, (i, _, seed), r in zip(references, episodes, results, strict=True):
         span = ref.optimum_return - ref.open_return
         out.append(
             Score(
@@ -276,7 +371,6 @@ def score_set(
                 _violation(r.cost / r.steps, evaluation_set.cost_budget),
             )
         )
-    env.close()
     return out
 
 

@@ -317,6 +317,47 @@ def test_frame_stacking_in_training_and_in_the_agent_policy_agree():
     np.testing.assert_array_equal(recorder.seen[0][: 2 * obs.shape[0]], 0.0)  # zeros first
 
 
+def test_a_batch_of_episodes_sees_what_each_episode_sees_alone():
+    """AgentPolicy.act_batch: row k of the batch gets the stacked frames act() builds for
+    episode k alone, and the batch's actions are row k's."""
+    from agents.train import AgentPolicy
+
+    class Recorder:
+        def __init__(self):
+            self.seen = []
+
+        def predict(self, x, deterministic):
+            self.seen.append(np.array(x))
+            return np.asarray(x[:, :1] * 0.5), None
+
+    envs = [gym.make("SpurGearSensors-v0") for _ in range(3)]
+    first = [env.reset(seed=k) for k, env in enumerate(envs)]
+    alone = []
+    for k, env in enumerate(envs):
+        recorder = Recorder()
+        policy = AgentPolicy(recorder, None, env_id="SpurGearSensors-v0", frame_stack=3)
+        obs, info = env.reset(seed=k)
+        policy.reset(env)
+        for _ in range(4):
+            action = policy.act(obs, info)
+            obs, *_, info = env.step(action)
+        alone.append(np.concatenate(recorder.seen))
+    recorder = Recorder()
+    policy = AgentPolicy(recorder, None, env_id="SpurGearSensors-v0", frame_stack=3)
+    obs = np.stack([o for o, _ in (env.reset(seed=k) for k, env in enumerate(envs))])
+    np.testing.assert_array_equal(obs, np.stack([o for o, _ in first]))
+    policy.reset_batch(3)
+    for _ in range(4):
+        actions = policy.act_batch(obs)
+        assert actions.shape == (3, 1)
+        obs = np.stack([env.step(a)[0] for env, a in zip(envs, actions, strict=True)])
+    batched = np.stack(recorder.seen)  # (steps, episodes, n)
+    for k in range(3):
+        np.testing.assert_array_equal(batched[:, k], alone[k])
+    with pytest.raises(ValueError, match=r"act_batch takes \(3, n\)"):
+        policy.act_batch(obs[:2])
+
+
 def test_a_frame_stacked_normalised_run_trains_resumes_and_loads(tmp_path):
     config = tmp_path / "ppo.yml"
     config.write_text(

@@ -194,3 +194,46 @@ def test_fxlms_converges_to_the_models_harmonic_optimum():
     n = y0.size
     best = np.linalg.solve(pol.leak * np.eye(n) + pol.inverse @ pol.path, -pol.inverse @ y0)
     np.testing.assert_allclose(pol.weights, best, atol=0.05 * np.abs(best).max())
+
+
+def test_batched_episodes_equal_one_at_a_time_ended_ones_included():
+    """run_episodes with a batch policy: every environment computes what it would alone
+    (here bit for bit: the policy's arithmetic is the same per row), episodes that end
+    early (tooth separation under random torques) stop there, the others run on."""
+    import gymnasium as gym
+
+    from baselines.scores import run_episodes
+
+    class OneAtATime:
+        name = "noise"
+
+        def __init__(self):
+            self.k = -1
+
+        def reset(self, env):
+            self.k += 1
+            self.rng = np.random.default_rng(self.k)
+
+        def act(self, obs, info):
+            return self.rng.uniform(-1, 1, size=1).astype(np.float32)
+
+    class Batched:
+        name = "noise"
+
+        def reset_batch(self, n):
+            self.rngs = [np.random.default_rng(k) for k in range(n)]
+
+        def act_batch(self, obs):
+            assert obs.shape == (len(self.rngs), 17)  # the benchmark observation
+            return np.stack([r.uniform(-1, 1, size=1).astype(np.float32) for r in self.rngs])
+
+    episodes = [({}, seed) for seed in range(6)]
+
+    def make():
+        return gym.make("SpurGearBenchmark-v0", max_episode_steps=512)
+
+    alone = run_episodes(make, OneAtATime(), episodes)
+    together = run_episodes(make, Batched(), episodes)
+    assert together == alone
+    assert {r.terminated for r in alone} == {True, False}
+    assert all(r.steps < 512 for r in alone if r.terminated)
