@@ -210,7 +210,13 @@ def _quick_timesteps(entry: Entry) -> int:
 
 
 def _train_seeds(
-    entry: Entry, root: Path, seeds: list[int], timesteps: int | None, jobs: int, address: Any
+    entry: Entry,
+    root: Path,
+    seeds: list[int],
+    timesteps: int | None,
+    jobs: int,
+    address: Any,
+    eval_freq: int | None = None,
 ) -> None:
     runs = root / "runs"
     if jobs > 1 or address is not None:
@@ -226,6 +232,7 @@ def _train_seeds(
             config=entry.config,
             jobs=jobs,
             address=address,
+            eval_freq=eval_freq,
         )
         return
     for seed in seeds:
@@ -240,6 +247,7 @@ def _train_seeds(
             out=run,
             config=None if run.exists() else entry.config,
             resume=run.exists(),
+            eval_freq=eval_freq,
         )
 
 

@@ -90,7 +90,22 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 def _cmd_benchmark(args: argparse.Namespace) -> int:
     from agents.benchmark import run_benchmark
+    from agents.benchmark_v2 import is_v2, run_benchmark_v2
 
+    if is_v2(args.spec):
+        path = run_benchmark_v2(
+            args.spec,
+            args.out,
+            work=args.work,
+            entries=args.entries.split(",") if args.entries else None,
+            quick=args.quick,
+            jobs=args.jobs,
+            address=args.address,
+            force=args.force,
+        )
+        print(path.read_text())
+        print(f"wrote {path}")
+        return 0
     path = run_benchmark(
         args.out,
         work=args.work,
@@ -207,7 +222,13 @@ def add_commands(sub: Any) -> None:
     )
     be.add_argument("--jobs", type=count(1), default=1, help="seeds at once, on Ray (1: here)")
     be.add_argument("--address", help="a Ray cluster for the seeds")
-    be.add_argument("--spec", type=Path, help="another benchmark file (TOML)")
+    be.add_argument(
+        "--spec",
+        type=Path,
+        help="another benchmark file (TOML); one with version = 2 runs protocol 2 "
+        "(agents/benchmark_v2.toml: budgets, the sealed test sets; default folders "
+        "runs/results/v2 and runs/benchmark-v2)",
+    )
     be.set_defaults(func=_cmd_benchmark)
 
     cv = sub.add_parser(

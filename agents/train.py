@@ -86,6 +86,7 @@ __all__ = [
     "finished_run",
     "has_checkpoint",
     "load_agent",
+    "load_checkpoint",
     "load_hyperparams",
     "load_raw_hyperparams",
     "make_env",
@@ -442,6 +443,24 @@ def load_agent(run: str | Path, which: str = "model", trust: bool = False) -> Ag
     run = Path(run)
     if which not in ("model", "best"):
         raise InputError(f"which must be 'model' or 'best', got {which!r}")
+    where = run / "best" if which == "best" else run
+    model_path = where / ("best_model.zip" if which == "best" else "model.zip")
+    return _load_policy(run, model_path, where / NORMALIZATION, trust)
+
+
+def load_checkpoint(run: str | Path, steps: int, trust: bool = False) -> AgentPolicy:
+    """The agent of a run's checkpoint after ``steps`` environment steps
+    (``RUN/checkpoints/model_STEPS_steps.zip`` with its statistics), read as
+    :func:`load_agent` reads a run: nothing unpickled."""
+    run = Path(run)
+    steps = integer("steps", steps, low=0)
+    folder = run / "checkpoints"
+    stats = folder / f"model_vecnormalize_{steps}_steps.npz"
+    return _load_policy(run, folder / f"model_{steps}_steps.zip", stats, trust)
+
+
+def _load_policy(run: Path, model_path: Path, stats: Path, trust: bool) -> AgentPolicy:
+    """A run's model file with its statistics file (if the run normalises)."""
     verify_manifest(run)
     config = read_run_config(run)
     algo = config["algo"]
@@ -450,8 +469,6 @@ def load_agent(run: str | Path, which: str = "model", trust: bool = False) -> Ag
     cls = ALGOS[algo]
     task = run_task(config)
     hp = _run_hyperparams(run, config)
-    where = run / "best" if which == "best" else run
-    model_path = where / ("best_model.zip" if which == "best" else "model.zip")
     if not model_path.exists():
         raise InputError(f"{model_path} not found: is {run} a spurgear train run?")
     env_kwargs = _env_kwargs(config)
@@ -461,9 +478,9 @@ def load_agent(run: str | Path, which: str = "model", trust: bool = False) -> Ag
     shaped.close()
     model = load_model(cls, model_path, hyperparams=hp, spaces=spaces, trust=trust, device="cpu")
     vecnorm = None
-    if has_normalization(where):
+    if has_normalization(stats.parent, stats.stem):
         dummy = make_env(task, 1, 0, None, env_kwargs=env_kwargs)
-        vecnorm = load_normalization(where / NORMALIZATION, dummy, training=False, trust=trust)
+        vecnorm = load_normalization(stats, dummy, training=False, trust=trust)
         vecnorm.norm_reward = False
     return AgentPolicy(
         model,

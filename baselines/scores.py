@@ -45,9 +45,9 @@ from gear_env.model.gearbox import Y1
 from gear_env.support.validation import InputError
 
 __all__ = [
+    "BATCH_EPISODES",
     "BOOTSTRAP_RESAMPLES",
     "OBSERVATION_ONLY",
-    "BATCH_EPISODES",
     "OPTIMUM",
     "BatchPolicy",
     "EpisodeResult",
@@ -208,9 +208,10 @@ def _run_batch(
 ) -> list[EpisodeResult]:
     envs = [make_env() for _ in episodes]
     try:
-        first = [env.reset(seed=seed, options=options) for env, (options, seed) in zip(
-            envs, episodes, strict=True
-        )]
+        first = [
+            env.reset(seed=seed, options=options)
+            for env, (options, seed) in zip(envs, episodes, strict=True)
+        ]
         obs = np.stack([o for o, _ in first])
         policy.reset_batch(len(envs))
         static = [env.unwrapped.plant.static[Y1] for env in envs]

@@ -1,0 +1,548 @@
+"""``spurgear benchmark --spec agents/benchmark_v2.toml``: the agents' table on protocol v2.
+
+The version-2 protocol (docs/agents.md, "Protocol version 2"): every entry trains its
+seeds for the table's largest budget, evaluating on its task's ``train`` set every
+``selection_interval`` steps and keeping a checkpoint there; at each budget ``B`` of the
+table (the same for every entry) a seed's model is the checkpoint with the best
+``train`` score among those at or before ``B`` (the model a run stopped at ``B`` would
+have kept). Those models are scored on the sealed ``test`` sets of the task, read here
+only (:func:`agents.benchmark._report_set`), beside the classical controllers on the same
+episodes, with rliable's estimates (:mod:`baselines.statistics`), the cost rate against
+the set's budget, and a check of the reference: on every test episode no seed of the
+entry may score above the reference's 1 (the constrained MPC, :data:`REFERENCE_SLACK`).
+The test-score learning curve is the same choice made at each point of ``curve``.
+
+Each entry is published on its own, atomically, when it is done: ``OUT/entries/NAME.json``
+(every score per budget, seed and episode, the command, the entry's digest) and
+``OUT/models/NAME/budget_B/seed_NNN`` (plain SB3 run folders, with ``MANIFEST.json``
+over ``OUT/models``); the table (``OUT/agents.md``, ``OUT/agents.json``,
+``OUT/agents_test_curves.png``) is assembled from every entry published, and names the
+entries not run yet. A rerun skips an entry whose published digest matches the spec
+(``force`` reruns it) and continues an interrupted training from ``WORK``. So the one
+command regenerates the table, in one go or over several sessions.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import shutil
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.benchmark import (
+    BASELINES,
+    QUICK_SEEDS,
+    QUICK_STEPS,
+    Entry,
+    _bands,
+    _cost,
+    _json,
+    _quick_timesteps,
+    _report_set,
+    _shown,
+    _statistics,
+    _train_seeds,
+    _wall_times,
+)
+from agents.run_files import NORMALIZATION, write_manifest
+from agents.selection import SetJudge
+from agents.train import HYPERPARAMS, load_checkpoint, load_hyperparams, resolve_task
+from baselines.scores import as_dicts, interquartile_mean
+from gear_env.envs.evaluation_sets import task_set
+from gear_env.support.atomic import OutputExistsError, read_marker, results_directory, write_marker
+from gear_env.support.validation import InputError, integer
+
+__all__ = [
+    "REFERENCE_SLACK",
+    "Spec",
+    "load_spec_v2",
+    "run_benchmark_v2",
+    "select_at",
+]
+
+#: How far above the reference's 1 a seed may score on one episode before the check of
+#: the reference fails: the MPC is optimal over its horizon, not over the episode, and
+#: a float32 policy's episode return is exact to about 1e-6 relative (tests/test_published.py).
+REFERENCE_SLACK = 1e-3
+#: Default folders of a version-2 table: (published, training runs), and a quick run's.
+FOLDERS_V2 = (Path("runs/results/v2"), Path("runs/benchmark-v2"))
+QUICK_FOLDERS_V2 = (
+    Path("runs/scratch/benchmark-v2-quick"),
+    Path("runs/scratch/benchmark-v2-quick-work"),
+)
+#: Quick mode: report-set episodes kept (the first points, the first seed).
+QUICK_POINTS = 2
+#: Classical controllers beside the agents (full state: feedforward, FxLMS, the
+#: periodic LQR on the true model clipped at the bound; the sensor task adds LQG).
+BASELINES_V2 = (*BASELINES, "periodic-lqr")
+
+_KEYS = {"version", "budgets", "selection_interval", "curve", "entries"}
+_ENTRY_KEYS = {"title", "algo", "env", "config", "seeds", "report"}
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A version-2 benchmark file: common budgets, the selection grid, the entries."""
+
+    path: Path
+    budgets: tuple[int, ...]
+    selection_interval: int
+    curve: tuple[int, ...]
+    entries: dict[str, Entry]
+    #: Per entry, the SHA-256 of what decides its numbers (its table, the budgets, the
+    #: grid, the curve): a published entry is reused only while it matches.
+    digests: dict[str, str]
+
+
+def is_v2(path: str | Path | None) -> bool:
+    """True if the benchmark file at ``path`` declares ``version = 2``."""
+    if path is None:
+        return False
+    try:
+        return tomllib.loads(Path(path).read_text(encoding="utf-8")).get("version") == 2
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise InputError(f"{path}: cannot read the benchmark table: {exc}") from None
+
+
+def _steps_list(where: str, raw: Any) -> tuple[int, ...]:
+    if not isinstance(raw, list) or not raw:
+        raise InputError(f"{where} must be a non-empty list of step counts")
+    values = tuple(integer(f"{where}[{i}]", v, low=1) for i, v in enumerate(raw))
+    if list(values) != sorted(set(values)):
+        raise InputError(f"{where} must be increasing without repeats, got {list(values)}")
+    return values
+
+
+def load_spec_v2(path: str | Path) -> Spec:
+    """A version-2 benchmark file, checked.
+
+    Raises
+    ------
+    InputError
+        Naming the file and the key: an unknown key, budgets or curve points that are
+        not multiples of ``selection_interval``, a curve beyond the largest budget, an
+        entry on a task without version-2 sets, or what :func:`agents.benchmark.load_spec`
+        refuses.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise InputError(f"{path}: cannot read the benchmark table: {exc}") from None
+    unknown = set(data) - _KEYS
+    if unknown:
+        raise InputError(f"{path}: unknown key(s) {', '.join(sorted(unknown))}")
+    if data.get("version") != 2:
+        raise InputError(f"{path}: version must be 2, got {data.get('version')!r}")
+    budgets = _steps_list(f"{path}: budgets", data.get("budgets"))
+    interval = integer(f"{path}: selection_interval", data.get("selection_interval"), low=1)
+    curve = _steps_list(f"{path}: curve", data.get("curve", list(budgets)))
+    for where, values in (("budgets", budgets), ("curve", curve)):
+        off = [v for v in values if v % interval]
+        if off:
+            raise InputError(
+                f"{path}: {where} {off} are not multiples of selection_interval {interval}: "
+                "a budget's choice is made among the evaluations at or before it"
+            )
+    if curve[-1] > budgets[-1]:
+        raise InputError(f"{path}: curve reaches {curve[-1]}, beyond the largest budget")
+    raw = data.get("entries")
+    if not isinstance(raw, dict) or not raw:
+        raise InputError(f"{path}: no [entries.NAME] tables")
+    entries, digests = {}, {}
+    for name, item in raw.items():
+        where = f"{path}: entries.{name}"
+        if not isinstance(item, dict):
+            raise InputError(f"{where} must be a table")
+        unknown = set(item) - _ENTRY_KEYS
+        if unknown:
+            raise InputError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}")
+        for key in ("algo", "env", "config", "seeds"):
+            if key not in item:
+                raise InputError(f"{where}: missing {key}")
+        task = resolve_task(env_id=str(item["env"]))
+        default = task_set(task.env_id, "test")
+        if task.action_mode != "torque" or default is None:
+            raise InputError(
+                f"{where}: {task.env_id} has no version-2 sets (the tasks that do: "
+                "gear_env/data/evaluation_sets_v2.toml)"
+            )
+        config = Path(str(item["config"]))
+        if not config.is_absolute() and not config.exists():
+            config = HYPERPARAMS / config
+        load_hyperparams(str(item["algo"]), task.env_id, config)
+        report = tuple(str(s) for s in item.get("report", [default]))
+        for set_name in report:
+            if _report_set(set_name).env_id != task.env_id:
+                raise InputError(f"{where}: set {set_name!r} is not {task.env_id}'s")
+        entries[name] = Entry(
+            name=name,
+            title=str(item.get("title", name)),
+            algo=str(item["algo"]),
+            env=task.env_id,
+            config=config,
+            seeds=integer(f"{where} seeds", item["seeds"], low=1),
+            timesteps=budgets[-1],
+            report=report,
+        )
+        decided = {
+            "entry": item,
+            "config": config.read_text(encoding="utf-8"),
+            "budgets": budgets,
+            "selection_interval": interval,
+            "curve": curve,
+        }
+        text = json.dumps(decided, sort_keys=True, default=str)
+        digests[name] = hashlib.sha256(text.encode()).hexdigest()
+    return Spec(path, budgets, interval, curve, entries, digests)
+
+
+def _train_scores(run: Path) -> dict[int, float]:
+    """A run's ``train``-set score at each evaluation (the last row of a step count: a
+    resumed run may repeat one)."""
+    rows = (run / "eval" / "protocol.jsonl").read_text().splitlines()
+    out: dict[int, float] = {}
+    for line in rows:
+        if line.strip():
+            row = json.loads(line)
+            out[int(row["timesteps"])] = float(row["score"])
+    return out
+
+
+def select_at(scores: dict[int, float], budget: int) -> int:
+    """The step count of the best ``train`` score at or before ``budget`` (the earliest
+    of equal ones): what a run stopped at ``budget`` would have kept."""
+    seen = sorted(t for t in scores if t <= budget)
+    if not seen:
+        raise InputError(f"no evaluation at or before {budget} steps")
+    return max(seen, key=lambda t: (scores[t], -t))
+
+
+def _quick(spec: Spec, entry: Entry) -> Spec:
+    """Quick mode: the budgets one and two selection evaluations of the entry."""
+    q = _quick_timesteps(entry)
+    return dataclasses.replace(spec, budgets=(q, 2 * q), selection_interval=q, curve=(q, 2 * q))
+
+
+def _quick_set(name: str) -> Any:
+    full = _report_set(name)
+    return dataclasses.replace(
+        full,
+        points=full.points[:QUICK_POINTS],
+        seeds=full.seeds[:1],
+        distributions=full.distributions[:QUICK_POINTS],
+    )
+
+
+def _baselines(env_id: str) -> tuple[str, ...]:
+    sensors = resolve_task(env_id=env_id).kwargs.get("observation") == "sensors"
+    return (*BASELINES_V2, "lqg") if sensors else BASELINES_V2
+
+
+def _score_entry_v2(entry: Entry, spec: Spec, runs: list[Path], quick: bool) -> dict[str, Any]:
+    """Every budget's and curve point's scores of the entry on its report sets."""
+    from baselines.policies import make_policy
+
+    steps = QUICK_STEPS if quick else None
+    selection = {run.name: _train_scores(run) for run in runs}
+    points = sorted(set(spec.budgets) | set(spec.curve))
+    chosen = {t: {run.name: select_at(selection[run.name], t) for run in runs} for t in points}
+    env_kwargs = load_checkpoint(runs[0], chosen[points[0]][runs[0].name]).env_kwargs
+    sets: dict[str, Any] = {}
+    for set_name in entry.report:
+        frozen = _quick_set(set_name) if quick else _report_set(set_name)
+        judge = SetJudge(frozen, entry.env, env_kwargs, steps=steps)
+        cache: dict[tuple[str, int], list[Any]] = {}
+
+        def scores(run: Path, t: int, judge: SetJudge = judge, cache: dict = cache) -> Any:
+            key = (run.name, t)
+            if key not in cache:
+                cache[key] = judge.scores(load_checkpoint(run, t))
+            return cache[key]
+
+        others = {name: judge.scores(make_policy(name)) for name in _baselines(entry.env)}
+        matrices = {k: np.array([[s.score for s in v]]) for k, v in others.items()}
+        budgets = {}
+        for b in spec.budgets:
+            per_seed = [scores(run, chosen[b][run.name]) for run in runs]
+            score = np.array([[s.score for s in seed] for seed in per_seed])
+            db = np.array([[s.reduction_db for s in seed] for seed in per_seed])
+            optimum_db = np.array([s.optimum_reduction_db for s in per_seed[0]])
+            stats = _statistics(score, matrices)
+            stats["cost"] = _cost(per_seed, judge.set.cost_budget)
+            worst = score.max(axis=0)
+            budgets[str(b)] = {
+                "selected_timesteps": {r.name: chosen[b][r.name] for r in runs},
+                "statistics": stats,
+                "reduction_db_iqm": interquartile_mean(db.ravel()),
+                "fraction_of_optimum_db_iqm": interquartile_mean(
+                    (db / optimum_db[None, :]).ravel()
+                ),
+                "reference_check": {
+                    "max_score": float(worst.max()),
+                    "episodes_above": int(np.sum(worst > 1.0 + REFERENCE_SLACK)),
+                    "slack": REFERENCE_SLACK,
+                },
+                "agents": {r.name: as_dicts(p) for r, p in zip(runs, per_seed, strict=True)},
+            }
+        curve = [
+            [
+                interquartile_mean([s.score for s in scores(run, chosen[t][run.name])])
+                for run in runs
+            ]
+            for t in spec.curve
+        ]
+        sets[set_name] = {
+            "set_version": judge.set.version,
+            "episodes": len(judge.references),
+            "distributions": list(judge.set.distributions),
+            "references": as_dicts(judge.references),
+            "baselines": {
+                k: {
+                    "score_iqm": interquartile_mean([s.score for s in v]),
+                    "reduction_db_iqm": interquartile_mean([s.reduction_db for s in v]),
+                    "cost_rate_mean": float(np.mean([s.cost_rate for s in v])),
+                    "scores": as_dicts(v),
+                }
+                for k, v in others.items()
+            },
+            "budgets": budgets,
+            "curve": {"timesteps": list(spec.curve), "per_seed": curve, **_bands(curve)},
+        }
+    return sets
+
+
+def _publish_checkpoint(run: Path, steps: int, score: float, target: Path) -> None:
+    """A run's checkpoint as a loadable run folder (replacing only one of this command's)."""
+    if target.exists() and (read_marker(target) or {}).get("command") != "benchmark":
+        raise OutputExistsError(f"{target} exists and was not published by spurgear benchmark")
+    tmp = target.with_name(f".{target.name}.tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    write_marker(tmp, "benchmark")
+    shutil.copy2(run / "config.yml", tmp / "config.yml")
+    shutil.copy2(run / "checkpoints" / f"model_{steps}_steps.zip", tmp / "model.zip")
+    stats = run / "checkpoints" / f"model_vecnormalize_{steps}_steps.npz"
+    if stats.exists():
+        shutil.copy2(stats, tmp / NORMALIZATION)
+    record = {"timesteps": steps, "score": score, "chosen": "best train score up to the budget"}
+    (tmp / "selection.json").write_text(json.dumps(record, indent=2) + "\n")
+    if target.exists():
+        shutil.rmtree(target)
+    tmp.rename(target)
+
+
+def _command(spec: Spec, name: str | None, quick: bool) -> str:
+    return (
+        f"spurgear benchmark --spec {_shown(spec.path)}"
+        + (f" --entries {name}" if name else "")
+        + (" --quick" if quick else "")
+    )
+
+
+def run_benchmark_v2(
+    spec_path: str | Path,
+    out: str | Path | None = None,
+    work: str | Path | None = None,
+    entries: list[str] | None = None,
+    quick: bool = False,
+    jobs: int = 1,
+    address: str | None = None,
+    force: bool = False,
+) -> Path:
+    """Run the entries not yet published (or all of ``entries`` with ``force``), then
+    assemble the table from every published entry; returns ``OUT/agents.md``.
+
+    Parameters are :func:`agents.benchmark.run_benchmark`'s; ``force`` reruns the named
+    (or all) entries even where a matching one is published.
+    """
+    spec = load_spec_v2(spec_path)
+    names = list(spec.entries) if entries is None else list(entries)
+    for name in names:
+        if name not in spec.entries:
+            known = ", ".join(spec.entries)
+            raise InputError(f"unknown benchmark entry {name!r}; known: {known}")
+    jobs = integer("jobs", jobs, low=1)
+    folders = QUICK_FOLDERS_V2 if quick else FOLDERS_V2
+    out = folders[0] if out is None else Path(out)
+    work = folders[1] if work is None else Path(work)
+    published = out / "entries"
+    if out.exists() and (read_marker(out) or {}).get("command") != "benchmark":
+        raise OutputExistsError(
+            f"{out} exists and was not made by spurgear benchmark: choose another --out"
+        )
+    with results_directory(out, "benchmark", accept=("benchmark",)):
+        pass  # created and marked before any model goes in
+    for name in names:
+        entry = spec.entries[name]
+        done = published / f"{name}.json"
+        if done.exists() and not force:
+            record = json.loads(done.read_text())
+            if record.get("digest") == spec.digests[name] and record.get("quick") == quick:
+                continue
+            raise OutputExistsError(
+                f"{done} was made from another version of entry {name}: pass --force to rerun it"
+            )
+        used = _quick(spec, entry) if quick else spec
+        seeds = list(range(QUICK_SEEDS if quick else entry.seeds))
+        root = work / name
+        _train_seeds(
+            entry, root, seeds, used.budgets[-1], jobs, address, eval_freq=used.selection_interval
+        )
+        runs = [root / "runs" / f"seed_{s:03d}" for s in seeds]
+        sets = _score_entry_v2(entry, used, runs, quick)
+        first = next(iter(sets.values()))  # the models are the same for every report set
+        for b, at in first["budgets"].items():
+            for run in runs:
+                t = at["selected_timesteps"][run.name]
+                target = out / "models" / name / f"budget_{b}" / run.name
+                _publish_checkpoint(run, t, _train_scores(run)[t], target)
+        record = {
+            "command": _command(spec, name, quick),
+            "digest": spec.digests[name],
+            "quick": quick,
+            "title": entry.title,
+            "algo": entry.algo,
+            "env": entry.env,
+            "config": _shown(entry.config),
+            "seeds": len(seeds),
+            "budgets": list(used.budgets),
+            "selection_interval": used.selection_interval,
+            "train_command": dataclasses.replace(entry, timesteps=used.budgets[-1])
+            .command(0)
+            .removesuffix(" --seed 0")
+            + f" --eval-freq {used.selection_interval} --seed S",
+            "wall_time_s": _wall_times(runs),
+            "sets": sets,
+        }
+        write_manifest(out / "models")
+        with results_directory(published, "benchmark", accept=("benchmark",), replace=True) as w:
+            w(f"{name}.json", json.dumps(record, indent=1, default=_json) + "\n")
+    return _assemble(spec, out, quick)
+
+
+def _assemble(spec: Spec, out: Path, quick: bool) -> Path:
+    """The table of every published entry of the spec."""
+    entries, missing = {}, []
+    for name in spec.entries:
+        path = out / "entries" / f"{name}.json"
+        record = json.loads(path.read_text()) if path.exists() else None
+        if record is None or record.get("digest") != spec.digests[name]:
+            missing.append(name)
+        else:
+            entries[name] = record
+    summary = {
+        "command": _command(spec, None, quick),
+        "protocol": 2,
+        "quick": quick,
+        "budgets": list(spec.budgets),
+        "entries": entries,
+        "missing": missing,
+    }
+    with results_directory(out, "benchmark", accept=("benchmark",), replace=True) as write:
+        write("agents_test_curves.png", lambda p: _plot(entries, p))
+        write("agents.json", json.dumps(summary, indent=1, default=_json) + "\n")
+        return write("agents.md", _markdown_v2(summary))
+
+
+def _plot(entries: dict[str, Any], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from agents.benchmark import _band_line, _finish
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for name, e in entries.items():
+        for set_name, s in e["sets"].items():
+            c = s["curve"]
+            _band_line(ax, np.array(c["timesteps"]) / 1e6, c, f"{name} ({set_name})", marker="o")
+    ax.axhline(1.0, color="0.5", lw=0.8, ls="--")
+    _finish(
+        plt,
+        fig,
+        ax,
+        path,
+        "environment steps [millions]",
+        "test score (IQM over seeds)",
+        "Test score of the checkpoint a run stopped there would keep",
+    )
+
+
+def _markdown_v2(summary: dict[str, Any]) -> str:
+    from baselines.statistics import format_estimate
+
+    def est(d: dict[str, Any]) -> str:
+        return format_estimate((d["point"], d["ci95"]))
+
+    lines = [
+        "# Agents on the sealed version-2 test sets (`spurgear benchmark`, protocol 2)",
+        "",
+        f"Command: `{summary['command']}`."
+        + (
+            " Quick mode: two seeds, budgets of one and two evaluations, the first "
+            f"{QUICK_POINTS} points of each set with one seed and {QUICK_STEPS}-step episodes: "
+            "a pipeline check, not a result."
+            if summary["quick"]
+            else ""
+        ),
+        "",
+        "Per entry and budget, each seed's checkpoint with the best score on its task's "
+        "`train` set among those at or before the budget, scored on every episode of the "
+        "sealed `test` set (64 contexts: 32 inside the training box, 32 beyond it; 3 "
+        "episodes each). Normalised score: 0 = open loop, 1 = the constrained MPC on the "
+        "same episode. Estimates over (seeds x episodes) with 95 % stratified-bootstrap "
+        "intervals of 10 000 resamples (docs/agents.md, 'Protocol version 2').",
+        "",
+        "| entry | set | budget | seeds | IQM | mean | optimality gap | "
+        "P(> FxLMS) | P(> periodic LQR) | max score / episodes above 1 | cost rate |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, e in summary["entries"].items():
+        for set_name, s in e["sets"].items():
+            for b, at in s["budgets"].items():
+                st, ref = at["statistics"], at["reference_check"]
+                agg, imp = st["aggregates"], st["improvement_over"]
+                lines.append(
+                    f"| {name} | {set_name} | {int(b) / 1e6:g} M | {e['seeds']} | "
+                    f"{est(agg['iqm'])} | {est(agg['mean'])} | {est(agg['optimality_gap'])} | "
+                    f"{est(imp['fxlms'])} | {est(imp['periodic-lqr'])} | "
+                    f"{ref['max_score']:.3f} / {ref['episodes_above']} | "
+                    f"{st['cost']['rate_mean']:.4f} |"
+                )
+    lines += [
+        "",
+        "## Classical controllers on the same episodes",
+        "",
+        "| set | controller | score IQM | reduction IQM [dB] | cost rate |",
+        "|---|---|---|---|---|",
+    ]
+    seen = set()
+    for e in summary["entries"].values():
+        for set_name, s in e["sets"].items():
+            if set_name in seen:
+                continue
+            seen.add(set_name)
+            for k, v in s["baselines"].items():
+                lines.append(
+                    f"| {set_name} | {k} | {v['score_iqm']:.2f} | {v['reduction_db_iqm']:.2f} | "
+                    f"{v['cost_rate_mean']:.4f} |"
+                )
+    lines += ["", "## Entries", ""]
+    for name, e in summary["entries"].items():
+        wall = np.array(e["wall_time_s"]) / 60.0
+        lines.append(
+            f"- **{name}**: {e['title']}; `{e['train_command']}` for seeds 0 to "
+            f"{e['seeds'] - 1}; published by `{e['command']}`; {wall.mean():.1f} min a seed "
+            f"(max {wall.max():.1f})."
+        )
+    if summary["missing"]:
+        lines += ["", "Not run yet: " + ", ".join(summary["missing"]) + "."]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,114 @@
+"""Protocol 2's benchmark: common budgets, selection up to each budget on `train`, the
+sealed test sets read by the report, entries published one by one."""
+
+import json
+
+import pytest
+
+pytest.importorskip("stable_baselines3")  # the [agents] extra
+
+from agents.benchmark_v2 import load_spec_v2, run_benchmark_v2, select_at
+from agents.train import load_checkpoint
+from gear_env.support.validation import InputError
+
+
+def test_a_budget_keeps_the_best_train_score_at_or_before_it():
+    scores = {100: 0.2, 200: 0.5, 300: 0.5, 400: 0.9}
+    assert select_at(scores, 100) == 100
+    assert select_at(scores, 350) == 200  # the earliest of equal scores
+    assert select_at(scores, 400) == 400
+    with pytest.raises(InputError, match="no evaluation at or before 50"):
+        select_at(scores, 50)
+
+
+def test_the_version_2_table_is_checked(tmp_path):
+    spec = load_spec_v2("agents/benchmark_v2.toml")
+    assert spec.budgets == (1_000_000, 5_000_000)
+    assert {e.report for e in spec.entries.values()} >= {("benchmark-test",), ("sensors-test",)}
+    assert all(e.timesteps == 5_000_000 for e in spec.entries.values())
+    head = "version = 2\nbudgets = [200, 400]\nselection_interval = 100\n"
+    entry = '[entries.a]\nalgo = "ppo"\nenv = "SpurGearBenchmark-v0"\nconfig = "ppo.yml"\n'
+    bad = tmp_path / "b.toml"
+    for text, match in (
+        (head.replace("[200, 400]", "[250]") + entry + "seeds = 1\n", "not multiples"),
+        (head.replace("[200, 400]", "[400, 200]") + entry + "seeds = 1\n", "increasing"),
+        (head + "curve = [500]\n" + entry + "seeds = 1\n", "beyond the largest budget"),
+        (head + entry + "seeds = 1\ntimesteps = 5\n", "unknown key"),
+        (
+            head + entry.replace("SpurGearBenchmark-v0", "SpurGear-v0") + "seeds = 1\n",
+            "no version-2",
+        ),
+        (head + entry + 'seeds = 1\nreport = ["sensors-test"]\n', "not SpurGearBenchmark-v0's"),
+        (head.replace("version = 2", "version = 3") + entry + "seeds = 1\n", "version must be 2"),
+    ):
+        bad.write_text(text)
+        with pytest.raises(InputError, match=match):
+            load_spec_v2(bad)
+    # The digest follows what decides an entry's numbers, and nothing else.
+    bad.write_text(head + entry + "seeds = 1\n")
+    first = load_spec_v2(bad).digests["a"]
+    bad.write_text("# a comment\n" + head + entry + "seeds = 1\n")
+    assert load_spec_v2(bad).digests["a"] == first
+    bad.write_text(head + entry + "seeds = 2\n")
+    assert load_spec_v2(bad).digests["a"] != first
+
+
+def test_a_quick_version_2_benchmark_publishes_entry_by_entry(tmp_path):
+    out, work = tmp_path / "results", tmp_path / "work"
+    spec = tmp_path / "v2.toml"
+    text = (
+        "version = 2\nbudgets = [1000000, 5000000]\nselection_interval = 100000\n"
+        '[entries.ppo_full_state]\nalgo = "ppo"\nenv = "SpurGearBenchmark-v0"\n'
+        'config = "ppo.yml"\nseeds = 10\n'
+        '[entries.ppo_sensors]\nalgo = "ppo"\nenv = "SpurGearSensors-v0"\n'
+        'config = "ppo.yml"\nseeds = 5\n'
+    )
+    spec.write_text(text)
+    path = run_benchmark_v2(spec, out, work, entries=["ppo_full_state"], quick=True)
+    record = json.loads((out / "entries" / "ppo_full_state.json").read_text())
+    result = record["sets"]["benchmark-test"]
+    assert record["seeds"] == 2 and len(result["budgets"]) == 2
+    q = record["selection_interval"]
+    for b, at in result["budgets"].items():
+        for seed, t in at["selected_timesteps"].items():
+            run = work / "ppo_full_state" / "runs" / seed
+            rows = [
+                json.loads(x) for x in (run / "eval" / "protocol.jsonl").read_text().splitlines()
+            ]
+            before = [r for r in rows if r["timesteps"] <= int(b)]
+            assert t == max(before, key=lambda r: r["score"])["timesteps"] and t % q == 0
+            # The published model is that checkpoint: it scores what the table holds.
+            model = out / "models" / "ppo_full_state" / f"budget_{b}" / seed
+            assert json.loads((model / "selection.json").read_text())["timesteps"] == t
+            assert load_checkpoint(run, t).env_id == "SpurGearBenchmark-v0"
+        # The report read the sealed test set's first points; the reference's check.
+        assert len(at["agents"]["seed_000"]) == 2 and at["agents"]["seed_000"][0]["steps"] == 256
+        assert at["reference_check"]["max_score"] <= 1.0 + at["reference_check"]["slack"]
+        assert set(at["statistics"]["improvement_over"]) == {
+            "feedforward",
+            "fxlms",
+            "periodic-lqr",
+        }
+    assert result["references"][0]["set"] == "benchmark-test"
+    from stable_baselines3 import PPO
+
+    PPO.load(out / "models" / "ppo_full_state" / "budget_8192" / "seed_001" / "model.zip")
+    table = path.read_text()
+    assert "| ppo_full_state | benchmark-test |" in table and "Not run yet: ppo_sensors." in table
+    assert (out / "agents_test_curves.png").stat().st_size > 5000
+    # A rerun reuses the published entry (no training: the work folder may go).
+    stamp = (out / "entries" / "ppo_full_state.json").stat().st_mtime_ns
+    run_benchmark_v2(spec, out, tmp_path / "elsewhere", entries=["ppo_full_state"], quick=True)
+    assert (out / "entries" / "ppo_full_state.json").stat().st_mtime_ns == stamp
+    assert not (tmp_path / "elsewhere").exists()
+    # Another version of the entry is refused without --force, and the table says it is
+    # not run.
+    spec.write_text(text.replace("seeds = 10", "seeds = 9"))
+    with pytest.raises(FileExistsError, match="another version of entry ppo_full_state"):
+        run_benchmark_v2(spec, out, work, entries=["ppo_full_state"], quick=True)
+    # A folder spurgear benchmark did not make is refused before anything trains.
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    with pytest.raises(FileExistsError, match="not made by spurgear benchmark"):
+        run_benchmark_v2(spec, foreign, tmp_path / "w2", entries=["ppo_sensors"], quick=True)
+    assert not (tmp_path / "w2").exists()
