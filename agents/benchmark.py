@@ -127,13 +127,14 @@ class Entry:
     def command(self, seed: int) -> str:
         """The ``spurgear train`` command of one seed."""
         steps = "" if self.timesteps is None else f" --timesteps {self.timesteps}"
+        config = shown_path(self.config)
         return (
-            f"spurgear train --algo {self.algo} --env {self.env} --config {_shown(self.config)}"
+            f"spurgear train --algo {self.algo} --env {self.env} --config {config}"
             f"{steps} --seed {seed}"
         )
 
 
-def _shown(path: Path) -> str:
+def shown_path(path: Path) -> str:
     try:
         return str(path.resolve().relative_to(Path.cwd().resolve()))
     except ValueError:
@@ -178,7 +179,7 @@ def load_spec(path: str | Path | None = None) -> dict[str, Entry]:
         load_hyperparams(str(item["algo"]), task.env_id, config)  # refuses a bad entry now
         report = tuple(str(s) for s in item.get("report", ["heldout"]))
         for name_ in report:
-            _report_set(name_)
+            report_set(name_)
         timesteps = item.get("timesteps")
         out[name] = Entry(
             name=name,
@@ -195,21 +196,21 @@ def load_spec(path: str | Path | None = None) -> dict[str, Entry]:
     return out
 
 
-def _report_set(name: str) -> Any:
+def report_set(name: str) -> Any:
     """A report set by name, a sealed one included: this command is the report, the one
     reader of the version-2 test sets (tests/test_evaluation_sets.py holds the rest of
     agents/ and baselines/ to that)."""
     return evaluation_set(name, unseal=True)
 
 
-def _quick_timesteps(entry: Entry) -> int:
+def quick_timesteps(entry: Entry) -> int:
     hp = load_hyperparams(entry.algo, entry.env, entry.config)
     if entry.algo == "ppo":
         return int(hp.get("n_steps", 2048)) * int(hp.get("n_envs", 1))
     return 1000
 
 
-def _train_seeds(
+def train_seeds(
     entry: Entry,
     root: Path,
     seeds: list[int],
@@ -260,10 +261,10 @@ def _curve(runs: list[Path], key: str = "score") -> dict[str, list[Any]]:
         rows = [json.loads(line) for line in text.splitlines() if line.strip()]
         per_run.append({int(r["timesteps"]): float(r[key]) for r in rows})
     common = sorted(set.intersection(*(set(p) for p in per_run)))
-    return {"timesteps": common, **_bands([[p[t] for p in per_run] for t in common])}
+    return {"timesteps": common, **iqm_bands([[p[t] for p in per_run] for t in common])}
 
 
-def _bands(columns: Any) -> dict[str, list[float]]:
+def iqm_bands(columns: Any) -> dict[str, list[float]]:
     """Per column of per-seed values: the IQM and its 95 % bootstrap interval (the IQM
     itself at both ends where there is no interval)."""
     out: dict[str, list[float]] = {"iqm": [], "low": [], "high": []}
@@ -282,9 +283,9 @@ def _plot_curves(curves: dict[str, dict[str, list[Any]]], path: Path) -> None:
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
     for name, c in curves.items():
-        _band_line(ax, np.array(c["timesteps"]) / 1e6, c, name)
+        band_line(ax, np.array(c["timesteps"]) / 1e6, c, name)
     ax.axhline(0.0, color="0.5", lw=0.8, ls=":", label="open loop")
-    _finish(
+    finish_figure(
         plt,
         fig,
         ax,
@@ -295,12 +296,14 @@ def _plot_curves(curves: dict[str, dict[str, list[Any]]], path: Path) -> None:
     )
 
 
-def _band_line(ax: Any, x: Any, c: dict[str, list[float]], name: str, **style: Any) -> None:
+def band_line(ax: Any, x: Any, c: dict[str, list[float]], name: str, **style: Any) -> None:
     (line,) = ax.plot(x, c["iqm"], label=name, **style)
     ax.fill_between(x, c["low"], c["high"], color=line.get_color(), alpha=0.25)
 
 
-def _finish(plt: Any, fig: Any, ax: Any, path: Path, xlabel: str, ylabel: str, title: str) -> None:
+def finish_figure(
+    plt: Any, fig: Any, ax: Any, path: Path, xlabel: str, ylabel: str, title: str
+) -> None:
     ax.axhline(1.0, color="k", lw=0.8, ls="--", label="periodic optimum")
     bottom, top = ax.get_ylim()
     low, high = SCORE_AXIS
@@ -352,7 +355,7 @@ def _speed_sweep(
     """Score (IQM over the seeds, band) against the mesh frequency, the rest of the first
     report set's first point kept (its load, gearbox and fault): how far the agents carry
     beyond the speeds they trained on."""
-    base = _report_set(entry.report[0])
+    base = report_set(entry.report[0])
     sweep = dataclasses.replace(
         base,
         name="speed_sweep",
@@ -364,7 +367,7 @@ def _speed_sweep(
     per_seed = np.array([[s.score for s in judge.scores(a)] for a in agents])
     return {
         "mesh_frequency": list(frequencies),
-        **_bands(per_seed.T),
+        **iqm_bands(per_seed.T),
         "optimum_reduction_db": [r.optimum_reduction_db for r in judge.references],
     }
 
@@ -377,8 +380,8 @@ def _plot_sweeps(sweeps: dict[str, dict[str, list[float]]], path: Path) -> None:
     low, high = BENCHMARK_SPEEDS
     ax.axvspan(low, high, color="0.9", label="training speeds")
     for name, c in sweeps.items():
-        _band_line(ax, c["mesh_frequency"], c, name, marker="o")
-    _finish(
+        band_line(ax, c["mesh_frequency"], c, name, marker="o")
+    finish_figure(
         plt,
         fig,
         ax,
@@ -473,7 +476,7 @@ def _score_entry(
     results: dict[str, Any] = {}
     aggregates: dict[str, Any] = {}
     for set_name in entry.report:
-        judge = SetJudge(_report_set(set_name), entry.env, env_kwargs, steps=steps)
+        judge = SetJudge(report_set(set_name), entry.env, env_kwargs, steps=steps)
         per_seed = [judge.scores(a) for a in agents]
         score = np.array([[s.score for s in seed] for seed in per_seed])
         db = np.array([[s.reduction_db for s in seed] for seed in per_seed])
@@ -490,8 +493,8 @@ def _score_entry(
                 "scores": as_dicts(items),
                 "matrix": np.array([[s.score for s in items]]),
             }
-        stats = _statistics(score, {k: v.pop("matrix") for k, v in others.items()})
-        stats["cost"] = _cost(per_seed, judge.set.cost_budget)
+        stats = score_statistics(score, {k: v.pop("matrix") for k, v in others.items()})
+        stats["cost"] = cost_summary(per_seed, judge.set.cost_budget)
         aggregates[set_name] = {
             "set_version": judge.set.version,
             "seeds": len(runs),
@@ -524,7 +527,7 @@ def _score_entry(
 PROFILE_TAUS = tuple(round(0.1 * k, 1) for k in range(13))
 
 
-def _statistics(score: Any, baselines: dict[str, Any]) -> dict[str, Any]:
+def score_statistics(score: Any, baselines: dict[str, Any]) -> dict[str, Any]:
     """rliable's estimates of a (seeds, episodes) score matrix (baselines.statistics):
     IQM, mean, median and optimality gap with 10 000-resample stratified intervals, the
     probability that a seed beats each baseline on an episode, the performance profile."""
@@ -547,7 +550,7 @@ def _statistics(score: Any, baselines: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def _cost(per_seed: list[Any], budget: float | None) -> dict[str, Any]:
+def cost_summary(per_seed: list[Any], budget: float | None) -> dict[str, Any]:
     """The agents' cost per step over every (seed, episode), and against the budget."""
     rates = np.array([s.cost_rate for seed in per_seed for s in seed])
     out: dict[str, Any] = {"budget": budget, "rate_mean": float(rates.mean())}
@@ -558,7 +561,7 @@ def _cost(per_seed: list[Any], budget: float | None) -> dict[str, Any]:
     return out
 
 
-def _wall_times(runs: list[Path]) -> list[float]:
+def wall_times(runs: list[Path]) -> list[float]:
     return [
         float(sum(r["wall_time_s"] for r in json.loads((run / "train.json").read_text())))
         for run in runs
@@ -799,20 +802,20 @@ def run_benchmark(
     for name in names:
         entry = table[name]
         seeds = list(range(QUICK_SEEDS if quick else entry.seeds))
-        timesteps = _quick_timesteps(entry) if quick else entry.timesteps
+        timesteps = quick_timesteps(entry) if quick else entry.timesteps
         root = work / name
-        _train_seeds(entry, root, seeds, timesteps, jobs, address)
+        train_seeds(entry, root, seeds, timesteps, jobs, address)
         runs = [root / "runs" / f"seed_{s:03d}" for s in seeds]
         config = read_run_config(runs[0])
         common = {
             "title": entry.title,
             "algo": entry.algo,
             "env": entry.env,
-            "config": _shown(entry.config),
+            "config": shown_path(entry.config),
             "seeds": len(seeds),
             "timesteps": int(config["timesteps"]),
             "command": entry.command(0).removesuffix(" --seed 0") + " --seed S",
-            "wall_time_s": _wall_times(runs),
+            "wall_time_s": wall_times(runs),
         }
         if resolve_task(env_id=entry.env).action_mode != "torque":
             points = QUICK_DESIGN_POINTS if quick else DESIGN_POINTS
@@ -857,11 +860,11 @@ def run_benchmark(
     with results_directory(out, "benchmark", accept=accept, replace=True) as write:
         write("agents_learning_curves.png", lambda p: _plot_curves(curves, p))
         write("agents_speed_sweep.png", lambda p: _plot_sweeps(sweeps, p))
-        write("agents.json", json.dumps(summary, indent=2, default=_json) + "\n")
+        write("agents.json", json.dumps(summary, indent=2, default=json_default) + "\n")
         return write("agents.md", _markdown(summary))
 
 
-def _json(value: Any) -> Any:
+def json_default(value: Any) -> Any:
     if isinstance(value, (np.floating, np.integer)):
         return value.item()
     if isinstance(value, float) and not math.isfinite(value):
@@ -872,5 +875,5 @@ def _json(value: Any) -> Any:
 def evaluate_published(model_dir: str | Path, set_name: str = "heldout", steps: int | None = None):
     """The scores of a published model (``OUT/models/ENTRY/seed_NNN``) on a frozen set."""
     agent = load_agent(model_dir, "model")  # checks the folder's manifest first
-    judge = SetJudge(_report_set(set_name), agent.env_id, agent.env_kwargs, steps=steps)
+    judge = SetJudge(report_set(set_name), agent.env_id, agent.env_kwargs, steps=steps)
     return judge.scores(agent)

@@ -6,7 +6,7 @@ seeds for the table's largest budget, evaluating on its task's ``train`` set eve
 table (the same for every entry) a seed's model is the checkpoint with the best
 ``train`` score among those at or before ``B`` (the model a run stopped at ``B`` would
 have kept). Those models are scored on the sealed ``test`` sets of the task, read here
-only (:func:`agents.benchmark._report_set`), beside the classical controllers on the same
+only (:func:`agents.benchmark.report_set`), beside the classical controllers on the same
 episodes, with rliable's estimates (:mod:`baselines.statistics`), the cost rate against
 the set's budget, and a check of the reference: on every test episode no seed of the
 entry may score above the reference's 1 (the constrained MPC, :data:`REFERENCE_SLACK`).
@@ -40,15 +40,15 @@ from agents.benchmark import (
     QUICK_SEEDS,
     QUICK_STEPS,
     Entry,
-    _bands,
-    _cost,
-    _json,
-    _quick_timesteps,
-    _report_set,
-    _shown,
-    _statistics,
-    _train_seeds,
-    _wall_times,
+    cost_summary,
+    iqm_bands,
+    json_default,
+    quick_timesteps,
+    report_set,
+    score_statistics,
+    shown_path,
+    train_seeds,
+    wall_times,
 )
 from agents.run_files import NORMALIZATION, write_manifest
 from agents.selection import SetJudge
@@ -179,7 +179,7 @@ def load_spec_v2(path: str | Path) -> Spec:
         load_hyperparams(str(item["algo"]), task.env_id, config)
         report = tuple(str(s) for s in item.get("report", [default]))
         for set_name in report:
-            if _report_set(set_name).env_id != task.env_id:
+            if report_set(set_name).env_id != task.env_id:
                 raise InputError(f"{where}: set {set_name!r} is not {task.env_id}'s")
         entries[name] = Entry(
             name=name,
@@ -226,12 +226,12 @@ def select_at(scores: dict[int, float], budget: int) -> int:
 
 def _quick(spec: Spec, entry: Entry) -> Spec:
     """Quick mode: the budgets one and two selection evaluations of the entry."""
-    q = _quick_timesteps(entry)
+    q = quick_timesteps(entry)
     return dataclasses.replace(spec, budgets=(q, 2 * q), selection_interval=q, curve=(q, 2 * q))
 
 
 def _quick_set(name: str) -> Any:
-    full = _report_set(name)
+    full = report_set(name)
     return dataclasses.replace(
         full,
         points=full.points[:QUICK_POINTS],
@@ -256,7 +256,7 @@ def _score_entry_v2(entry: Entry, spec: Spec, runs: list[Path], quick: bool) -> 
     env_kwargs = load_checkpoint(runs[0], chosen[points[0]][runs[0].name]).env_kwargs
     sets: dict[str, Any] = {}
     for set_name in entry.report:
-        frozen = _quick_set(set_name) if quick else _report_set(set_name)
+        frozen = _quick_set(set_name) if quick else report_set(set_name)
         judge = SetJudge(frozen, entry.env, env_kwargs, steps=steps)
         cache: dict[tuple[str, int], list[Any]] = {}
 
@@ -274,8 +274,8 @@ def _score_entry_v2(entry: Entry, spec: Spec, runs: list[Path], quick: bool) -> 
             score = np.array([[s.score for s in seed] for seed in per_seed])
             db = np.array([[s.reduction_db for s in seed] for seed in per_seed])
             optimum_db = np.array([s.optimum_reduction_db for s in per_seed[0]])
-            stats = _statistics(score, matrices)
-            stats["cost"] = _cost(per_seed, judge.set.cost_budget)
+            stats = score_statistics(score, matrices)
+            stats["cost"] = cost_summary(per_seed, judge.set.cost_budget)
             worst = score.max(axis=0)
             budgets[str(b)] = {
                 "selected_timesteps": {r.name: chosen[b][r.name] for r in runs},
@@ -313,7 +313,7 @@ def _score_entry_v2(entry: Entry, spec: Spec, runs: list[Path], quick: bool) -> 
                 for k, v in others.items()
             },
             "budgets": budgets,
-            "curve": {"timesteps": list(spec.curve), "per_seed": curve, **_bands(curve)},
+            "curve": {"timesteps": list(spec.curve), "per_seed": curve, **iqm_bands(curve)},
         }
     return sets
 
@@ -340,7 +340,7 @@ def _publish_checkpoint(run: Path, steps: int, score: float, target: Path) -> No
 
 def _command(spec: Spec, name: str | None, quick: bool) -> str:
     return (
-        f"spurgear benchmark --spec {_shown(spec.path)}"
+        f"spurgear benchmark --spec {shown_path(spec.path)}"
         + (f" --entries {name}" if name else "")
         + (" --quick" if quick else "")
     )
@@ -392,7 +392,7 @@ def run_benchmark_v2(
         used = _quick(spec, entry) if quick else spec
         seeds = list(range(QUICK_SEEDS if quick else entry.seeds))
         root = work / name
-        _train_seeds(
+        train_seeds(
             entry, root, seeds, used.budgets[-1], jobs, address, eval_freq=used.selection_interval
         )
         runs = [root / "runs" / f"seed_{s:03d}" for s in seeds]
@@ -410,7 +410,7 @@ def run_benchmark_v2(
             "title": entry.title,
             "algo": entry.algo,
             "env": entry.env,
-            "config": _shown(entry.config),
+            "config": shown_path(entry.config),
             "seeds": len(seeds),
             "budgets": list(used.budgets),
             "selection_interval": used.selection_interval,
@@ -418,12 +418,12 @@ def run_benchmark_v2(
             .command(0)
             .removesuffix(" --seed 0")
             + f" --eval-freq {used.selection_interval} --seed S",
-            "wall_time_s": _wall_times(runs),
+            "wall_time_s": wall_times(runs),
             "sets": sets,
         }
         write_manifest(out / "models")
         with results_directory(published, "benchmark", accept=("benchmark",), replace=True) as w:
-            w(f"{name}.json", json.dumps(record, indent=1, default=_json) + "\n")
+            w(f"{name}.json", json.dumps(record, indent=1, default=json_default) + "\n")
     return _assemble(spec, out, quick)
 
 
@@ -447,7 +447,7 @@ def _assemble(spec: Spec, out: Path, quick: bool) -> Path:
     }
     with results_directory(out, "benchmark", accept=("benchmark",), replace=True) as write:
         write("agents_test_curves.png", lambda p: _plot(entries, p))
-        write("agents.json", json.dumps(summary, indent=1, default=_json) + "\n")
+        write("agents.json", json.dumps(summary, indent=1, default=json_default) + "\n")
         return write("agents.md", _markdown_v2(summary))
 
 
@@ -457,15 +457,15 @@ def _plot(entries: dict[str, Any], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from agents.benchmark import _band_line, _finish
+    from agents.benchmark import band_line, finish_figure
 
     fig, ax = plt.subplots(figsize=(7, 4))
     for name, e in entries.items():
         for set_name, s in e["sets"].items():
             c = s["curve"]
-            _band_line(ax, np.array(c["timesteps"]) / 1e6, c, f"{name} ({set_name})", marker="o")
+            band_line(ax, np.array(c["timesteps"]) / 1e6, c, f"{name} ({set_name})", marker="o")
     ax.axhline(1.0, color="0.5", lw=0.8, ls="--")
-    _finish(
+    finish_figure(
         plt,
         fig,
         ax,

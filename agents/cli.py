@@ -29,6 +29,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         out=args.out,
         config=args.config,
         resume=args.resume,
+        eval_freq=args.eval_freq,
         progress_bar=not args.quiet and sys.stderr.isatty(),
         threads=args.threads,
         trust=args.trust,
@@ -161,6 +162,12 @@ def add_commands(sub: Any) -> None:
     tr.add_argument("--out", type=Path, default=Path("runs/agent"))
     tr.add_argument("--config", type=Path, help="rl-zoo3-format YAML (default: shipped)")
     tr.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
+    tr.add_argument(
+        "--eval-freq",
+        type=count(1),
+        help="environment steps between train-set evaluations and checkpoints "
+        "(default: a tenth of the run, at least a rollout)",
+    )
     tr.add_argument("--threads", type=count(1), default=1, help="torch threads (default 1)")
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
     tr.add_argument(

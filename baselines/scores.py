@@ -188,8 +188,10 @@ def run_episodes(
     builds them) and one ``act_batch`` call a step for all of them; an episode that
     has ended is no longer stepped. Each environment computes what it would alone: the
     results differ from one at a time only through the policy's own arithmetic on a batch
-    (a float32 network's matrix products summed in another order). Any other policy runs
-    the episodes one after the other in one environment.
+    (a float32 network's matrix products summed in another order: 1e-7 relative in the
+    actions; the full-state scores move by about 3e-9, the sensor task's by up to 7e-4,
+    where quantised encoders turn such differences into other counts, as a change of CPU
+    does). Any other policy runs the episodes one after the other in one environment.
     """
     if not hasattr(policy, "act_batch"):
         env = make_env()

@@ -24,7 +24,7 @@ DATA = ROOT / "gear_env" / "data"
 V1_DATA = "e44bdb1fb405c6041539aa4d3b8ee336661fff469d377285ae29fd88dba7aec3"
 V2_SETS = [f"{d.stem}-{split}" for d in DESIGNS for split in SPLITS]
 #: The one module that may read a sealed set: the report.
-REPORT_MODULES = {"agents/benchmark.py"}
+REPORT_MODULES = {"agents/benchmark.py", "agents/benchmark_v2.py"}
 
 
 def _digest(path: Path) -> str:
@@ -96,6 +96,10 @@ def _unsealing_calls(source: str) -> list[int]:
     lines = []
     for node in ast.walk(ast.parse(source)):
         if isinstance(node, ast.Call):
+            # The report's own reader (agents.benchmark.report_set) unseals too.
+            name = getattr(node.func, "id", getattr(node.func, "attr", None))
+            if name == "report_set":
+                lines.append(node.lineno)
             for kw in node.keywords:
                 if kw.arg in ("unseal", "sealed") and not (
                     isinstance(kw.value, ast.Constant) and kw.value.value is False
@@ -111,6 +115,7 @@ def test_the_scanner_finds_what_it_looks_for():
     assert _unsealing_calls("evaluation_set('x', unseal=True)") == [1]
     assert _unsealing_calls("names(sealed=flag)") == [1]
     assert _unsealing_calls("s = 'fault-test'") == [1]
+    assert _unsealing_calls("from agents import benchmark\nbenchmark.report_set('x')") == [2]
     assert _unsealing_calls("evaluation_set('x', unseal=False)\nf('a')") == []
 
 
