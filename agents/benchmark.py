@@ -319,6 +319,13 @@ def finish_figure(
     plt.close(fig)
 
 
+def check_published(targets: list[Path]) -> None:
+    """Refuse, before any work, to publish over a folder this command did not publish."""
+    for target in targets:
+        if target.exists() and (read_marker(target) or {}).get("command") != "benchmark":
+            raise OutputExistsError(f"{target} exists and was not published by spurgear benchmark")
+
+
 def _publish(run: Path, target: Path, selection: bool = True) -> None:
     """Copy a run's selected model as a loadable run directory (replacing only a model
     this command published before)."""
@@ -796,6 +803,9 @@ def run_benchmark(
     # `evaluate` folder, and this command's files there are its own.
     accept = ("benchmark", "evaluate")
     _check_replace(out, summary["command"], force)
+    for name in names:  # a model folder of someone else's is refused before any work
+        seeds = range(QUICK_SEEDS if quick else table[name].seeds)
+        check_published([out / "models" / name / f"seed_{s:03d}" for s in seeds])
     with results_directory(out, "benchmark", accept=accept, replace=True):
         pass
     curves, sweeps = {}, {}

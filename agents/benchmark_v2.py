@@ -40,6 +40,7 @@ from agents.benchmark import (
     QUICK_SEEDS,
     QUICK_STEPS,
     Entry,
+    check_published,
     cost_summary,
     iqm_bands,
     json_default,
@@ -391,6 +392,10 @@ def run_benchmark_v2(
             )
         used = _quick(spec, entry) if quick else spec
         seeds = list(range(QUICK_SEEDS if quick else entry.seeds))
+        models = out / "models" / name
+        check_published(
+            [models / f"budget_{b}" / f"seed_{s:03d}" for b in used.budgets for s in seeds]
+        )
         root = work / name
         train_seeds(
             entry, root, seeds, used.budgets[-1], jobs, address, eval_freq=used.selection_interval

@@ -150,8 +150,10 @@ def test_quick_benchmark_runs_end_to_end(tmp_path):
         evaluate_published(model, "heldout", steps=16)
     # A folder of someone else's in place of a published model is never replaced.
     (out / "models" / "ppo_full_state" / "seed_000" / ".spurgear-run.json").unlink()
+    stamp = (out / "agents.json").stat().st_mtime_ns
     with pytest.raises(FileExistsError, match="not published by spurgear benchmark"):
         run_benchmark(out, work, quick=True, force=True)
+    assert (out / "agents.json").stat().st_mtime_ns == stamp  # refused before any work
 
 
 def test_a_quick_benchmark_never_writes_the_published_folders(tmp_path):

@@ -106,6 +106,15 @@ def test_a_quick_version_2_benchmark_publishes_entry_by_entry(tmp_path):
     spec.write_text(text.replace("seeds = 10", "seeds = 9"))
     with pytest.raises(FileExistsError, match="another version of entry ppo_full_state"):
         run_benchmark_v2(spec, out, work, entries=["ppo_full_state"], quick=True)
+    # A model folder of someone else's is refused before any work.
+    (
+        out / "models" / "ppo_full_state" / "budget_8192" / "seed_001" / ".spurgear-run.json"
+    ).unlink()
+    with pytest.raises(FileExistsError, match="not published by spurgear benchmark"):
+        run_benchmark_v2(
+            spec, out, tmp_path / "w3", entries=["ppo_full_state"], quick=True, force=True
+        )
+    assert not (tmp_path / "w3").exists()
     # A folder spurgear benchmark did not make is refused before anything trains.
     foreign = tmp_path / "foreign"
     foreign.mkdir()

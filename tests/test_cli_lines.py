@@ -127,14 +127,16 @@ def _digests(root: Path) -> dict[str, str]:
 @pytest.fixture(scope="module")
 def checkouts(tmp_path_factory):
     """Per page, a directory laid out like a fresh clone for its commands (the
-    hyperparameter files and a copy of the published results, which the lines read), in
-    which the page's lines run in their order."""
+    hyperparameter files, the benchmark tables and a copy of the published results,
+    which the lines read), in which the page's lines run in their order."""
     made: dict[str, dict[str, Any]] = {}
 
     def checkout(page: str) -> dict[str, Any]:
         if page not in made:
             root = tmp_path_factory.mktemp(page.replace(".", "_"))
             shutil.copytree(ROOT / "agents" / "hyperparams", root / "agents" / "hyperparams")
+            for spec in ("benchmark.toml", "benchmark_v2.toml"):
+                shutil.copy2(ROOT / "agents" / spec, root / "agents" / spec)
             shutil.copytree(ROOT / "runs" / "results", root / "runs" / "results")
             made[page] = {"root": root, "digests": _digests(root)}
         return made[page]
