@@ -44,22 +44,23 @@ def test_version_two_is_what_its_declared_distributions_draw():
 
 @pytest.mark.parametrize("design", DESIGNS, ids=lambda d: d.env_id)
 def test_version_two_splits_sizes_and_distributions(design):
-    box = design.training_box()
     seen: set[tuple[float, ...]] = set()
-    for split, (n_int, n_ext) in SPLITS.items():
+    for split in SPLITS:
+        n_int, n_ext = design.split_counts(split)
         s = evaluation_set(f"{design.stem}-{split}", unseal=True)
         assert (s.version, s.env_id, s.split) == (2, design.env_id, split)
         assert s.sealed == (split == "test")
         assert s.distributions == ("interpolation",) * n_int + ("extrapolation",) * n_ext
         assert s.seeds == EPISODE_SEEDS[split]
         for point, kind in zip(s.points, s.distributions, strict=True):
-            inside = all(lo <= point[k] <= hi for k, (lo, hi) in box.items())
-            assert inside == (kind == "interpolation"), (split, point)
+            assert design.inside(point) == (kind == "interpolation"), (split, point)
             seen.add(tuple(point.values()))
     test = evaluation_set(f"{design.stem}-test", unseal=True)
     assert len(test.points) >= 64 and len(test.seeds) >= 2
     # no context is shared between splits, nor repeated within one
-    assert len(seen) == sum(a + b for a, b in SPLITS.values())
+    # (a task on one operating point shares that one point between its splits)
+    shared = sum(design.split_counts(s)[0] for s in SPLITS) - 1 if not design.training_box() else 0
+    assert len(seen) == sum(sum(design.split_counts(s)) for s in SPLITS) - shared
     all_seeds = [s for seeds in EPISODE_SEEDS.values() for s in seeds]
     assert len(all_seeds) == len(set(all_seeds))
 

@@ -86,6 +86,13 @@ class TaskDesign:
     env_id: str
     stem: str
     extrapolation: dict[str, tuple[float, float]]
+    #: Per split, (interpolation, extrapolation) counts instead of :data:`SPLITS`'s: a
+    #: task that trains on one operating point has one interpolation point.
+    counts: dict[str, tuple[int, int]] | None = None
+
+    def split_counts(self, split: str) -> tuple[int, int]:
+        """(interpolation, extrapolation) points of ``split``."""
+        return (self.counts or SPLITS)[split]
 
     def kwargs(self) -> dict[str, Any]:
         """The id's registered arguments."""
@@ -94,10 +101,11 @@ class TaskDesign:
     def training_box(self) -> dict[str, tuple[float, float]]:
         """Per drawn context, the (low, high) the id trains on."""
         kw = self.kwargs()
-        box = {
-            "mesh_frequency": tuple(kw["mesh_frequency_range"]),
-            "load_torque": tuple(kw["load_torque_range"]),
-        }
+        box = {}
+        if kw.get("mesh_frequency_range") is not None:
+            box["mesh_frequency"] = tuple(kw["mesh_frequency_range"])
+        if kw.get("load_torque_range") is not None:
+            box["load_torque"] = tuple(kw["load_torque_range"])
         for key, spread in kw.get("model_uncertainty", {}).items():
             box[f"{key}_scale"] = (1.0 - spread, 1.0 + spread)
         if kw.get("fault_size_range") is not None:
@@ -105,9 +113,28 @@ class TaskDesign:
         return {k: (float(a), float(b)) for k, (a, b) in box.items()}
 
     def fixed(self) -> dict[str, float]:
-        """The contexts the id does not draw, at their nominal values."""
+        """The contexts the id does not draw, at their nominal values (a task on one
+        operating point: its speed and load as its reset gives them, unrounded)."""
         fixed = {"contact_ratio": REFERENCE_CONTACT_RATIO, **dict.fromkeys(SCALES, 1.0)}
-        return {k: v for k, v in fixed.items() if k not in self.training_box()}
+        box = self.training_box()
+        if "mesh_frequency" not in box or "load_torque" not in box:
+            import gymnasium as gym
+
+            env = gym.make(self.env_id)
+            point = env.unwrapped.nominal
+            env.close()
+            fixed |= {"mesh_frequency": point.mesh_frequency, "load_torque": point.load_torque}
+        return {k: float(v) for k, v in fixed.items() if k not in box}
+
+    def inside(self, point: dict[str, float]) -> bool:
+        """True if ``point`` lies in the training box (at the nominal value of a context
+        the id does not draw)."""
+        box = self.training_box()
+        fixed = self.fixed()
+        one_point = [k for k in ("mesh_frequency", "load_torque") if k not in box]
+        return all(lo <= point[k] <= hi for k, (lo, hi) in box.items()) and all(
+            point[k] == fixed[k] for k in one_point
+        )
 
 
 #: The wider box of the benchmark ids' extrapolation sets: half a range width beyond the
@@ -119,21 +146,29 @@ WIDER = {
     "damping_scale": (0.6, 1.4),
     "bearing_stiffness_scale": (0.8, 1.2),
 }
+#: SpurGearBacklash-v0 trains on one operating point (570 Hz, its nominal load) with the
+#: torque bound active: one interpolation point (that one, several episodes), and
+#: extrapolation over the benchmark ids' training box of speeds and loads, where the
+#: bound binds harder or less, the model as Table 1 gives it.
+BACKLASH_BOX = {"mesh_frequency": (450.0, 750.0), "load_torque": (20.0, 40.0)}
 #: The tasks with version-2 sets; the fault task's cracks reach from 0.25 mm to 3.5 mm
-#: (the radial-flank tooth models cracks up to 3.6 mm, its centre line).
+#: (the radial-flank tooth models cracks up to 3.6 mm, its centre line). Appending a
+#: task changes no other task's points (each draws from its own SeedSequence child).
 DESIGNS = (
     TaskDesign("SpurGearBenchmark-v0", "benchmark", WIDER),
     TaskDesign("SpurGearSensors-v0", "sensors", WIDER),
     TaskDesign("SpurGearFault-v0", "fault", {**WIDER, "fault_size": (0.25e-3, 3.5e-3)}),
+    TaskDesign(
+        "SpurGearBacklash-v0",
+        "backlash",
+        BACKLASH_BOX,
+        counts={"train": (1, 0), "validation": (1, 16), "test": (1, 63)},
+    ),
 )
 
 
 def _round(key: str, value: float) -> float:
     return round(float(value), DECIMALS[key])
-
-
-def _inside(point: dict[str, float], box: dict[str, tuple[float, float]]) -> bool:
-    return all(low <= point[k] <= high for k, (low, high) in box.items())
 
 
 def draw_points(
@@ -150,19 +185,20 @@ def draw_points(
     kinds = ("interpolation", "extrapolation")
     if distribution not in kinds:
         raise InputError(f"distribution must be one of {', '.join(kinds)}, got {distribution!r}")
-    count = SPLITS[split][kinds.index(distribution)] if n is None else n
+    count = design.split_counts(split)[kinds.index(distribution)] if n is None else n
     t, s, d = DESIGNS.index(design), list(SPLITS).index(split), kinds.index(distribution)
     root = np.random.SeedSequence(ENTROPY)
     child = root.spawn(len(DESIGNS))[t].spawn(len(SPLITS))[s].spawn(len(kinds))[d]
     rng = np.random.default_rng(child)
-    train = design.training_box()
-    box = train if distribution == "interpolation" else design.extrapolation
+    box = design.training_box() if distribution == "interpolation" else design.extrapolation
+    fixed = design.fixed()
     points: list[dict[str, float]] = []
     while len(points) < count:
         point = {k: _round(k, rng.uniform(low, high)) for k, (low, high) in box.items()}
-        if distribution == "extrapolation" and _inside(point, train):
+        point = {k: point.get(k, fixed.get(k)) for k in _order(design)}
+        if distribution == "extrapolation" and design.inside(point):
             continue
-        points.append({k: point.get(k, design.fixed().get(k)) for k in _order(design)})
+        points.append(point)
     return points
 
 
@@ -205,7 +241,9 @@ def render() -> str:
     for design in DESIGNS:
         out.append(f'[tasks."{design.env_id}"]')
         out.append(f'stem = "{design.stem}"')
-        for name, box in (("interpolation", design.training_box()), ("extrapolation", None)):
+        one_point = {k: (v, v) for k, v in design.fixed().items() if k in design.extrapolation}
+        trained = {**one_point, **design.training_box()}
+        for name, box in (("interpolation", trained), ("extrapolation", None)):
             box = box if box is not None else design.extrapolation
             cells = ", ".join(f"{k} = [{_number(a)}, {_number(b)}]" for k, (a, b) in box.items())
             out.append(f"{name} = {{ {cells} }}")
@@ -218,7 +256,7 @@ def render() -> str:
             out.append(f'env_id = "{design.env_id}"')
             out.append(f'split = "{split}"')
             out.append(f"sealed = {'true' if split == 'test' else 'false'}")
-            n_int, n_ext = SPLITS[split]
+            n_int, n_ext = design.split_counts(split)
             episodes = len(EPISODE_SEEDS[split])
             out.append(
                 f'description = "{design.env_id} {split}: {n_int} contexts inside the training '
@@ -227,7 +265,7 @@ def render() -> str:
             out.append(f"seeds = [{', '.join(str(s) for s in EPISODE_SEEDS[split])}]")
             out.append(f"cost_budget = {_number(COST_BUDGET)}")
             for distribution, count in zip(
-                ("interpolation", "extrapolation"), SPLITS[split], strict=True
+                ("interpolation", "extrapolation"), design.split_counts(split), strict=True
             ):
                 if count == 0:
                     continue
