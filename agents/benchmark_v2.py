@@ -54,7 +54,7 @@ from agents.benchmark import (
 from agents.run_files import NORMALIZATION, write_manifest
 from agents.selection import SetJudge
 from agents.train import HYPERPARAMS, load_checkpoint, load_hyperparams, resolve_task
-from baselines.scores import as_dicts, interquartile_mean
+from baselines.scores import as_dicts, interquartile_mean, stratified_iqm
 from gear_env.envs.evaluation_sets import task_set
 from gear_env.support.atomic import OutputExistsError, read_marker, results_directory, write_marker
 from gear_env.support.validation import InputError, integer
@@ -281,6 +281,7 @@ def _score_entry_v2(entry: Entry, spec: Spec, runs: list[Path], quick: bool) -> 
             budgets[str(b)] = {
                 "selected_timesteps": {r.name: chosen[b][r.name] for r in runs},
                 "statistics": stats,
+                "by_distribution": _by_distribution(score, judge.set),
                 "reduction_db_iqm": interquartile_mean(db.ravel()),
                 "fraction_of_optimum_db_iqm": interquartile_mean(
                     (db / optimum_db[None, :]).ravel()
@@ -317,6 +318,17 @@ def _score_entry_v2(entry: Entry, spec: Spec, runs: list[Path], quick: bool) -> 
             "curve": {"timesteps": list(spec.curve), "per_seed": curve, **iqm_bands(curve)},
         }
     return sets
+
+
+def _by_distribution(score: Any, frozen: Any) -> dict[str, Any]:
+    """The score's IQM and stratified interval over the episodes of each distribution
+    (interpolation: inside the training box; extrapolation: beyond it)."""
+    kinds = np.array([frozen.distributions[i] for i, _, _ in frozen.episodes()])
+    out = {}
+    for kind in dict.fromkeys(kinds):
+        iqm, ci = stratified_iqm(score[:, kinds == kind])
+        out[str(kind)] = {"iqm": iqm, "ci95": ci, "episodes": int(np.sum(kinds == kind))}
+    return out
 
 
 def _publish_checkpoint(run: Path, steps: int, score: float, target: Path) -> None:
@@ -506,18 +518,25 @@ def _markdown_v2(summary: dict[str, Any]) -> str:
         "same episode. Estimates over (seeds x episodes) with 95 % stratified-bootstrap "
         "intervals of 10 000 resamples (docs/agents.md, 'Protocol version 2').",
         "",
-        "| entry | set | budget | seeds | IQM | mean | optimality gap | "
-        "P(> FxLMS) | P(> periodic LQR) | max score / episodes above 1 | cost rate |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| entry | set | budget | seeds | IQM | mean | optimality gap | IQM inside / beyond "
+        "the training box | P(> FxLMS) | P(> periodic LQR) | max score / episodes above 1 | "
+        "cost rate |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, e in summary["entries"].items():
         for set_name, s in e["sets"].items():
             for b, at in s["budgets"].items():
                 st, ref = at["statistics"], at["reference_check"]
                 agg, imp = st["aggregates"], st["improvement_over"]
+                parts = at["by_distribution"]
+                split = " / ".join(
+                    f"{parts[k]['iqm']:.2f}" if k in parts else "-"
+                    for k in ("interpolation", "extrapolation")
+                )
                 lines.append(
                     f"| {name} | {set_name} | {int(b) / 1e6:g} M | {e['seeds']} | "
                     f"{est(agg['iqm'])} | {est(agg['mean'])} | {est(agg['optimality_gap'])} | "
+                    f"{split} | "
                     f"{est(imp['fxlms'])} | {est(imp['periodic-lqr'])} | "
                     f"{ref['max_score']:.3f} / {ref['episodes_above']} | "
                     f"{st['cost']['rate_mean']:.4f} |"

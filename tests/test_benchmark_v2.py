@@ -84,6 +84,8 @@ def test_a_quick_version_2_benchmark_publishes_entry_by_entry(tmp_path):
         # The report read the sealed test set's first points; the reference's check.
         assert len(at["agents"]["seed_000"]) == 2 and at["agents"]["seed_000"][0]["steps"] == 256
         assert at["reference_check"]["max_score"] <= 1.0 + at["reference_check"]["slack"]
+        inside = at["by_distribution"]["interpolation"]  # the set's first points
+        assert set(at["by_distribution"]) == {"interpolation"} and inside["episodes"] == 2
         assert set(at["statistics"]["improvement_over"]) == {
             "feedforward",
             "fxlms",
