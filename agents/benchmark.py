@@ -164,19 +164,7 @@ def load_spec(path: str | Path | None = None) -> dict[str, Entry]:
     out = {}
     for name, item in raw.items():
         where = f"{path}: entries.{name}"
-        if not isinstance(item, dict):
-            raise InputError(f"{where} must be a table")
-        unknown = set(item) - _ENTRY_KEYS
-        if unknown:
-            raise InputError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}")
-        for key in ("algo", "env", "config", "seeds"):
-            if key not in item:
-                raise InputError(f"{where}: missing {key}")
-        config = Path(str(item["config"]))
-        if not config.is_absolute() and not config.exists():
-            config = HYPERPARAMS / config
-        task = resolve_task(env_id=str(item["env"]))
-        load_hyperparams(str(item["algo"]), task.env_id, config)  # refuses a bad entry now
+        task, config = entry_task(where, item, _ENTRY_KEYS)
         report = tuple(str(s) for s in item.get("report", ["heldout"]))
         for name_ in report:
             report_set(name_)
@@ -194,6 +182,25 @@ def load_spec(path: str | Path | None = None) -> dict[str, Entry]:
             report=report,
         )
     return out
+
+
+def entry_task(where: str, item: Any, keys: set[str]) -> tuple[Any, Path]:
+    """An entry table's task and hyperparameter file, checked: a table, of ``keys`` only,
+    with an algorithm, an id, a file and seeds, the file holding an entry for the id."""
+    if not isinstance(item, dict):
+        raise InputError(f"{where} must be a table")
+    unknown = set(item) - keys
+    if unknown:
+        raise InputError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}")
+    for key in ("algo", "env", "config", "seeds"):
+        if key not in item:
+            raise InputError(f"{where}: missing {key}")
+    config = Path(str(item["config"]))
+    if not config.is_absolute() and not config.exists():
+        config = HYPERPARAMS / config
+    task = resolve_task(env_id=str(item["env"]))
+    load_hyperparams(str(item["algo"]), task.env_id, config)  # refuses a bad entry now
+    return task, config
 
 
 def report_set(name: str) -> Any:

@@ -42,6 +42,7 @@ from agents.benchmark import (
     Entry,
     check_published,
     cost_summary,
+    entry_task,
     iqm_bands,
     json_default,
     quick_timesteps,
@@ -53,7 +54,7 @@ from agents.benchmark import (
 )
 from agents.run_files import NORMALIZATION, write_manifest
 from agents.selection import SetJudge
-from agents.train import HYPERPARAMS, load_checkpoint, load_hyperparams, resolve_task
+from agents.train import load_checkpoint, resolve_task
 from baselines.scores import as_dicts, interquartile_mean, stratified_iqm
 from gear_env.envs.evaluation_sets import task_set
 from gear_env.support.atomic import OutputExistsError, read_marker, results_directory, write_marker
@@ -159,25 +160,13 @@ def load_spec_v2(path: str | Path) -> Spec:
     entries, digests = {}, {}
     for name, item in raw.items():
         where = f"{path}: entries.{name}"
-        if not isinstance(item, dict):
-            raise InputError(f"{where} must be a table")
-        unknown = set(item) - _ENTRY_KEYS
-        if unknown:
-            raise InputError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}")
-        for key in ("algo", "env", "config", "seeds"):
-            if key not in item:
-                raise InputError(f"{where}: missing {key}")
-        task = resolve_task(env_id=str(item["env"]))
+        task, config = entry_task(where, item, _ENTRY_KEYS)
         default = task_set(task.env_id, "test")
         if task.action_mode != "torque" or default is None:
             raise InputError(
                 f"{where}: {task.env_id} has no version-2 sets (the tasks that do: "
                 "gear_env/data/evaluation_sets_v2.toml)"
             )
-        config = Path(str(item["config"]))
-        if not config.is_absolute() and not config.exists():
-            config = HYPERPARAMS / config
-        load_hyperparams(str(item["algo"]), task.env_id, config)
         report = tuple(str(s) for s in item.get("report", [default]))
         for set_name in report:
             if report_set(set_name).env_id != task.env_id:

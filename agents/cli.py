@@ -93,30 +93,18 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
     from agents.benchmark import run_benchmark
     from agents.benchmark_v2 import is_v2, run_benchmark_v2
 
+    common = {
+        "work": args.work,
+        "entries": args.entries.split(",") if args.entries else None,
+        "quick": args.quick,
+        "jobs": args.jobs,
+        "address": args.address,
+        "force": args.force,
+    }
     if is_v2(args.spec):
-        path = run_benchmark_v2(
-            args.spec,
-            args.out,
-            work=args.work,
-            entries=args.entries.split(",") if args.entries else None,
-            quick=args.quick,
-            jobs=args.jobs,
-            address=args.address,
-            force=args.force,
-        )
-        print(path.read_text())
-        print(f"wrote {path}")
-        return 0
-    path = run_benchmark(
-        args.out,
-        work=args.work,
-        entries=args.entries.split(",") if args.entries else None,
-        quick=args.quick,
-        jobs=args.jobs,
-        address=args.address,
-        spec=args.spec,
-        force=args.force,
-    )
+        path = run_benchmark_v2(args.spec, args.out, **common)
+    else:
+        path = run_benchmark(args.out, spec=args.spec, **common)
     print(path.read_text())
     print(f"wrote {path}")
     return 0
