@@ -84,9 +84,32 @@ def test_benchmark_file_is_checked(tmp_path):
             load_spec(bad)
 
 
-def test_quick_benchmark_runs_end_to_end(tmp_path):
+#: Two entries of the shipped table, a torque and a design task: the pipeline in
+#: ``make test``; the whole table (SAC, the sensor and fault tasks too) in ``make test-all``.
+_TWO_ENTRIES = """
+[entries.ppo_full_state]
+algo = "ppo"
+env = "SpurGearBenchmark-v0"
+config = "ppo.yml"
+seeds = 10
+timesteps = 4000000
+[entries.ppo_design]
+algo = "ppo"
+env = "SpurGearDesignEfficiency-v0"
+config = "ppo.yml"
+seeds = 5
+timesteps = 20000
+"""
+
+
+@pytest.mark.parametrize("table", ["two entries", pytest.param("shipped", marks=pytest.mark.slow)])
+def test_quick_benchmark_runs_end_to_end(tmp_path, table):
     out, work = tmp_path / "results", tmp_path / "work"
-    path = run_benchmark(out, work, quick=True)  # the shipped table, a design task included
+    spec = None
+    if table == "two entries":
+        spec = tmp_path / "benchmark.toml"
+        spec.write_text("version = 1\n" + _TWO_ENTRIES)
+    path = run_benchmark(out, work, quick=True, spec=spec)  # a design task included
     summary = json.loads((out / "agents.json").read_text())
     entry = summary["entries"]["ppo_full_state"]
     agg = entry["aggregates"]["heldout"]
@@ -135,12 +158,12 @@ def test_quick_benchmark_runs_end_to_end(tmp_path):
     assert "fxlms" in (table / "scores_heldout.md").read_text()
     # A table is replaced only with --force, and only by the command that made it ...
     with pytest.raises(FileExistsError, match="pass --force"):
-        run_benchmark(out, work, quick=True)
+        run_benchmark(out, work, quick=True, spec=spec)
     with pytest.raises(FileExistsError, match="replaced only by the command that made it"):
-        run_benchmark(out, work, quick=True, entries=["ppo_full_state"], force=True)
+        run_benchmark(out, work, quick=True, entries=["ppo_full_state"], force=True, spec=spec)
     # ... a rerun continues: no seed is trained again, and the summary is rewritten.
     before = (work / "ppo_full_state" / "runs" / "seed_000" / "train.json").read_text()
-    run_benchmark(out, work, quick=True, force=True)
+    run_benchmark(out, work, quick=True, force=True, spec=spec)
     assert (work / "ppo_full_state" / "runs" / "seed_000" / "train.json").read_text() == before
     assert verify_manifest(model)  # the models' manifest was written anew
     # A published model changed afterwards no longer loads.
@@ -152,7 +175,7 @@ def test_quick_benchmark_runs_end_to_end(tmp_path):
     (out / "models" / "ppo_full_state" / "seed_000" / ".spurgear-run.json").unlink()
     stamp = (out / "agents.json").stat().st_mtime_ns
     with pytest.raises(FileExistsError, match="not published by spurgear benchmark"):
-        run_benchmark(out, work, quick=True, force=True)
+        run_benchmark(out, work, quick=True, force=True, spec=spec)
     assert (out / "agents.json").stat().st_mtime_ns == stamp  # refused before any work
 
 
