@@ -81,6 +81,8 @@ def test_a_quick_version_2_benchmark_publishes_entry_by_entry(tmp_path):
             model = out / "models" / "ppo_full_state" / f"budget_{b}" / seed
             assert json.loads((model / "selection.json").read_text())["timesteps"] == t
             assert load_checkpoint(run, t).env_id == "SpurGearBenchmark-v0"
+    with pytest.raises(InputError, match=r"model_123_steps\.zip not found"):
+        load_checkpoint(run, 123)
         # The report read the sealed test set's first points; the reference's check.
         assert len(at["agents"]["seed_000"]) == 2 and at["agents"]["seed_000"][0]["steps"] == 256
         assert at["reference_check"]["max_score"] <= 1.0 + at["reference_check"]["slack"]
