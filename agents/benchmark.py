@@ -309,9 +309,16 @@ def band_line(ax: Any, x: Any, c: dict[str, list[float]], name: str, **style: An
 
 
 def finish_figure(
-    plt: Any, fig: Any, ax: Any, path: Path, xlabel: str, ylabel: str, title: str
+    plt: Any,
+    fig: Any,
+    ax: Any,
+    path: Path,
+    xlabel: str,
+    ylabel: str,
+    title: str,
+    reference: str = "periodic optimum",
 ) -> None:
-    ax.axhline(1.0, color="k", lw=0.8, ls="--", label="periodic optimum")
+    ax.axhline(1.0, color="k", lw=0.8, ls="--", label=reference)
     bottom, top = ax.get_ylim()
     low, high = SCORE_AXIS
     if bottom < low or top > high:  # one failing seed's band would flatten every curve
@@ -889,8 +896,12 @@ def json_default(value: Any) -> Any:
     raise TypeError(f"not JSON: {type(value).__name__}")
 
 
-def evaluate_published(model_dir: str | Path, set_name: str = "heldout", steps: int | None = None):
-    """The scores of a published model (``OUT/models/ENTRY/seed_NNN``) on a frozen set."""
+def evaluate_published(
+    model_dir: str | Path, set_name: Any = "heldout", steps: int | None = None
+) -> list[Any]:
+    """The scores of a published model (``OUT/models/ENTRY/seed_NNN``, or a protocol-2
+    ``OUT/models/ENTRY/budget_B/seed_NNN``) on a frozen set (a name, or a set)."""
     agent = load_agent(model_dir, "model")  # checks the folder's manifest first
-    judge = SetJudge(report_set(set_name), agent.env_id, agent.env_kwargs, steps=steps)
+    frozen = report_set(set_name) if isinstance(set_name, str) else set_name
+    judge = SetJudge(frozen, agent.env_id, agent.env_kwargs, steps=steps)
     return judge.scores(agent)

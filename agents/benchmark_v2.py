@@ -470,7 +470,6 @@ def _plot(entries: dict[str, Any], path: Path) -> None:
         for set_name, s in e["sets"].items():
             c = s["curve"]
             band_line(ax, np.array(c["timesteps"]) / 1e6, c, f"{name} ({set_name})", marker="o")
-    ax.axhline(1.0, color="0.5", lw=0.8, ls="--")
     finish_figure(
         plt,
         fig,
@@ -479,6 +478,7 @@ def _plot(entries: dict[str, Any], path: Path) -> None:
         "environment steps [millions]",
         "test score (IQM over seeds)",
         "Test score of the checkpoint a run stopped there would keep",
+        reference="the reference (constrained MPC)",
     )
 
 

@@ -44,3 +44,28 @@ def test_the_published_models_match_their_manifest_and_hold_no_pickle():
     assert not list(MODELS.rglob("*.pkl"))
     on_disk = {p.relative_to(MODELS).as_posix() for p in MODELS.rglob("*") if p.is_file()}
     assert on_disk - {MANIFEST} == set(listed)
+
+
+def test_a_published_protocol_two_model_scores_its_committed_test_numbers():
+    """runs/results/v2: a model of the first published entry loads and scores two
+    episodes of its sealed test set to the committed numbers (the report's own reading)."""
+    import dataclasses
+
+    from gear_env.envs.evaluation_sets import evaluation_set
+
+    entry = json.loads((RESULTS / "v2" / "entries" / "ppo_fault.json").read_text())
+    at = entry["sets"]["fault-test"]["budgets"]["5000000"]
+    model = RESULTS / "v2" / "models" / "ppo_fault" / "budget_5000000" / "seed_000"
+    assert verify_manifest(model)
+    selection = json.loads((model / "selection.json").read_text())
+    assert selection["timesteps"] == at["selected_timesteps"]["seed_000"]
+    full = evaluation_set("fault-test", unseal=True)
+    two = dataclasses.replace(
+        full, points=full.points[:1], seeds=full.seeds[:2], distributions=full.distributions[:1]
+    )
+    committed = at["agents"]["seed_000"][:2]  # point 0, seeds 300 and 301
+    scores = evaluate_published(model, two)
+    for s, r in zip(scores, committed, strict=True):
+        assert (s.point, s.seed) == (r["point"], r["seed"])
+        assert s.score == pytest.approx(r["score"], rel=FLOAT32_REL, abs=1e-9)
+        assert s.reduction_db == pytest.approx(r["reduction_db"], rel=FLOAT32_REL, abs=1e-9)
