@@ -164,18 +164,13 @@ def load_spec(path: str | Path | None = None) -> dict[str, Entry]:
     out = {}
     for name, item in raw.items():
         where = f"{path}: entries.{name}"
-        task, config = entry_task(where, item, _ENTRY_KEYS)
+        entry = parse_entry(name, where, item, _ENTRY_KEYS)
         report = tuple(str(s) for s in item.get("report", ["heldout"]))
         for name_ in report:
             report_set(name_)
         timesteps = item.get("timesteps")
-        out[name] = Entry(
-            name=name,
-            title=str(item.get("title", name)),
-            algo=str(item["algo"]),
-            env=task.env_id,
-            config=config,
-            seeds=integer(f"{where} seeds", item["seeds"], low=1),
+        out[name] = dataclasses.replace(
+            entry,
             timesteps=None
             if timesteps is None
             else integer(f"{where} timesteps", timesteps, low=1),
@@ -184,9 +179,10 @@ def load_spec(path: str | Path | None = None) -> dict[str, Entry]:
     return out
 
 
-def entry_task(where: str, item: Any, keys: set[str]) -> tuple[Any, Path]:
-    """An entry table's task and hyperparameter file, checked: a table, of ``keys`` only,
-    with an algorithm, an id, a file and seeds, the file holding an entry for the id."""
+def parse_entry(name: str, where: str, item: Any, keys: set[str]) -> Entry:
+    """An entry table, checked: a table, of ``keys`` only, with an algorithm, an id, a
+    hyperparameter file holding an entry for the id, and seeds; its timesteps and report
+    sets are the caller's (None and () here)."""
     if not isinstance(item, dict):
         raise InputError(f"{where} must be a table")
     unknown = set(item) - keys
@@ -200,7 +196,16 @@ def entry_task(where: str, item: Any, keys: set[str]) -> tuple[Any, Path]:
         config = HYPERPARAMS / config
     task = resolve_task(env_id=str(item["env"]))
     load_hyperparams(str(item["algo"]), task.env_id, config)  # refuses a bad entry now
-    return task, config
+    return Entry(
+        name=name,
+        title=str(item.get("title", name)),
+        algo=str(item["algo"]),
+        env=task.env_id,
+        config=config,
+        seeds=integer(f"{where} seeds", item["seeds"], low=1),
+        timesteps=None,
+        report=(),
+    )
 
 
 def report_set(name: str) -> Any:
@@ -259,14 +264,18 @@ def train_seeds(
         )
 
 
+def protocol_scores(run: Path, key: str = "score") -> dict[int, float]:
+    """A run's protocol ``key`` at each evaluation (``eval/protocol.jsonl``; the last row
+    of a step count: a resumed run may repeat one)."""
+    text = (run / "eval" / "protocol.jsonl").read_text()
+    rows = [json.loads(line) for line in text.splitlines() if line.strip()]
+    return {int(r["timesteps"]): float(r[key]) for r in rows}
+
+
 def _curve(runs: list[Path], key: str = "score") -> dict[str, list[Any]]:
     """The protocol's ``key`` at each evaluation (torque: the ``train``-set score): IQM
     over the seeds and its band."""
-    per_run = []
-    for run in runs:
-        text = (run / "eval" / "protocol.jsonl").read_text()
-        rows = [json.loads(line) for line in text.splitlines() if line.strip()]
-        per_run.append({int(r["timesteps"]): float(r[key]) for r in rows})
+    per_run = [protocol_scores(run, key) for run in runs]
     common = sorted(set.intersection(*(set(p) for p in per_run)))
     return {"timesteps": common, **iqm_bands([[p[t] for p in per_run] for t in common])}
 
@@ -340,29 +349,39 @@ def check_published(targets: list[Path]) -> None:
             raise OutputExistsError(f"{target} exists and was not published by spurgear benchmark")
 
 
-def _publish(run: Path, target: Path, selection: bool = True) -> None:
-    """Copy a run's selected model as a loadable run directory (replacing only a model
-    this command published before)."""
-    if target.exists() and (read_marker(target) or {}).get("command") != "benchmark":
-        raise OutputExistsError(f"{target} exists and was not published by spurgear benchmark")
+def publish_model(
+    run: Path, model: Path, stats: Path, target: Path, selection: str | None
+) -> None:
+    """Copy one model of a run, with its statistics (``stats``, npz, where the run
+    normalises) and ``selection.json``'s text, as a loadable run directory (replacing
+    only a model this command published before)."""
+    check_published([target])
+    if not stats.exists() and has_normalization(stats.parent, stats.stem):
+        raise InputError(
+            f"{stats.parent} holds pickled statistics: convert the run first "
+            f"(spurgear convert-run {run} --trust), then rerun"
+        )
     tmp = target.with_name(f".{target.name}.tmp")
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
     write_marker(tmp, "benchmark")
     shutil.copy2(run / "config.yml", tmp / "config.yml")
-    shutil.copy2(run / "best" / "best_model.zip", tmp / "model.zip")
-    if (run / "best" / NORMALIZATION).exists():
-        shutil.copy2(run / "best" / NORMALIZATION, tmp / NORMALIZATION)
-    elif has_normalization(run / "best"):
-        raise InputError(
-            f"{run / 'best'} holds pickled statistics: convert the run first "
-            f"(spurgear convert-run {run} --trust), then rerun"
-        )
-    if selection:  # torque runs: the train-set choice (design runs: EvalCallback's)
-        shutil.copy2(run / "best" / "selection.json", tmp / "selection.json")
+    shutil.copy2(model, tmp / "model.zip")
+    if stats.exists():
+        shutil.copy2(stats, tmp / NORMALIZATION)
+    if selection is not None:
+        (tmp / "selection.json").write_text(selection)
     if target.exists():
         shutil.rmtree(target)
     tmp.rename(target)
+
+
+def _publish(run: Path, target: Path, selection: bool = True) -> None:
+    """A run's selected model (``best/``); ``selection``: torque runs' train-set choice
+    (design runs: EvalCallback's, no record)."""
+    best = run / "best"
+    record = (best / "selection.json").read_text() if selection else None
+    publish_model(run, best / "best_model.zip", best / NORMALIZATION, target, record)
 
 
 #: Mesh frequencies of the generalisation sweep [Hz]: the training box is 450-750 Hz.

@@ -27,7 +27,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import shutil
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,9 +41,11 @@ from agents.benchmark import (
     Entry,
     check_published,
     cost_summary,
-    entry_task,
     iqm_bands,
     json_default,
+    parse_entry,
+    protocol_scores,
+    publish_model,
     quick_timesteps,
     report_set,
     score_statistics,
@@ -52,12 +53,12 @@ from agents.benchmark import (
     train_seeds,
     wall_times,
 )
-from agents.run_files import NORMALIZATION, write_manifest
+from agents.run_files import write_manifest
 from agents.selection import SetJudge
 from agents.train import load_checkpoint, resolve_task
 from baselines.scores import as_dicts, interquartile_mean, stratified_iqm
 from gear_env.envs.evaluation_sets import task_set
-from gear_env.support.atomic import OutputExistsError, read_marker, results_directory, write_marker
+from gear_env.support.atomic import OutputExistsError, read_marker, results_directory
 from gear_env.support.validation import InputError, integer
 
 __all__ = [
@@ -160,7 +161,8 @@ def load_spec_v2(path: str | Path) -> Spec:
     entries, digests = {}, {}
     for name, item in raw.items():
         where = f"{path}: entries.{name}"
-        task, config = entry_task(where, item, _ENTRY_KEYS)
+        entry = parse_entry(name, where, item, _ENTRY_KEYS)
+        task = resolve_task(env_id=entry.env)
         default = task_set(task.env_id, "test")
         if task.action_mode != "torque" or default is None:
             raise InputError(
@@ -171,19 +173,10 @@ def load_spec_v2(path: str | Path) -> Spec:
         for set_name in report:
             if report_set(set_name).env_id != task.env_id:
                 raise InputError(f"{where}: set {set_name!r} is not {task.env_id}'s")
-        entries[name] = Entry(
-            name=name,
-            title=str(item.get("title", name)),
-            algo=str(item["algo"]),
-            env=task.env_id,
-            config=config,
-            seeds=integer(f"{where} seeds", item["seeds"], low=1),
-            timesteps=budgets[-1],
-            report=report,
-        )
+        entries[name] = dataclasses.replace(entry, timesteps=budgets[-1], report=report)
         decided = {
             "entry": item,
-            "config": config.read_text(encoding="utf-8"),
+            "config": entry.config.read_text(encoding="utf-8"),
             "budgets": budgets,
             "selection_interval": interval,
             "curve": curve,
@@ -191,18 +184,6 @@ def load_spec_v2(path: str | Path) -> Spec:
         text = json.dumps(decided, sort_keys=True, default=str)
         digests[name] = hashlib.sha256(text.encode()).hexdigest()
     return Spec(path, budgets, interval, curve, entries, digests)
-
-
-def _train_scores(run: Path) -> dict[int, float]:
-    """A run's ``train``-set score at each evaluation (the last row of a step count: a
-    resumed run may repeat one)."""
-    rows = (run / "eval" / "protocol.jsonl").read_text().splitlines()
-    out: dict[int, float] = {}
-    for line in rows:
-        if line.strip():
-            row = json.loads(line)
-            out[int(row["timesteps"])] = float(row["score"])
-    return out
 
 
 def select_at(scores: dict[int, float], budget: int) -> int:
@@ -235,12 +216,14 @@ def _baselines(env_id: str) -> tuple[str, ...]:
     return (*BASELINES_V2, "lqg") if sensors else BASELINES_V2
 
 
-def _score_entry_v2(entry: Entry, spec: Spec, runs: list[Path], quick: bool) -> dict[str, Any]:
-    """Every budget's and curve point's scores of the entry on its report sets."""
+def _score_entry_v2(
+    entry: Entry, spec: Spec, runs: list[Path], selection: dict[str, dict[int, float]], quick: bool
+) -> dict[str, Any]:
+    """Every budget's and curve point's scores of the entry on its report sets
+    (``selection``: each run's train-set score at each evaluation)."""
     from baselines.policies import make_policy
 
     steps = QUICK_STEPS if quick else None
-    selection = {run.name: _train_scores(run) for run in runs}
     points = sorted(set(spec.budgets) | set(spec.curve))
     chosen = {t: {run.name: select_at(selection[run.name], t) for run in runs} for t in points}
     env_kwargs = load_checkpoint(runs[0], chosen[points[0]][runs[0].name]).env_kwargs
@@ -321,23 +304,16 @@ def _by_distribution(score: Any, frozen: Any) -> dict[str, Any]:
 
 
 def _publish_checkpoint(run: Path, steps: int, score: float, target: Path) -> None:
-    """A run's checkpoint as a loadable run folder (replacing only one of this command's)."""
-    if target.exists() and (read_marker(target) or {}).get("command") != "benchmark":
-        raise OutputExistsError(f"{target} exists and was not published by spurgear benchmark")
-    tmp = target.with_name(f".{target.name}.tmp")
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
-    write_marker(tmp, "benchmark")
-    shutil.copy2(run / "config.yml", tmp / "config.yml")
-    shutil.copy2(run / "checkpoints" / f"model_{steps}_steps.zip", tmp / "model.zip")
-    stats = run / "checkpoints" / f"model_vecnormalize_{steps}_steps.npz"
-    if stats.exists():
-        shutil.copy2(stats, tmp / NORMALIZATION)
+    """A run's checkpoint after ``steps`` as a loadable run folder."""
+    folder = run / "checkpoints"
     record = {"timesteps": steps, "score": score, "chosen": "best train score up to the budget"}
-    (tmp / "selection.json").write_text(json.dumps(record, indent=2) + "\n")
-    if target.exists():
-        shutil.rmtree(target)
-    tmp.rename(target)
+    publish_model(
+        run,
+        folder / f"model_{steps}_steps.zip",
+        folder / f"model_vecnormalize_{steps}_steps.npz",
+        target,
+        json.dumps(record, indent=2) + "\n",
+    )
 
 
 def _command(spec: Spec, name: str | None, quick: bool) -> str:
@@ -402,13 +378,14 @@ def run_benchmark_v2(
             entry, root, seeds, used.budgets[-1], jobs, address, eval_freq=used.selection_interval
         )
         runs = [root / "runs" / f"seed_{s:03d}" for s in seeds]
-        sets = _score_entry_v2(entry, used, runs, quick)
+        selection = {run.name: protocol_scores(run) for run in runs}
+        sets = _score_entry_v2(entry, used, runs, selection, quick)
         first = next(iter(sets.values()))  # the models are the same for every report set
         for b, at in first["budgets"].items():
             for run in runs:
                 t = at["selected_timesteps"][run.name]
-                target = out / "models" / name / f"budget_{b}" / run.name
-                _publish_checkpoint(run, t, _train_scores(run)[t], target)
+                target = models / f"budget_{b}" / run.name
+                _publish_checkpoint(run, t, selection[run.name][t], target)
         record = {
             "command": _command(spec, name, quick),
             "digest": spec.digests[name],

@@ -390,16 +390,23 @@ class AgentPolicy:
     def reset(self, env: Any) -> None:
         self._frames = None
 
-    def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
-        x = np.asarray(obs, dtype=np.float32)[None]
+    def _inputs(
+        self, x: np.ndarray, frames: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The network's input for observations ``x`` (rows), normalised and, with a frame
+        stack, appended to ``frames`` (zeros before an episode's first): (input, frames)."""
         if self.vecnormalize is not None:
             x = self.vecnormalize.normalize_obs(x)
-        if self.frame_stack is not None:
-            if self._frames is None:
-                self._frames = np.zeros((1, x.shape[1] * self.frame_stack), dtype=np.float32)
-            self._frames = np.roll(self._frames, -x.shape[1], axis=1)
-            self._frames[:, -x.shape[1] :] = x
-            x = self._frames
+        if self.frame_stack is None:
+            return x, frames
+        if frames is None:
+            frames = np.zeros((x.shape[0], x.shape[1] * self.frame_stack), dtype=np.float32)
+        frames = np.roll(frames, -x.shape[1], axis=1)
+        frames[:, -x.shape[1] :] = x
+        return frames, frames
+
+    def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+        x, self._frames = self._inputs(np.asarray(obs, dtype=np.float32)[None], self._frames)
         action, _ = self.model.predict(x, deterministic=True)
         return np.asarray(action)[0]
 
@@ -416,16 +423,7 @@ class AgentPolicy:
             raise InputError(
                 f"act_batch takes ({self._batch}, n) observations, got shape {x.shape}"
             )
-        if self.vecnormalize is not None:
-            x = self.vecnormalize.normalize_obs(x)
-        if self.frame_stack is not None:
-            if self._batch_frames is None:
-                self._batch_frames = np.zeros(
-                    (x.shape[0], x.shape[1] * self.frame_stack), dtype=np.float32
-                )
-            self._batch_frames = np.roll(self._batch_frames, -x.shape[1], axis=1)
-            self._batch_frames[:, -x.shape[1] :] = x
-            x = self._batch_frames
+        x, self._batch_frames = self._inputs(x, self._batch_frames)
         action, _ = self.model.predict(x, deterministic=True)
         return np.asarray(action)
 

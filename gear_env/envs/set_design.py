@@ -21,6 +21,7 @@ byte for byte) and draw a set of another size the same way. Per task:
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -118,12 +119,7 @@ class TaskDesign:
         fixed = {"contact_ratio": REFERENCE_CONTACT_RATIO, **dict.fromkeys(SCALES, 1.0)}
         box = self.training_box()
         if "mesh_frequency" not in box or "load_torque" not in box:
-            import gymnasium as gym
-
-            env = gym.make(self.env_id)
-            point = env.unwrapped.nominal
-            env.close()
-            fixed |= {"mesh_frequency": point.mesh_frequency, "load_torque": point.load_torque}
+            fixed |= _nominal_point(self.env_id)
         return {k: float(v) for k, v in fixed.items() if k not in box}
 
     def inside(self, point: dict[str, float]) -> bool:
@@ -135,6 +131,18 @@ class TaskDesign:
         return all(lo <= point[k] <= hi for k, (lo, hi) in box.items()) and all(
             point[k] == fixed[k] for k in one_point
         )
+
+
+@functools.cache
+def _nominal_point(env_id: str) -> dict[str, float]:
+    """The speed and load ``env_id``'s reset gives without options (built once: a draw
+    asks for it at every point)."""
+    import gymnasium as gym
+
+    env = gym.make(env_id)
+    point = env.unwrapped.nominal
+    env.close()
+    return {"mesh_frequency": point.mesh_frequency, "load_torque": point.load_torque}
 
 
 #: The wider box of the benchmark ids' extrapolation sets: half a range width beyond the
