@@ -43,6 +43,8 @@ EXTRAS = {
     "rich": "agents",
     "ray": "distributed",
     "optuna": "distributed",
+    "gmsh": "fem",
+    "skfem": "fem",
 }
 
 
@@ -220,6 +222,13 @@ def _cmd_stiffness(args: argparse.Namespace) -> int:
     if args.contact_ratio is not None:
         p = geometry_for_contact_ratio(p, args.contact_ratio, mesh=mesh_name)
     fault = fault_from_args(args, mesh_name)
+    if args.fe:
+        if fault is not None:
+            raise InputError("--fe models healthy teeth: drop the fault options")
+        if args.root != "generated":
+            raise InputError("--fe meshes the generated tooth form: drop --root radial")
+        import gmsh  # noqa: F401  (the [fem] extra, before any work)
+        import skfem  # noqa: F401
     mesh = potential_energy_mesh(p, fault, root=args.root)
     mesh_rows, pair_rows = curve_tables(p, fault, root=args.root)
     pair_k = [r["k_pair"] for r in pair_rows]
@@ -240,6 +249,7 @@ def _cmd_stiffness(args: argparse.Namespace) -> int:
     for key, value in lines.items():
         text = " ".join(f"{v:.6g}" for v in value) if isinstance(value, tuple) else f"{value:.6g}"
         print(f"{key:<30}{text}")
+    fe = _fe_study(args, p) if args.fe else None
     if args.out is not None:
         from gear_env.support.atomic import atomic_directory
 
@@ -258,8 +268,38 @@ def _cmd_stiffness(args: argparse.Namespace) -> int:
             ax2.set_ylabel("single pair k [1e8 N/m]")
             fig.savefig(out / "stiffness.png", dpi=110)
             plt.close(fig)
+            if fe is not None:
+                from gear_env.stiffness.fem.figures import fe_figure
+
+                write_csv(out / "fe_single_pair.csv", fe["single"])
+                write_csv(out / "fe_mesh.csv", fe["mean"].rows)
+                write_csv(out / "fe_convergence.csv", fe["convergence_rows"])
+                fe_figure(fe["single"], fe["mean"], out / "fe_stiffness.png")
         print(f"wrote {args.out}")
     return 0
+
+
+def _fe_study(args: argparse.Namespace, p) -> dict:
+    """``spurgear stiffness --fe``: the FE reference beside the potential-energy model."""
+    from dataclasses import replace
+
+    from gear_env.stiffness.fem.comparison import convergence, mesh_mean, single_pair_table
+    from gear_env.stiffness.fem.reference import FESettings, mesh_force
+    from gear_env.stiffness.fem.report import convergence_rows, fe_lines
+
+    settings = replace(FESettings(), refine=args.fe_refine)
+    print(
+        f"\nFE reference (gmsh + scikit-fem, P2, bores clamped, Hertzian strip of "
+        f"{mesh_force(p):.1f} N), element sizes / {args.fe_refine:g}:"
+    )
+    single = single_pair_table(p, settings=settings, jobs=args.jobs)
+    mean = mesh_mean(p, settings=settings, jobs=args.jobs)
+    study = convergence(
+        p, refines=(args.fe_refine, 2.0 * args.fe_refine), settings=settings, jobs=args.jobs
+    )
+    for line in fe_lines(single, mean, study):
+        print(line)
+    return {"single": single, "mean": mean, "convergence_rows": convergence_rows(study)}
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
@@ -485,6 +525,21 @@ def _build_parser() -> argparse.ArgumentParser:
         choices=("generated", "radial"),
         default="generated",
         help="tooth root: the rack-generated fillet (default) or the radial flank (release 0.1)",
+    )
+    stf.add_argument(
+        "--fe",
+        action="store_true",
+        help="also the finite-element reference (needs gear_env[fem]): nine single-pair "
+        "positions, the period's mean, a convergence check (docs/model.md)",
+    )
+    stf.add_argument(
+        "--fe-refine",
+        type=number(low=0.0, low_open=True),
+        default=1.0,
+        help="divide the FE's element sizes by this (default 1; the check runs it and 2x)",
+    )
+    stf.add_argument(
+        "--jobs", type=int, default=1, help="FE positions solved at once, one process each"
     )
     stf.add_argument("--out", type=Path, help="write CSV tables, params and a figure here")
     stf.add_argument(

@@ -88,6 +88,7 @@ _ADD: dict[str, list[tuple[str, ...]]] = {
     "speed-sweep": [("--settle", "2"), ("--measure", "2")],
     "sweep": [("--duration", "0.02")],
     "reproduce": [("--duration", "0.02"), ("--quiet",)],
+    "stiffness": [("--fe-refine", "0.4")],
 }
 
 

@@ -1,0 +1,426 @@
+"""The FE reference: compliance of the teeth along the line of action, both gears meshed
+whole.
+
+For a contact position on the path, each gear's body (every tooth, the bore clamped) is
+loaded on the flanks in contact by Hertzian pressure strips p(s) = p0 sqrt(1 - s^2/a^2)
+along the surface, of the half width a = sqrt(4 F R / (pi L E*)) a load F on a line of
+length L gives two cylinders of the flanks' curvature radii (R = rho1 rho2 / (rho1 +
+rho2), 1/E* = 2 (1 - nu^2)/E; plane strain, the physical contact). Frictionless contact
+of two bodies with that pressure means the surfaces' displacements along the common
+normal add up to the approach at the contact's centre, so the pair compliance is the sum
+over both bodies of the displacement of the contact centre along the line of action per
+unit force. With two pairs in contact each body gives a 2 x 2 matrix (both loads, both
+points, all on one line of action); the loads share so that both pairs approach alike
+(no profile modification), and the half widths follow the shares (two passes).
+
+The tooth's own compliance (bending, shear, compression and the body's deflection) is the
+displacement, along the line of action, of the point where the line of action crosses the
+tooth's centre line; the local contact compliance is the pair's minus both teeth's.
+Conventions: docs/model.md ("A finite-element reference"). Lengths in m, compliances in
+m/N for the face width, stiffness in N/m.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gear_env.model.geometry import geometry
+from gear_env.model.params import GearboxParams
+from gear_env.model.tooth_form import generated_teeth
+from gear_env.stiffness.fem.elasticity import PLANE_STATES, PlaneElasticity
+from gear_env.stiffness.fem.meshing import Refinement, mesh_region
+from gear_env.stiffness.fem.outline import FlankPoint, GearBody, turned
+from gear_env.support.validation import InputError, real_number
+
+__all__ = [
+    "BodySolution",
+    "FESettings",
+    "LoadedBody",
+    "PairResult",
+    "fe_pair",
+    "gear_bodies",
+    "hertz_half_width",
+    "mesh_force",
+]
+
+
+@dataclass(frozen=True)
+class FESettings:
+    """Element sizes of the FE reference (all divided by ``refine``).
+
+    Attributes
+    ----------
+    body_size : float
+        The largest element, in modules (teeth that carry no load, the body).
+    tooth_size : float
+        On and around the loaded teeth, in modules.
+    contact_size : float
+        Within two half widths of a contact's centre, in contact half widths a.
+    growth : float
+        How fast the size grows away from a refinement (m per m).
+    refine : float
+        Divides every size: 1 the default mesh, 2 each element's edge halved.
+    samples : int
+        Points per piece of the outline that gmsh's splines interpolate.
+    """
+
+    body_size: float = 0.5
+    tooth_size: float = 1.0 / 12.0
+    contact_size: float = 1.0 / 6.0
+    growth: float = 0.25
+    refine: float = 1.0
+    samples: int = 16
+
+    def __post_init__(self) -> None:
+        for name in ("body_size", "tooth_size", "contact_size", "growth", "refine"):
+            real_number(name, getattr(self, name), low=0.0, low_open=True)
+        if self.samples < 4:
+            raise InputError(f"samples must be at least 4, got {self.samples}")
+
+
+def gear_bodies(params: GearboxParams) -> tuple[GearBody, GearBody]:
+    """(pinion, gear) bodies of ``params``: the generated teeth, tip circles and bores."""
+    g = geometry(params)
+    teeth = generated_teeth(params)
+    bores = (params.pinion_bore_radius, params.gear_bore_radius)
+    return tuple(GearBody(teeth[i], g.tip_radius[i], bores[i]) for i in range(2))
+
+
+def mesh_force(params: GearboxParams) -> float:
+    """The nominal mesh force M_1 / r_b1, N (the load the FE applies)."""
+    return params.motor_torque / geometry(params).base_radius[0]
+
+
+def hertz_half_width(
+    force: float, radius: float, youngs_modulus: float, poisson_ratio: float, width: float
+) -> float:
+    """Half width a of the contact strip of two equal-material cylinders, m.
+
+    a = sqrt(4 F R / (pi L E*)), R the equivalent radius, 1/E* = 2 (1 - nu^2) / E.
+    """
+    e_star = youngs_modulus / (2.0 * (1.0 - poisson_ratio**2))
+    return math.sqrt(4.0 * force * radius / (math.pi * width * e_star))
+
+
+def _loop(body: GearBody, loads: list[FlankPoint], samples: int) -> list[NDArray[np.float64]]:
+    """The outer loop's pieces, clockwise from tooth 0's left gap middle; a loaded
+    tooth's right involute is split at its contact points."""
+    o = body.outline(samples)
+    mirror = np.array([-1.0, 1.0])
+    left = [(o.root * mirror)[::-1], (o.fillet * mirror)[::-1], (o.involute * mirror)[::-1]]
+    tip = np.concatenate([(o.tip * mirror)[::-1], o.tip[1:]])
+    lo, hi = body.roll_range()
+    pieces: list[NDArray[np.float64]] = []
+    for k in range(body.teeth):
+        rolls = sorted((p.roll for p in loads if p.tooth % body.teeth == k), reverse=True)
+        if rolls:
+            cuts = [hi, *[r for r in rolls if lo < r < hi], lo]
+            involute = [
+                np.array([body.involute_point(r) for r in np.linspace(a, b, samples)])
+                for a, b in itertools.pairwise(cuts)
+            ]
+        else:
+            involute = [o.involute]
+        tooth = [*left, tip, *involute, o.fillet, o.root]
+        tooth = [p for p in tooth if len(p) >= 2]
+        pieces.extend(turned(p, k * body.pitch_angle) for p in tooth)
+    # The gap middles are shared: drop the duplicated joints (each piece starts where
+    # the previous ends; the first and last meet).
+    return pieces
+
+
+def _bore(radius: float, samples: int) -> list[NDArray[np.float64]]:
+    ang = [np.linspace(q * math.pi / 2, (q + 1) * math.pi / 2, samples) for q in range(4)]
+    return [np.column_stack([radius * np.cos(a), radius * np.sin(a)]) for a in ang]
+
+
+def centre_line_point(body: GearBody, load: FlankPoint) -> NDArray[np.float64]:
+    """Where the line of action through ``load`` crosses its tooth's centre line, m."""
+    angle = load.tooth * body.pitch_angle
+    axis = turned(np.array([[0.0, 1.0]]), angle)[0]
+    normal = turned(np.array([[1.0, 0.0]]), angle)[0]
+    # point + t direction has no component along the tooth's normal.
+    t = -float(load.point @ normal) / float(load.direction @ normal)
+    crossing = load.point + t * load.direction
+    if not float(crossing @ axis) > body.tooth.root_radius * 0.5:
+        raise InputError("the line of action crosses the tooth centre line below the body")
+    return crossing
+
+
+@dataclass(frozen=True)
+class BodySolution:
+    """One body's FE under unit loads at its contact points.
+
+    Attributes
+    ----------
+    contact : ndarray, shape (n, n)
+        Displacement along the line of action of contact point i under a unit force at
+        contact j (with its half width), per unit thickness: m per (N/m).
+    centre_line : ndarray, shape (n, n)
+        The same at the centre-line crossing of contact i's line of action.
+    dofs : int
+        Unknowns of the FE problem.
+    seconds : float
+        Wall time of the mesh and the solve.
+    """
+
+    contact: NDArray[np.float64]
+    centre_line: NDArray[np.float64]
+    dofs: int
+    seconds: float
+
+
+class LoadedBody:
+    """One body meshed for its contact points, factored once per plane state.
+
+    Parameters
+    ----------
+    body : GearBody
+    loads : list of FlankPoint
+        The contact points (at most one per tooth).
+    half_widths : list of float
+        The contact half widths the mesh is refined for, m.
+    youngs_modulus, poisson_ratio : float
+    states : tuple of {"stress", "strain"}
+    settings : FESettings
+    """
+
+    def __init__(
+        self,
+        body: GearBody,
+        loads: list[FlankPoint],
+        half_widths: list[float],
+        youngs_modulus: float,
+        poisson_ratio: float,
+        states: tuple[str, ...] = PLANE_STATES,
+        settings: FESettings | None = None,
+    ) -> None:
+        start = time.perf_counter()
+        m = body.tooth.module
+        s = FESettings() if settings is None else settings
+        refine = [
+            Refinement(
+                tuple(
+                    turned(np.array([[0.0, body.tooth.pitch_radius]]), p.tooth * body.pitch_angle)[
+                        0
+                    ]
+                ),
+                s.tooth_size * m / s.refine,
+                1.4 * m,
+                s.growth,
+            )
+            for p in loads
+        ]
+        refine += [
+            Refinement(tuple(p.point), s.contact_size * a / s.refine, 2.0 * a, s.growth)
+            for p, a in zip(loads, half_widths, strict=True)
+        ]
+        crossings = [centre_line_point(body, p) for p in loads]
+        region = mesh_region(
+            _loop(body, loads, s.samples),
+            [_bore(body.bore_radius, s.samples)],
+            base_size=s.body_size * m / s.refine,
+            refinements=refine,
+            embedded=[tuple(c) for c in crossings],
+        )
+        mesh = region.skfem()
+        facets = mesh.boundary_facets()
+        mid = mesh.p[:, mesh.facets[:, facets]].mean(axis=1)
+        bore = facets[np.hypot(mid[0], mid[1]) < 0.5 * (body.bore_radius + body.tooth.root_radius)]
+        self.loads = loads
+        self._facets, self._mid = facets, mid
+        self._tol = 1e-9 * m
+        self.problems = {
+            state: PlaneElasticity(mesh, youngs_modulus, poisson_ratio, state, bore)
+            for state in states
+        }
+        first = next(iter(self.problems.values()))
+        self.dofs = first.dofs
+        self._at = [first.vertex_at(p.point, self._tol) for p in loads]
+        self._at_line = [first.vertex_at(c, self._tol) for c in crossings]
+        self._comp = first.components(np.arange(first.dofs))
+        self.seconds = time.perf_counter() - start
+
+    def solve(self, half_widths: list[float]) -> dict[str, BodySolution]:
+        """Every state's response to unit Hertzian loads of ``half_widths`` (m)."""
+        start = time.perf_counter()
+        n = len(self.loads)
+        out = {}
+        for state, problem in self.problems.items():
+            contact = np.empty((n, n))
+            centre = np.empty_like(contact)
+            for j, (p, a) in enumerate(zip(self.loads, half_widths, strict=True)):
+                tangent = np.array([-p.direction[1], p.direction[0]])
+                dist = np.hypot(self._mid[0] - p.point[0], self._mid[1] - p.point[1])
+                near = self._facets[dist < 1.5 * a + self._tol]
+
+                def pressure(x, y, p=p, a=a, tangent=tangent):
+                    u = ((x - p.point[0]) * tangent[0] + (y - p.point[1]) * tangent[1]) / a
+                    return np.sqrt(np.maximum(1.0 - u**2, 0.0))
+
+                f = problem.traction(near, pressure, p.direction)
+                # A unit resultant along the line of action (so the quadrature of the
+                # square-root profile is exact in the total).
+                resultant = (
+                    f[self._comp == 0].sum() * p.direction[0]
+                    + f[self._comp == 1].sum() * p.direction[1]
+                )
+                x = problem.solve(f / resultant)
+                for i, q in enumerate(self.loads):
+                    contact[i, j] = problem.at_vertex(x, self._at[i]) @ q.direction
+                    centre[i, j] = problem.at_vertex(x, self._at_line[i]) @ q.direction
+            out[state] = BodySolution(
+                contact=contact,
+                centre_line=centre,
+                dofs=problem.dofs,
+                seconds=self.seconds + time.perf_counter() - start,
+            )
+        return out
+
+
+@dataclass(frozen=True)
+class PairResult:
+    """The FE at one contact position.
+
+    Attributes
+    ----------
+    position : float
+        Path position of the first pair, base pitches from the start of active contact.
+    positions : tuple of float
+        Every pair's position (one or two).
+    stiffness : dict
+        ``{state: mesh stiffness at the position}``, N/m: the pairs coupled through both
+        bodies (a load on one tooth moves its neighbours: the body twists between the
+        clamped bore and the rim).
+    parallel : dict
+        ``{state: sum over the pairs of 1 / (own compliance)}``, N/m: each pair alone at
+        its share of the load, the pairs in parallel as the potential-energy model adds
+        them. Equal to ``stiffness`` for one pair.
+    loads : dict
+        ``{state: each pair's share of the force}``.
+    tooth : dict
+        ``{state: (pinion, gear) tooth compliance of the first pair}`` (single pair), m/N.
+    contact : dict
+        ``{state: local contact compliance of the first pair}`` (single pair), m/N.
+    half_widths : tuple of float
+        The Hertzian half widths (plane strain shares), m.
+    dofs : tuple of int
+        (pinion, gear) unknowns.
+    seconds : float
+    """
+
+    position: float
+    positions: tuple[float, ...]
+    stiffness: dict
+    parallel: dict
+    loads: dict
+    tooth: dict = field(default_factory=dict)
+    contact: dict = field(default_factory=dict)
+    half_widths: tuple[float, ...] = ()
+    dofs: tuple[int, int] = (0, 0)
+    seconds: float = 0.0
+
+
+def fe_pair(
+    params: GearboxParams,
+    position: float,
+    pairs: str = "mesh",
+    states: tuple[str, ...] = PLANE_STATES,
+    settings: FESettings | None = None,
+    force: float | None = None,
+) -> PairResult:
+    """The FE mesh stiffness at path ``position`` (base pitches, 0 to eps).
+
+    Parameters
+    ----------
+    params : GearboxParams
+    position : float
+        Where the first pair is on the path of contact, base pitches.
+    pairs : {"mesh", "single"}
+        ``"mesh"``: every pair in contact at that instant (those at position + j, j an
+        integer, on the path); ``"single"``: that pair alone (the single-pair stiffness).
+    states, settings : see :class:`LoadedBody`
+    force : float, optional
+        The mesh force, N (default :func:`mesh_force`).
+    """
+    from gear_env.stiffness.potential_energy import path_of_contact
+
+    if pairs not in ("mesh", "single"):
+        raise InputError(f"pairs must be 'mesh' or 'single', got {pairs!r}")
+    eps = geometry(params).contact_ratio
+    real_number("position", position, low=0.0, high=eps)
+    total = mesh_force(params) if force is None else force
+    real_number("force", total, low=0.0, low_open=True)
+    start, pitch, line = path_of_contact(params)
+    pinion, gear = gear_bodies(params)
+    reach = math.ceil(eps) + 1
+    offsets = [0]
+    if pairs == "mesh":
+        offsets = [j for j in range(-reach, reach + 1) if 0.0 <= position + j <= eps]
+    positions = tuple(position + j for j in offsets)
+    d1 = [start + u * pitch for u in positions]
+    p_loads = [
+        pinion.flank_point(d / pinion.tooth.base_radius, j)
+        for d, j in zip(d1, offsets, strict=True)
+    ]
+    g_loads = [
+        gear.flank_point((line - d) / gear.tooth.base_radius, -j)
+        for d, j in zip(d1, offsets, strict=True)
+    ]
+    e, nu, width = params.youngs_modulus, params.poisson_ratio, params.face_width
+    radii = [
+        p.curvature_radius * q.curvature_radius / (p.curvature_radius + q.curvature_radius)
+        for p, q in zip(p_loads, g_loads, strict=True)
+    ]
+    n = len(positions)
+    t0 = time.perf_counter()
+    shares = np.full(n, 1.0 / n)
+    widths = [
+        hertz_half_width(total * w, r, e, nu, width) for w, r in zip(shares, radii, strict=True)
+    ]
+    bodies = [
+        LoadedBody(b, loads, widths, e, nu, states, settings)
+        for b, loads in ((pinion, p_loads), (gear, g_loads))
+    ]
+    sol = [b.solve(widths) for b in bodies]
+    # Load sharing: the half widths follow the shares of the plane-strain FE (the meshes
+    # stay refined for the equal shares; a moves as the square root of a share).
+    key = "strain" if "strain" in states else states[0]
+    for _ in range(2 if n > 1 else 0):
+        k_vec = np.linalg.solve(sol[0][key].contact + sol[1][key].contact, np.ones(n))
+        shares = k_vec / k_vec.sum()
+        widths = [
+            hertz_half_width(total * w, r, e, nu, width)
+            for w, r in zip(shares, radii, strict=True)
+        ]
+        sol = [b.solve(widths) for b in bodies]
+    stiffness, parallel, loads, tooth, contact = {}, {}, {}, {}, {}
+    for state in states:
+        bp, bg = sol[0][state], sol[1][state]
+        c = (bp.contact + bg.contact) / width
+        k_vec = np.linalg.solve(c, np.ones(n))
+        stiffness[state] = float(k_vec.sum())
+        parallel[state] = float((1.0 / np.diag(c)).sum())
+        loads[state] = tuple(float(v) for v in k_vec / k_vec.sum())
+        if n == 1:
+            teeth = (float(bp.centre_line[0, 0] / width), float(bg.centre_line[0, 0] / width))
+            tooth[state] = teeth
+            contact[state] = float(c[0, 0] - sum(teeth))
+    return PairResult(
+        position=position,
+        positions=positions,
+        stiffness=stiffness,
+        parallel=parallel,
+        loads=loads,
+        tooth=tooth,
+        contact=contact,
+        half_widths=tuple(widths),
+        dofs=(bodies[0].dofs, bodies[1].dofs),
+        seconds=time.perf_counter() - t0,
+    )

@@ -1,0 +1,293 @@
+"""The finite-element reference (gear_env.stiffness.fem) against closed forms, itself
+under refinement, rotation and reciprocity, and beside the potential-energy model."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from gear_env import GearboxParams
+from gear_env.cli import main
+from gear_env.stiffness.fem.comparison import single_pair_positions
+from gear_env.stiffness.fem.elasticity import PlaneElasticity, lame_parameters
+from gear_env.stiffness.fem.meshing import Refinement, mesh_region
+from gear_env.stiffness.fem.outline import GearBody
+from gear_env.stiffness.fem.reference import (
+    FESettings,
+    LoadedBody,
+    fe_pair,
+    gear_bodies,
+    hertz_half_width,
+    mesh_force,
+)
+from gear_env.stiffness.potential_energy import pair_compliance, path_of_contact
+from gear_env.support.validation import InputError
+
+pytestmark = pytest.mark.physics
+
+E, NU = 2.0e11, 0.3
+
+
+def _segment(a, b, n=5):
+    return np.linspace(a, b, n)
+
+
+# ------------------------------------------------------------------ closed forms
+
+
+def _cantilever_exact(state: str, length: float, c: float, force: float):
+    """Timoshenko and Goodier's cantilever (Theory of Elasticity, sec. 21): depth 2c,
+    unit thickness, the end x = 0 loaded by a parabolic shear totalling ``force``, the
+    exact displacement field given at x = length. Plane strain: E -> E/(1-nu^2),
+    nu -> nu/(1-nu)."""
+    e, nu = (E, NU) if state == "stress" else (E / (1 - NU**2), NU / (1 - NU))
+    inertia, g = 2 * c**3 / 3, e / (2 * (1 + nu))
+    p = force
+
+    def field(x, y):
+        u = (
+            -p * x**2 * y / (2 * e * inertia)
+            - nu * p * y**3 / (6 * e * inertia)
+            + p * y**3 / (6 * inertia * g)
+            + (p * length**2 / (2 * e * inertia) - p * c**2 / (2 * inertia * g)) * y
+        )
+        v = (
+            nu * p * x * y**2 / (2 * e * inertia)
+            + p * x**3 / (6 * e * inertia)
+            - p * length**2 * x / (2 * e * inertia)
+            + p * length**3 / (3 * e * inertia)
+        )
+        return u, v
+
+    def shear(x, y):  # the traction sigma . n on x = 0 (n = -x): (0, -tau_xy)
+        return 0.0 * x, p / (2 * inertia) * (c**2 - y**2)
+
+    return field, shear
+
+
+@pytest.mark.parametrize("state", ["stress", "strain"])
+def test_cantilever_tip_deflection_matches_the_elasticity_solution(state):
+    """P2 elements on the cubic field of the exact solution: the tip deflection to 1e-6
+    (measured 7e-8 at 16 elements through the depth; the error falls as h^3)."""
+    length, c, force = 0.1, 0.01, 1000.0
+    field, shear = _cantilever_exact(state, length, c, force)
+    loop = [
+        np.column_stack([_segment(0, length), np.full(5, -c)]),
+        np.column_stack([np.full(5, length), _segment(-c, c)]),
+        np.column_stack([_segment(length, 0), np.full(5, c)]),
+        np.column_stack([np.zeros(5), _segment(c, 0)]),
+        np.column_stack([np.zeros(5), _segment(0, -c)]),
+    ]
+    mesh = mesh_region(loop, base_size=2 * c / 16).skfem()
+    facets = mesh.boundary_facets()
+    mid = mesh.p[:, mesh.facets[:, facets]].mean(axis=1)
+    problem = PlaneElasticity(mesh, E, NU, state, facets[np.abs(mid[0] - length) < 1e-9], field)
+    x = problem.solve(problem.surface_traction(facets[np.abs(mid[0]) < 1e-9], shear))
+    tip = problem.at_vertex(x, problem.vertex_at(np.array([0.0, 0.0]), 1e-12))
+    exact = field(0.0, 0.0)
+    assert tip[1] == pytest.approx(exact[1], rel=1e-6)
+    assert abs(tip[0]) < 1e-6 * exact[1]
+
+
+@pytest.mark.parametrize("state", ["stress", "strain"])
+def test_hertz_strip_approach_matches_the_half_plane(state):
+    """A Hertzian pressure p0 sqrt(1 - x^2/a^2) on a half disc of radius 1e4 a (the arc
+    clamped): the surface centre approaches the point at depth d = 10 a by the half
+    plane's (p0/E)[(1-nu^2) a asinh(d/a) - nu(1+nu)(d sqrt(a^2+d^2) - d^2)/a] in plane
+    strain (the axis stresses of McEwen's solution, integrated; plane stress:
+    (1-nu^2) -> 1, nu(1+nu) -> nu). The finite body changes it by about d / R over
+    ln(2 d / a), 3e-4, and the mesh by 1e-4: tolerance 1e-3."""
+    a, d, p0 = 1e-4, 1e-3, 1e6
+    radius = 1e4 * a
+    arc = np.linspace(0.0, -math.pi, 65)
+    loop = [
+        np.array([[-radius, 0.0], [-a, 0.0]]),
+        np.array([[-a, 0.0], [0.0, 0.0]]),
+        np.array([[0.0, 0.0], [a, 0.0]]),
+        np.array([[a, 0.0], [radius, 0.0]]),
+        np.column_stack([radius * np.cos(arc), radius * np.sin(arc)]),
+    ]
+    mesh = mesh_region(
+        loop,
+        base_size=radius / 8,
+        refinements=[Refinement((0.0, 0.0), a / 8, 2 * a, 0.2)],
+        embedded=[(0.0, -d)],
+    ).skfem()
+    facets = mesh.boundary_facets()
+    mid = mesh.p[:, mesh.facets[:, facets]].mean(axis=1)
+    problem = PlaneElasticity(mesh, E, NU, state, facets[mid[1] < -1e-9 * radius])
+    strip = facets[(np.abs(mid[1]) < 1e-12) & (np.abs(mid[0]) < a)]
+    load = problem.traction(
+        strip, lambda x, y: p0 * np.sqrt(np.maximum(1 - x**2 / a**2, 0.0)), np.array([0, -1.0])
+    )
+    assert -load[problem.components(np.arange(problem.dofs)) == 1].sum() == pytest.approx(
+        p0 * math.pi * a / 2, rel=1e-6
+    )
+    x = problem.solve(load)
+    top = problem.at_vertex(x, problem.vertex_at(np.array([0.0, 0.0]), 1e-12))[1]
+    deep = problem.at_vertex(x, problem.vertex_at(np.array([0.0, -d]), 1e-12))[1]
+    s = d * math.sqrt(a * a + d * d) - d * d
+    if state == "strain":
+        exact = p0 / E * ((1 - NU**2) * a * math.asinh(d / a) - NU * (1 + NU) * s / a)
+    else:
+        exact = p0 / E * (a * math.asinh(d / a) - NU * s / a)
+    assert deep - top == pytest.approx(exact, rel=1e-3)
+
+
+def test_lame_parameters_of_the_two_plane_states():
+    lam, mu = lame_parameters(E, NU, "strain")
+    assert mu == pytest.approx(E / 2.6)
+    assert lam == pytest.approx(E * NU / (1.3 * 0.4))
+    lam_s, _ = lame_parameters(E, NU, "stress")
+    assert lam_s == pytest.approx(2 * lam * mu / (lam + 2 * mu))
+    with pytest.raises(InputError, match="plane state"):
+        lame_parameters(E, NU, "axisymmetric")
+
+
+def test_hertz_half_width_of_the_seed_pair_is_tens_of_micrometres():
+    p = GearboxParams.paper()
+    # b = sqrt(4 F R / (pi L E*)), E* = E / (2 (1 - nu^2)): 420 N over 16 mm, R = 5 mm.
+    a = hertz_half_width(mesh_force(p), 5e-3, p.youngs_modulus, p.poisson_ratio, p.face_width)
+    e_star = p.youngs_modulus / (2 * (1 - p.poisson_ratio**2))
+    assert a == pytest.approx(math.sqrt(4 * 419.85 * 5e-3 / (math.pi * 0.016 * e_star)), rel=1e-4)
+    assert 30e-6 < a < 50e-6
+
+
+# ------------------------------------------------------------------ the gear bodies
+
+COARSE = FESettings(refine=0.5)
+
+
+def _loads(body: GearBody, roll: float, teeth: tuple[int, ...]):
+    return [body.flank_point(roll + k * body.pitch_angle, k) for k in teeth]
+
+
+def test_load_points_lie_on_one_line_of_action_a_base_pitch_apart():
+    p = GearboxParams.paper()
+    pinion, _ = gear_bodies(p)
+    _, pitch, _ = path_of_contact(p)
+    lo, _ = pinion.roll_range()
+    first, second = _loads(pinion, lo + 0.05, (0, 1))
+    gap = second.point - first.point
+    assert np.linalg.norm(gap) == pytest.approx(pitch, rel=1e-12)
+    assert abs(gap[0] * first.direction[1] - gap[1] * first.direction[0]) < 1e-12 * pitch
+    np.testing.assert_allclose(first.direction, second.direction, atol=1e-12)
+    # the load is normal to the involute: along its tangent there is no component
+    h = 1e-7
+    tangent = pinion.involute_point(first.roll + h) - pinion.involute_point(first.roll - h)
+    assert abs(tangent @ first.direction) < 1e-9 * np.linalg.norm(tangent)
+
+
+def test_a_body_loaded_on_another_tooth_gives_the_same_compliance():
+    """Every tooth alike: the pinion loaded on tooth 0 or tooth 7 at the same roll (a
+    different mesh) agrees to 1e-3 (measured 1.4e-5)."""
+    p = GearboxParams.paper()
+    pinion, _ = gear_bodies(p)
+    lo, hi = pinion.roll_range()
+    roll, a = 0.5 * (lo + hi), 4e-5
+    values = [
+        LoadedBody(pinion, [pinion.flank_point(roll, k)], [a], E, NU, ("stress",), COARSE)
+        .solve([a])["stress"]
+        .contact[0, 0]
+        for k in (0, 7)
+    ]
+    assert values[1] == pytest.approx(values[0], rel=1e-3)
+
+
+def test_two_loaded_teeth_are_reciprocal():
+    """Maxwell-Betti: with equal strips the displacement at tooth 1 under the load on
+    tooth 0 equals the converse, to the discretisation (1e-2; measured 1.5e-3)."""
+    p = GearboxParams.paper()
+    _, gear = gear_bodies(p)
+    lo, _ = gear.roll_range()
+    a = 3e-5
+    body = LoadedBody(gear, _loads(gear, lo + 0.1, (0, 1)), [a, a], E, NU, ("stress",), COARSE)
+    c = body.solve([a, a])["stress"].contact
+    assert c[0, 1] == pytest.approx(c[1, 0], rel=1e-2)
+    assert 0.0 < c[0, 1] < min(c[0, 0], c[1, 1])
+
+
+def test_the_pair_fe_converges_and_splits_into_teeth_and_contact():
+    """The seed pair at the middle of its path: element sizes halved change k by less
+    than 1e-3 (measured 2.6e-4); the tooth and contact parts add up to the pair; plane
+    strain is the stiffer; the local contact compliance is several times the constant
+    Yang-Lin term of the potential-energy model (the finding of docs/model.md)."""
+    p = GearboxParams.paper()
+    u = single_pair_positions(p)[4]
+    coarse, fine = (fe_pair(p, u, "single", settings=FESettings(refine=r)) for r in (0.5, 1.0))
+    for state in ("stress", "strain"):
+        assert fine.stiffness[state] == pytest.approx(coarse.stiffness[state], rel=1e-3)
+        assert fine.parallel[state] == fine.stiffness[state]
+        total = sum(fine.tooth[state]) + fine.contact[state]
+        assert 1.0 / total == pytest.approx(fine.stiffness[state], rel=1e-12)
+    assert fine.stiffness["strain"] > fine.stiffness["stress"]
+    pe = pair_compliance(p, [u])
+    assert fine.contact["strain"] > 4.0 * pe.hertz[0]
+    assert fine.loads == {"stress": (1.0,), "strain": (1.0,)}
+
+
+def test_two_pairs_share_the_load_and_couple_through_the_bodies():
+    """In double contact the shares add to 1 and the coupled stiffness is below the two
+    pairs in parallel (a load on one tooth moves the other)."""
+    p = GearboxParams.paper()
+    r = fe_pair(p, 0.2, "mesh", states=("stress",), settings=FESettings(refine=0.4))
+    assert r.positions == pytest.approx((0.2, 1.2))
+    assert sum(r.loads["stress"]) == pytest.approx(1.0)
+    assert 0.3 < r.loads["stress"][0] < 0.7
+    assert r.stiffness["stress"] < r.parallel["stress"]
+
+
+def test_bad_fe_requests_are_refused():
+    p = GearboxParams.paper()
+    pinion, _ = gear_bodies(p)
+    with pytest.raises(InputError, match="bore_radius"):
+        GearBody(pinion.tooth, pinion.tip_radius, 0.04)
+    with pytest.raises(InputError, match="off the 19-tooth involute"):
+        pinion.flank_point(2.0)
+    with pytest.raises(InputError, match="pairs"):
+        fe_pair(p, 0.5, "both")
+    with pytest.raises(InputError, match="position"):
+        fe_pair(p, 3.0)
+    with pytest.raises(InputError, match="refine"):
+        FESettings(refine=0.0)
+    with pytest.raises(InputError, match="does not end where the next"):
+        mesh_region(
+            [np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([[1.0, 1.0], [0.0, 0.0]])], base_size=0.1
+        )
+
+
+def test_stiffness_fe_refuses_a_fault_before_any_work(capsys):
+    assert main(["stiffness", "--fe", "--crack-depth", "0.5"]) == 2
+    captured = capsys.readouterr()
+    assert "--fe models healthy teeth" in captured.err
+    assert captured.out == ""
+
+
+@pytest.mark.slow
+def test_stiffness_fe_command_on_a_coarse_mesh(tmp_path, capsys):
+    out = tmp_path / "fe"
+    assert (
+        main(
+            [
+                "stiffness",
+                "--preset",
+                "paper",
+                "--fe",
+                "--fe-refine",
+                "0.4",
+                "--jobs",
+                "2",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    text = capsys.readouterr().out
+    assert "pairs coupled through the bodies" in text and "change: stress" in text
+    for name in ("fe_single_pair.csv", "fe_mesh.csv", "fe_convergence.csv", "fe_stiffness.png"):
+        assert (out / name).is_file()
+    rows = (out / "fe_single_pair.csv").read_text().splitlines()
+    assert len(rows) == 10
