@@ -22,6 +22,7 @@ from gear_env.stiffness.fem.reference import (
     hertz_half_width,
     mesh_force,
 )
+from gear_env.stiffness.local_contact import weber_banaschek
 from gear_env.stiffness.potential_energy import pair_compliance, path_of_contact
 from gear_env.support.validation import InputError
 
@@ -226,6 +227,28 @@ def test_the_pair_fe_converges_and_splits_into_teeth_and_contact():
     pe = pair_compliance(p, [u])
     assert fine.contact["strain"] > 4.0 * pe.hertz[0]
     assert fine.loads == {"stress": (1.0,), "strain": (1.0,)}
+
+
+def test_weber_banaschek_is_within_seven_percent_of_the_fe_contact_compliance():
+    """The half plane's approach to the tooth centre line (Weber and Banaschek) against
+    the FE's local compliance, at three positions of the seed pair: below it (the tooth's
+    free far flank lets it give more than a half plane) by 3-6 % (measured; 7 % the
+    tolerance), in both plane states."""
+    p = GearboxParams.paper()
+    for u in single_pair_positions(p, 3):
+        r = fe_pair(p, float(u), "single", settings=COARSE)
+        for state in ("stress", "strain"):
+            wb = float(
+                weber_banaschek(
+                    r.half_widths[0],
+                    r.depths,
+                    p.youngs_modulus,
+                    p.poisson_ratio,
+                    p.face_width,
+                    state,
+                )
+            )
+            assert 0.93 * r.contact[state] < wb < r.contact[state]
 
 
 def test_two_pairs_share_the_load_and_couple_through_the_bodies():

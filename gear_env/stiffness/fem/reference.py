@@ -36,6 +36,7 @@ from gear_env.model.tooth_form import generated_teeth
 from gear_env.stiffness.fem.elasticity import PLANE_STATES, PlaneElasticity
 from gear_env.stiffness.fem.meshing import Refinement, mesh_region
 from gear_env.stiffness.fem.outline import FlankPoint, GearBody, turned
+from gear_env.stiffness.local_contact import contact_half_width
 from gear_env.support.validation import InputError, real_number
 
 __all__ = [
@@ -100,12 +101,8 @@ def mesh_force(params: GearboxParams) -> float:
 def hertz_half_width(
     force: float, radius: float, youngs_modulus: float, poisson_ratio: float, width: float
 ) -> float:
-    """Half width a of the contact strip of two equal-material cylinders, m.
-
-    a = sqrt(4 F R / (pi L E*)), R the equivalent radius, 1/E* = 2 (1 - nu^2) / E.
-    """
-    e_star = youngs_modulus / (2.0 * (1.0 - poisson_ratio**2))
-    return math.sqrt(4.0 * force * radius / (math.pi * width * e_star))
+    """Half width a of the contact strip, m (``local_contact.contact_half_width``)."""
+    return float(contact_half_width(force, radius, youngs_modulus, poisson_ratio, width))
 
 
 def _loop(body: GearBody, loads: list[FlankPoint], samples: int) -> list[NDArray[np.float64]]:
@@ -234,6 +231,10 @@ class LoadedBody:
         mid = mesh.p[:, mesh.facets[:, facets]].mean(axis=1)
         bore = facets[np.hypot(mid[0], mid[1]) < 0.5 * (body.bore_radius + body.tooth.root_radius)]
         self.loads = loads
+        #: Each contact's distance to its tooth's centre line along the line of action, m.
+        self.depths = [
+            float(np.hypot(*(c - p.point))) for c, p in zip(crossings, loads, strict=True)
+        ]
         self._facets, self._mid = facets, mid
         self._tol = 1e-9 * m
         self.problems = {
@@ -310,6 +311,9 @@ class PairResult:
         ``{state: local contact compliance of the first pair}`` (single pair), m/N.
     half_widths : tuple of float
         The Hertzian half widths (plane strain shares), m.
+    depths : tuple of float
+        (pinion, gear) distance of the first pair's contact from each tooth's centre
+        line along the line of action, m (Weber and Banaschek's depths).
     dofs : tuple of int
         (pinion, gear) unknowns.
     seconds : float
@@ -323,6 +327,7 @@ class PairResult:
     tooth: dict = field(default_factory=dict)
     contact: dict = field(default_factory=dict)
     half_widths: tuple[float, ...] = ()
+    depths: tuple[float, float] = (0.0, 0.0)
     dofs: tuple[int, int] = (0, 0)
     seconds: float = 0.0
 
@@ -421,6 +426,7 @@ def fe_pair(
         tooth=tooth,
         contact=contact,
         half_widths=tuple(widths),
+        depths=(bodies[0].depths[0], bodies[1].depths[0]),
         dofs=(bodies[0].dofs, bodies[1].dofs),
         seconds=time.perf_counter() - t0,
     )
