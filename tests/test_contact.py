@@ -4,6 +4,7 @@ Checked against the linear model (no backlash), scipy's Radau with terminal even
 independent solver of the same law), momentum conservation in free flight, and the
 closed form of the static transmission error of a tip relief."""
 
+import itertools
 import math
 
 import numpy as np
@@ -134,6 +135,134 @@ def test_tip_relief_closed_form_and_low_load_static_transmission_error():
         assert calm.mean() > 0.8 and err < 5e-4 * 1e-6, (load, err)  # measured 1.1e-4
     low = np.abs(sim.dte - sim.transmission_error)[calm].max()
     assert low < 5e-4 * 1e-6  # at low load the loaded static TE is e itself
+
+
+def _numerical_kinks(te, n=200_000):
+    """Kinks of a piecewise-linear e on [0, 1), found without its formulas: slope changes
+    on a grid of ``n`` points, each kink the crossing of the lines on either side."""
+    ph = np.arange(n + 4) / n
+    e = te.at_phase(ph)
+    slope = np.diff(e) * n
+    big = np.abs(slope).max()
+    found = []
+    for j in np.flatnonzero(np.abs(np.diff(slope)) > 1e-9 * big):
+        if 1 <= j and j + 3 < ph.size and abs(slope[j - 1] - slope[j + 2]) > 1e-12 * big:
+            s1, s2 = slope[j - 1], slope[j + 2]
+            x = (e[j + 2] - e[j - 1] + s1 * ph[j - 1] - s2 * ph[j + 2]) / (s1 - s2)
+            found.append(x % 1.0)
+    return np.unique(np.round(found, 12))
+
+
+@pytest.mark.parametrize("eps, length", [(1.6, 0.8), (1.6456, 0.5), (2.1256, 0.6)])
+def test_tip_relief_kinks_are_every_slope_change(eps, length):
+    p = light()
+    pb = math.pi * p.module * math.cos(math.radians(p.pressure_angle_deg))
+    te = TipRelief.for_params(p, 1e-6, length * pb, eps)
+    kinks = te.kinks()
+    assert kinks[0] == 0.0 and np.all(np.diff(kinks) > 0) and kinks[-1] < 1.0
+    for x in _numerical_kinks(te):
+        assert np.abs(kinks - x).min() < 1e-9
+    # linear between them: every midpoint is the mean of its ends
+    edges = np.append(kinks, 1.0)
+    for lo, hi in itertools.pairwise(edges):
+        mid = te.at_phase(0.5 * (lo + hi))
+        ends = 0.5 * (te.at_phase(lo + 1e-13) + te.at_phase(hi - 1e-13))
+        assert mid == pytest.approx(ends, abs=1e-12 * te.amplitude)
+
+
+def _exact_law_radau(p, sim, te, mesh_frequency, backlash, rtol=1e-10):
+    """An independent run of the contact law with scipy's Radau: the time split at the
+    stiffness switches and at e's kinks found numerically (:func:`_numerical_kinks`), e
+    evaluated from TipRelief itself at each piece's ends (exact: it is linear between
+    kinks), the contact switches as terminal events."""
+    from scipy.integrate import solve_ivp
+
+    from gear_env.model.gearbox import GearboxModel
+    from gear_env.stiffness.rectangular import RectangularMeshStiffness
+
+    f = mesh_frequency
+    mesh = RectangularMeshStiffness(p.k_min, p.k_max, te.contact_ratio)
+    model = GearboxModel(p)
+    a0, a1 = model.state_matrix_parts
+    u = model.nominal_input
+    c_u = model.input_matrix @ u - model.rigid_body_forcing(u)
+    zero = np.zeros(6)
+    m_e = np.concatenate([zero, model.mesh_vector / np.diag(model.mass_matrix)])
+    row = np.concatenate([model.mesh_vector, zero])
+    mu = p.mesh_damping_factor
+    t_out, end = sim.t, sim.t[-1]
+    periods = np.arange(math.ceil(end * f) + 1)[:, None]
+    switches = ((mesh.switching_phases[None, :] + periods) / f).ravel()
+    kinks = ((_numerical_kinks(te)[None, :] + periods) / f).ravel()
+    inner = np.concatenate([switches, kinks])
+    bounds = np.union1d(t_out, inner[(inner > 0) & (inner < end)])
+    guards = {0: [(0.0, -1, 1)], 1: [(0.0, 1, 0), (-backlash, -1, 2)], 2: [(-backlash, 1, 1)]}
+    z = sim.elastic_states[0].copy()
+    s0 = float(row @ z - te.at_phase(0.0))
+    regime = 0 if s0 >= 0 else (2 if s0 <= -backlash else 1)
+    out = {0.0: z}
+    for ta, tb in itertools.pairwise(bounds):
+        e_a = float(te.at_phase(f * ta))
+        rate = (float(te.at_phase(f * tb)) - e_a) / (tb - ta)
+        cur = ta
+        while True:
+            k = 0.0 if regime == 1 else float(mesh.at_phase(f * 0.5 * (cur + tb)))
+            a = a0 + k * a1
+            shift = -backlash if regime == 2 else 0.0
+
+            def fun(t, y, a=a, k=k, shift=shift, e_a=e_a, rate=rate, ta=ta):
+                e = e_a + rate * (t - ta) + shift
+                return a @ y + c_u + (m_e * k * (e + mu * rate) if k else 0.0)
+
+            events, targets = [], []
+            for level, direction, target in guards[regime]:
+
+                def guard(t, y, level=level, e_a=e_a, rate=rate, ta=ta):
+                    return float(row @ y) - (e_a + rate * (t - ta)) - level
+
+                guard.terminal, guard.direction = True, direction
+                events.append(guard)
+                targets.append(target)
+            sol = solve_ivp(
+                fun,
+                (cur, tb),
+                z,
+                method="Radau",
+                rtol=rtol,
+                atol=1e-10 * rtol,
+                events=events,
+                jac=lambda t, y, a=a: a,
+            )
+            fired = [(float(t[0]), q) for q, t in enumerate(sol.t_events) if t.size]
+            fired = [x for x in fired if cur < x[0] < tb]
+            if not fired:
+                z = sol.y[:, -1]
+                break
+            cur, q = min(fired)
+            z, regime = sol.y_events[q][0], targets[q]
+        out[tb] = z
+    return np.array([out[t] for t in t_out])
+
+
+def test_relief_kinks_are_exact_against_radau_on_the_kinked_law():
+    """Tip relief's kinks are piece boundaries of the propagator: a separating run agrees
+    with an independent Radau run on the exact kinked law to 1e-8 of y1's range
+    (measured 1.6e-10; with e interpolated on the 64-sample grid it was 9.5e-4)."""
+    p = light()
+    te = relief(p)
+    backlash = 50e-6
+    sim = simulate(
+        p,
+        contact_ratio=1.6,
+        mesh_frequency=F_SEP,
+        duration=4 / F_SEP,
+        initial_state="periodic",
+        transmission_error=te,
+        backlash=backlash,
+    )
+    assert sim.event_times.size >= 4  # it separates
+    ref = _exact_law_radau(p, sim, te, F_SEP, backlash)
+    assert np.abs(sim.y1 - ref[:, 0]).max() < 1e-8 * np.ptp(ref[:, 0])
 
 
 def test_contact_inputs_are_checked():
@@ -366,8 +495,11 @@ def test_a_sinusoidal_error_on_constant_stiffness_gives_the_transfer_function(ba
     m_e = np.concatenate([np.zeros(6), model.mesh_vector / np.diag(model.mass_matrix)])
     h = np.linalg.solve(1j * w * np.eye(12) - model.state_matrix(k), m_e * (k + 1j * w * c))
     dte_per_e = abs(np.concatenate([model.mesh_vector, np.zeros(6)]) @ h)
-    # e enters as its linear interpolant on the 64-point grid: its fundamental is
-    # sinc^2(pi / 64) of the sine's (and the grid's harmonics alias only above f).
-    grid = (np.sin(np.pi / n) / (np.pi / n)) ** 2
-    # Measured 4e-6: the interpolant's harmonics near 64 f are all that is left out.
-    assert measured == pytest.approx(dte_per_e * amp * grid, rel=2e-5)
+    # e enters exactly as the samples' linear interpolant (its 512 kinks are piece
+    # boundaries, whatever the 64-sample output grid): its fundamental is sinc^2(pi / 512)
+    # of the sine's. Measured 4e-9: the response to its harmonics near 512 f, aliased by
+    # the output grid, is all that is left out.
+    kinks = len(te.values)
+    grid = (np.sin(np.pi / kinks) / (np.pi / kinks)) ** 2
+    assert n < kinks
+    assert measured == pytest.approx(dte_per_e * amp * grid, rel=1e-7)

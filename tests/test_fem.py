@@ -251,6 +251,24 @@ def test_weber_banaschek_is_within_seven_percent_of_the_fe_contact_compliance():
             assert 0.93 * r.contact[state] < wb < r.contact[state]
 
 
+def test_the_fe_foundation_agrees_with_sainsot_and_the_beam_terms_are_soft():
+    """Each tooth alone, clamped across its root, against the whole body: the body's part
+    (the foundation) agrees with Sainsot et al.'s fit of their own FE to 6 % (measured
+    -5 to +4 %, an independent check of the body's FE); the potential-energy beam
+    (bending + shear + axial) is 17-90 % more compliant than the same tooth's FE, the
+    softness docs/model.md reports."""
+    p = GearboxParams.paper()
+    for u in single_pair_positions(p, 3):
+        r = fe_pair(p, float(u), "single", states=("stress",), settings=COARSE, beams=True)
+        pe = pair_compliance(p, [u])
+        for t in range(2):
+            beam_fe = r.beam["stress"][t]
+            foundation_fe = r.tooth["stress"][t] - beam_fe
+            assert pe.foundation[t, 0] == pytest.approx(foundation_fe, rel=0.06)
+            beam_pe = pe.bending[t, 0] + pe.shear[t, 0] + pe.axial[t, 0]
+            assert 1.1 * beam_fe < beam_pe < 2.0 * beam_fe
+
+
 def test_two_pairs_share_the_load_and_couple_through_the_bodies():
     """In double contact the shares add to 1 and the coupled stiffness is below the two
     pairs in parallel (a load on one tooth moves the other)."""
@@ -273,6 +291,12 @@ def test_bad_fe_requests_are_refused():
         fe_pair(p, 0.5, "both")
     with pytest.raises(InputError, match="position"):
         fe_pair(p, 3.0)
+    with pytest.raises(InputError, match="region"):
+        LoadedBody(pinion, [pinion.flank_point(0.3)], [4e-5], E, NU, region="rim")
+    with pytest.raises(InputError, match="tooth 0 only"):
+        LoadedBody(pinion, [pinion.flank_point(0.3, 2)], [4e-5], E, NU, region="tooth")
+    with pytest.raises(InputError, match="single"):
+        fe_pair(p, 0.2, "mesh", beams=True)
     with pytest.raises(InputError, match="refine"):
         FESettings(refine=0.0)
     with pytest.raises(InputError, match="does not end where the next"):

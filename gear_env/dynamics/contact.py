@@ -14,9 +14,10 @@ jumps by c s' at contact entry and exit: the Kelvin-Voigt contact of Kahraman an
 the linear model.
 
 Each regime is linear time-invariant on every piece of the piecewise-constant k, with e
-linear on the piece (its interpolant on the piece grid: samples, substeps and stiffness
-switches). In elastic coordinates z = x - x_r(t) (x_r the rigid rotation, which no
-regime's mesh force sees) a piece of duration h obeys
+linear on the piece: the piece grid is the samples, the substeps, the stiffness switches
+and e's kinks (:meth:`~gear_env.stiffness.transmission_error.TransmissionError.kinks`),
+so a piecewise-linear e enters exactly. In elastic coordinates z = x - x_r(t) (x_r the
+rigid rotation, which no regime's mesh force sees) a piece of duration h obeys
 
     z' = A_R z + g0 + g1 tau,    z(h) = Phi z(0) + W1 g0 + W2 g1,
 
@@ -43,7 +44,7 @@ from numpy.typing import NDArray
 
 from gear_env.dynamics.propagation import balanced_expm, compose_pieces, periodic_fixed_point
 from gear_env.model.gearbox import N_DOF, N_STATE, GearboxModel
-from gear_env.stiffness.base import MeshStiffness
+from gear_env.stiffness.base import PHASE_TOLERANCE, MeshStiffness
 from gear_env.stiffness.transmission_error import TransmissionError
 from gear_env.support.validation import InputError
 
@@ -103,6 +104,15 @@ class ContactLaw:
     def is_linear(self) -> bool:
         """True for the linear mesh (no backlash and no transmission error)."""
         return self.backlash == 0.0 and self.transmission_error is None
+
+    def te_kinks(self, period: int) -> NDArray[np.float64]:
+        """Phases in [0, ``period``) where e is not smooth (its kinks, every period of e)."""
+        te = self.transmission_error
+        if te is None:
+            return np.zeros(0)
+        one = np.asarray(te.kinks(), dtype=float)
+        reps = period // int(te.period)
+        return (one[None, :] + te.period * np.arange(reps)[:, None]).ravel()
 
     def te(self, phase: NDArray[np.float64]) -> NDArray[np.float64]:
         """e at mesh phases, m (zeros without a transmission error)."""
@@ -299,6 +309,16 @@ def _build(
         offs = np.arange(tiles)[:, None] * mesh.period
         breaks = np.concatenate([(breaks[:-1] + offs).ravel(), [float(period)]])
         levels = np.tile(levels, tiles)
+    kinks = law.te_kinks(period)
+    if kinks.size:
+        # e's kinks become piece boundaries (e is then linear on every piece, exact);
+        # a kink within the phase tolerance of a boundary is that boundary.
+        near = np.abs(kinks[:, None] - breaks[None, :]).min(axis=1)
+        new = kinks[near > PHASE_TOLERANCE]
+        if new.size:
+            merged = np.union1d(breaks, new)
+            owner = np.searchsorted(breaks, 0.5 * (merged[:-1] + merged[1:])) - 1
+            breaks, levels = merged, levels[owner]
     n_samples = spm * period
     mids = 0.5 * (breaks[:-1] + breaks[1:])
     sample = np.minimum((mids * spm).astype(np.int64), n_samples - 1)

@@ -28,6 +28,7 @@ load-carrying deflection s).
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -37,6 +38,9 @@ from numpy.typing import ArrayLike, NDArray
 from gear_env.support.validation import InputError
 
 __all__ = ["SampledTransmissionError", "TipRelief", "TransmissionError", "transmission_error"]
+
+#: Kinks closer than this (mesh periods) are one kink.
+_KINK_MERGE = 1e-12
 
 
 class TransmissionError:
@@ -52,6 +56,15 @@ class TransmissionError:
     def describe(self) -> dict:  # pragma: no cover - abstract
         """JSON-ready description (saved with a simulation)."""
         raise NotImplementedError
+
+    def kinks(self) -> NDArray[np.float64]:
+        """Phases in [0, :attr:`period`) where e or its slope may jump, sorted.
+
+        e is linear between them: the contact propagator makes them piece boundaries,
+        so it integrates e exactly. A subclass that is not piecewise linear returns none
+        (the default) and is interpolated linearly on the piece grid.
+        """
+        return np.zeros(0)
 
     def harmonic_amplitudes(self, n: int, samples: int = 4096) -> NDArray[np.float64]:
         """Amplitudes of the first ``n`` harmonics of the mesh frequency, m (by FFT)."""
@@ -97,6 +110,10 @@ class SampledTransmissionError(TransmissionError):
 
     def describe(self) -> dict:
         return {"kind": "samples", "period": self.period, "values": list(self.values)}
+
+    def kinks(self) -> NDArray[np.float64]:
+        """The sample phases: e is linear between them."""
+        return np.arange(self._array.size) * (self.period / self._array.size)
 
 
 @dataclass(frozen=True)
@@ -154,6 +171,43 @@ class TipRelief(TransmissionError):
             inside = x <= eps
             out = np.where(inside, np.minimum(out, self.pair_relief(x)), out)
         return out
+
+    def kinks(self) -> NDArray[np.float64]:
+        """Where the relief's slope jumps in [0, 1), in closed form.
+
+        Each pair's relief is linear between its contact entry (x = 0), the ends of the
+        two reliefs (x = l and x = eps - l) and its exit (x = eps); at phase phi the pairs
+        are at x = phi + i. Between those phases every pair's relief is linear, so the
+        least of them can switch only where two of them cross, which is solved for on
+        each interval.
+        """
+        eps, rel = self.contact_ratio, self.relative_length
+        reach = math.ceil(eps) + 1
+        cand = {0.0}
+        for x in (0.0, rel, eps - rel, eps):
+            cand.update((x - i) % 1.0 for i in range(-reach, reach + 1))
+        base = np.array(sorted(cand))
+        edges = np.append(base, 1.0)
+        found = list(base)
+        for lo, hi in itertools.pairwise(edges):
+            if hi - lo < 1e-15:
+                continue
+            mid = 0.5 * (lo + hi)
+            active = [i for i in range(reach + 1) if mid + i <= eps]
+            r_lo = {i: float(self.pair_relief(lo + i)) for i in active}
+            r_hi = {i: float(self.pair_relief(hi + i)) for i in active}
+            for a in active:
+                for b in active:
+                    if b <= a:
+                        continue
+                    d_lo, d_hi = r_lo[a] - r_lo[b], r_hi[a] - r_hi[b]
+                    if d_lo * d_hi < 0.0:
+                        found.append(lo + (hi - lo) * d_lo / (d_lo - d_hi))
+        out = np.sort(np.mod(np.asarray(found), 1.0))
+        out[out > 1.0 - _KINK_MERGE] = 0.0
+        out = np.unique(out)
+        # One kink found twice by different formulas differs by its rounding only.
+        return out[np.concatenate([[True], np.diff(out) > _KINK_MERGE])]
 
     @classmethod
     def for_params(

@@ -39,7 +39,7 @@ __all__ = [
 
 def _run(args: tuple) -> PairResult:
     params, position, pairs, settings = args
-    return fe_pair(params, position, pairs, PLANE_STATES, settings)
+    return fe_pair(params, position, pairs, PLANE_STATES, settings, beams=pairs == "single")
 
 
 def _map(tasks: list[tuple], jobs: int) -> list[PairResult]:
@@ -72,14 +72,18 @@ def single_pair_table(
     list of dict
         One row per position: ``position``, ``k_fe_stress``, ``k_fe_strain``, ``k_pe``,
         the pinion's and the gear's tooth compliance (``tooth1_*``, ``tooth2_*``) and the
-        local contact compliance (``contact_*``) for fe_stress, fe_strain and pe, the
-        Hertzian half width ``half_width`` (m) and the FE's ``seconds``.
+        local contact compliance (``contact_*``) for fe_stress, fe_strain and pe; each
+        tooth's beam (``beam1_*``, ``beam2_*``: the FE's tooth clamped across its root
+        against the bending, shear and axial terms) and foundation (``foundation1_*``,
+        ``foundation2_*``: the FE's tooth less its beam, against Sainsot's term), plane
+        stress; the Hertzian half width ``half_width`` (m) and the FE's ``seconds``.
     """
     settings = FESettings() if settings is None else settings
     u = single_pair_positions(params, points)
     results = _map([(params, float(x), "single", settings) for x in u], jobs)
     pe = pair_compliance(params, u)
-    teeth_pe = pe.bending + pe.shear + pe.axial + pe.foundation
+    beam_pe = pe.bending + pe.shear + pe.axial
+    teeth_pe = beam_pe + pe.foundation
     rows = []
     for i, r in enumerate(results):
         row = {"position": float(u[i])}
@@ -92,6 +96,11 @@ def single_pair_table(
         for state in PLANE_STATES:
             row[f"contact_fe_{state}"] = r.contact[state]
         row["contact_pe"] = float(pe.hertz[i])
+        for t in range(2):
+            row[f"beam{t + 1}_fe_stress"] = r.beam["stress"][t]
+            row[f"beam{t + 1}_pe"] = float(beam_pe[t, i])
+            row[f"foundation{t + 1}_fe_stress"] = r.tooth["stress"][t] - r.beam["stress"][t]
+            row[f"foundation{t + 1}_pe"] = float(pe.foundation[t, i])
         row["half_width"] = r.half_widths[0]
         row["seconds"] = r.seconds
         rows.append(row)

@@ -40,6 +40,7 @@ from gear_env.stiffness.local_contact import contact_half_width
 from gear_env.support.validation import InputError, real_number
 
 __all__ = [
+    "REGIONS",
     "BodySolution",
     "FESettings",
     "LoadedBody",
@@ -105,6 +106,16 @@ def hertz_half_width(
     return float(contact_half_width(force, radius, youngs_modulus, poisson_ratio, width))
 
 
+def _involutes(body: GearBody, rolls: list[float], samples: int) -> list[NDArray[np.float64]]:
+    """Tooth 0's right involute from the tip down, split at ``rolls``."""
+    lo, hi = body.roll_range()
+    cuts = [hi, *sorted((r for r in rolls if lo < r < hi), reverse=True), lo]
+    return [
+        np.array([body.involute_point(r) for r in np.linspace(a, b, samples)])
+        for a, b in itertools.pairwise(cuts)
+    ]
+
+
 def _loop(body: GearBody, loads: list[FlankPoint], samples: int) -> list[NDArray[np.float64]]:
     """The outer loop's pieces, clockwise from tooth 0's left gap middle; a loaded
     tooth's right involute is split at its contact points."""
@@ -112,24 +123,34 @@ def _loop(body: GearBody, loads: list[FlankPoint], samples: int) -> list[NDArray
     mirror = np.array([-1.0, 1.0])
     left = [(o.root * mirror)[::-1], (o.fillet * mirror)[::-1], (o.involute * mirror)[::-1]]
     tip = np.concatenate([(o.tip * mirror)[::-1], o.tip[1:]])
-    lo, hi = body.roll_range()
     pieces: list[NDArray[np.float64]] = []
     for k in range(body.teeth):
-        rolls = sorted((p.roll for p in loads if p.tooth % body.teeth == k), reverse=True)
-        if rolls:
-            cuts = [hi, *[r for r in rolls if lo < r < hi], lo]
-            involute = [
-                np.array([body.involute_point(r) for r in np.linspace(a, b, samples)])
-                for a, b in itertools.pairwise(cuts)
-            ]
-        else:
-            involute = [o.involute]
-        tooth = [*left, tip, *involute, o.fillet, o.root]
-        tooth = [p for p in tooth if len(p) >= 2]
+        rolls = [p.roll for p in loads if p.tooth % body.teeth == k]
+        involute = _involutes(body, rolls, samples) if rolls else [o.involute]
+        tooth = [p for p in (*left, tip, *involute, o.fillet, o.root) if len(p) >= 2]
         pieces.extend(turned(p, k * body.pitch_angle) for p in tooth)
-    # The gap middles are shared: drop the duplicated joints (each piece starts where
-    # the previous ends; the first and last meet).
     return pieces
+
+
+def _tooth_loop(
+    body: GearBody, loads: list[FlankPoint], samples: int
+) -> list[NDArray[np.float64]]:
+    """Tooth 0 alone, cut by the straight section between its fillets' root ends."""
+    if any(p.tooth != 0 for p in loads):
+        raise InputError("the clamped tooth carries loads on tooth 0 only")
+    o = body.outline(samples)
+    mirror = np.array([-1.0, 1.0])
+    left = [(o.fillet * mirror)[::-1], (o.involute * mirror)[::-1]]
+    tip = np.concatenate([(o.tip * mirror)[::-1], o.tip[1:]])
+    section = np.array([o.fillet[-1], o.fillet[-1] * mirror])
+    involute = _involutes(body, [p.roll for p in loads], samples)
+    return [*left, tip, *involute, o.fillet, section]
+
+
+#: The regions :class:`LoadedBody` meshes: the whole body clamped at the bore, or one
+#: tooth clamped on the straight section across its root (the beam of the
+#: potential-energy model, without the foundation).
+REGIONS = ("body", "tooth")
 
 
 def _bore(radius: float, samples: int) -> list[NDArray[np.float64]]:
@@ -186,6 +207,9 @@ class LoadedBody:
     youngs_modulus, poisson_ratio : float
     states : tuple of {"stress", "strain"}
     settings : FESettings
+    region : {"body", "tooth"}
+        The whole body (bore clamped) or tooth 0 alone, clamped on the straight section
+        across its root (where the potential-energy model's beam is built in).
     """
 
     def __init__(
@@ -197,39 +221,45 @@ class LoadedBody:
         poisson_ratio: float,
         states: tuple[str, ...] = PLANE_STATES,
         settings: FESettings | None = None,
+        region: str = "body",
     ) -> None:
+        if region not in REGIONS:
+            raise InputError(f"region must be one of {', '.join(REGIONS)}, got {region!r}")
         start = time.perf_counter()
         m = body.tooth.module
         s = FESettings() if settings is None else settings
-        refine = [
-            Refinement(
-                tuple(
-                    turned(np.array([[0.0, body.tooth.pitch_radius]]), p.tooth * body.pitch_angle)[
-                        0
-                    ]
-                ),
-                s.tooth_size * m / s.refine,
-                1.4 * m,
-                s.growth,
-            )
+        pitch_points = [
+            turned(np.array([[0.0, body.tooth.pitch_radius]]), p.tooth * body.pitch_angle)[0]
             for p in loads
+        ]
+        refine = [
+            Refinement(tuple(c), s.tooth_size * m / s.refine, 1.4 * m, s.growth)
+            for c in pitch_points
         ]
         refine += [
             Refinement(tuple(p.point), s.contact_size * a / s.refine, 2.0 * a, s.growth)
             for p, a in zip(loads, half_widths, strict=True)
         ]
         crossings = [centre_line_point(body, p) for p in loads]
-        region = mesh_region(
-            _loop(body, loads, s.samples),
-            [_bore(body.bore_radius, s.samples)],
+        if region == "body":
+            outer = _loop(body, loads, s.samples)
+            holes = [_bore(body.bore_radius, s.samples)]
+        else:
+            outer, holes = _tooth_loop(body, loads, s.samples), []
+        mesh = mesh_region(
+            outer,
+            holes,
             base_size=s.body_size * m / s.refine,
             refinements=refine,
             embedded=[tuple(c) for c in crossings],
-        )
-        mesh = region.skfem()
+        ).skfem()
         facets = mesh.boundary_facets()
         mid = mesh.p[:, mesh.facets[:, facets]].mean(axis=1)
-        bore = facets[np.hypot(mid[0], mid[1]) < 0.5 * (body.bore_radius + body.tooth.root_radius)]
+        if region == "body":
+            radius = np.hypot(mid[0], mid[1])
+            fixed = facets[radius < 0.5 * (body.bore_radius + body.tooth.root_radius)]
+        else:
+            fixed = facets[np.abs(mid[1] - outer[-1][0][1]) < 1e-9 * m]
         self.loads = loads
         #: Each contact's distance to its tooth's centre line along the line of action, m.
         self.depths = [
@@ -238,7 +268,7 @@ class LoadedBody:
         self._facets, self._mid = facets, mid
         self._tol = 1e-9 * m
         self.problems = {
-            state: PlaneElasticity(mesh, youngs_modulus, poisson_ratio, state, bore)
+            state: PlaneElasticity(mesh, youngs_modulus, poisson_ratio, state, fixed)
             for state in states
         }
         first = next(iter(self.problems.values()))
@@ -309,6 +339,10 @@ class PairResult:
         ``{state: (pinion, gear) tooth compliance of the first pair}`` (single pair), m/N.
     contact : dict
         ``{state: local contact compliance of the first pair}`` (single pair), m/N.
+    beam : dict
+        ``{state: (pinion, gear) compliance of the tooth alone clamped across its
+        root}`` (``beams=True``), m/N: the potential-energy model's beam; the tooth's
+        compliance less it is the foundation's (the body's).
     half_widths : tuple of float
         The Hertzian half widths (plane strain shares), m.
     depths : tuple of float
@@ -326,6 +360,7 @@ class PairResult:
     loads: dict
     tooth: dict = field(default_factory=dict)
     contact: dict = field(default_factory=dict)
+    beam: dict = field(default_factory=dict)
     half_widths: tuple[float, ...] = ()
     depths: tuple[float, float] = (0.0, 0.0)
     dofs: tuple[int, int] = (0, 0)
@@ -339,6 +374,7 @@ def fe_pair(
     states: tuple[str, ...] = PLANE_STATES,
     settings: FESettings | None = None,
     force: float | None = None,
+    beams: bool = False,
 ) -> PairResult:
     """The FE mesh stiffness at path ``position`` (base pitches, 0 to eps).
 
@@ -353,11 +389,16 @@ def fe_pair(
     states, settings : see :class:`LoadedBody`
     force : float, optional
         The mesh force, N (default :func:`mesh_force`).
+    beams : bool
+        With ``pairs="single"``, also each tooth alone clamped across its root
+        (:attr:`PairResult.beam`).
     """
     from gear_env.stiffness.potential_energy import path_of_contact
 
     if pairs not in ("mesh", "single"):
         raise InputError(f"pairs must be 'mesh' or 'single', got {pairs!r}")
+    if beams and pairs != "single":
+        raise InputError("beams=True needs pairs='single'")
     eps = geometry(params).contact_ratio
     real_number("position", position, low=0.0, high=eps)
     total = mesh_force(params) if force is None else force
@@ -405,6 +446,16 @@ def fe_pair(
             for w, r in zip(shares, radii, strict=True)
         ]
         sol = [b.solve(widths) for b in bodies]
+    beam: dict = {}
+    if beams:
+        # The single pair is on tooth 0 of both gears.
+        clamped = [
+            LoadedBody(b, [q], widths, e, nu, states, settings, region="tooth").solve(widths)
+            for b, q in ((pinion, p_loads[0]), (gear, g_loads[0]))
+        ]
+        beam = {
+            st: tuple(float(c[st].centre_line[0, 0] / width) for c in clamped) for st in states
+        }
     stiffness, parallel, loads, tooth, contact = {}, {}, {}, {}, {}
     for state in states:
         bp, bg = sol[0][state], sol[1][state]
@@ -425,6 +476,7 @@ def fe_pair(
         loads=loads,
         tooth=tooth,
         contact=contact,
+        beam=beam,
         half_widths=tuple(widths),
         depths=(bodies[0].depths[0], bodies[1].depths[0]),
         dofs=(bodies[0].dofs, bodies[1].dofs),

@@ -28,6 +28,20 @@ def fe_lines(single: list[dict], mean: MeanComparison, study: ConvergenceStudy) 
         )
     out += [
         "",
+        "each tooth split into its beam (the FE's tooth clamped across its root; PE: bending "
+        "+ shear + axial) and its foundation (the FE's tooth less its beam; PE: Sainsot's), "
+        "plane stress, PE / FE:",
+        f"{'position':>9} {'beam1':>7} {'beam2':>7} {'found1':>7} {'found2':>7}",
+    ]
+    for r in single:
+        out.append(
+            f"{r['position']:9.4f} {r['beam1_pe'] / r['beam1_fe_stress']:7.3f} "
+            f"{r['beam2_pe'] / r['beam2_fe_stress']:7.3f} "
+            f"{r['foundation1_pe'] / r['foundation1_fe_stress']:7.3f} "
+            f"{r['foundation2_pe'] / r['foundation2_fe_stress']:7.3f}"
+        )
+    out += [
+        "",
         "mesh stiffness over one period, mean in 1e8 N/m (FE at Gauss points of each zone):",
         f"  FE, pairs coupled through the bodies: stress {mean.fe['stress'] / 1e8:.4f}, "
         f"strain {mean.fe['strain'] / 1e8:.4f}",
