@@ -312,7 +312,31 @@ def test_speed_sweep_command_writes_both_directions_and_the_linear_curve(tmp_pat
     assert any(float(r["gap_fraction"]) > 0 for r in rows)  # the teeth separate
     linear = list(csv.DictReader((out / "linear.csv").open()))
     assert len(linear) == 3 and (out / "speed_sweep.png").stat().st_size > 10_000
+    # 20 mesh periods do not settle to the orbit test's 1e-6; the column is there.
+    assert all(int(r["orbit_period"]) in range(9) for r in rows + linear)
     assert main(args) == 2  # an existing run is refused without --force
+
+
+def test_orbit_period_reads_the_poincare_section():
+    from gear_env.study.frequency_response import orbit_period
+
+    spm = 8
+    t = np.arange(40 * spm) / spm  # mesh periods
+    wave = np.sin(2 * np.pi * t)
+
+    def traj(*columns):
+        return np.column_stack(columns)
+
+    assert orbit_period(traj(wave, np.cos(2 * np.pi * t)), spm) == 1
+    assert orbit_period(traj(wave + np.cos(np.pi * t)), spm) == 2  # a subharmonic
+    assert orbit_period(traj(wave + np.cos(2 * np.pi * t / 3)), spm) == 3
+    assert orbit_period(traj(np.sin(2 * np.pi * t * math.sqrt(2))), spm) == 0  # quasi-periodic
+    # a slow drift (a settling transient) is no orbit; roundoff on a repeating one is
+    drift = wave + 1e-3 * t
+    assert orbit_period(traj(drift), spm) == 0
+    assert orbit_period(traj(wave + 1e-12 * np.cos(7.3 * t)), spm) == 1
+    # too short a section to tell
+    assert orbit_period(traj(wave[: 2 * spm]), spm) == 0
 
 
 # ------------------------------------------------------------------ the environment

@@ -20,7 +20,51 @@ from gear_env.dynamics.simulation import simulate
 from gear_env.model.params import GearboxParams
 from gear_env.stiffness.transmission_error import TransmissionError
 
-__all__ = ["speed_sweep"]
+__all__ = ["MAX_ORBIT_PERIOD", "ORBIT_TOLERANCE", "orbit_period", "speed_sweep"]
+
+#: Longest orbit, in mesh periods, :func:`orbit_period` looks for.
+MAX_ORBIT_PERIOD = 8
+#: Relative distance of two Poincare points that counts as the same point.
+ORBIT_TOLERANCE = 1e-6
+
+
+def orbit_period(
+    trajectory: np.ndarray,
+    samples_per_period: int,
+    max_period: int = MAX_ORBIT_PERIOD,
+    tol: float = ORBIT_TOLERANCE,
+) -> int:
+    """The period, in mesh periods, of a settled run.
+
+    Parameters
+    ----------
+    trajectory : ndarray, shape (n, m)
+        Coordinates sampled ``samples_per_period`` times per mesh period from the start
+        of one; its Poincare section (the stroboscopic map of the mesh period) is every
+        ``samples_per_period``-th row.
+    samples_per_period : int
+    max_period : int
+        The longest period looked for; at most (points of the section - 1) // 2, so that
+        every point is compared with the one p later at least twice.
+    tol : float
+        Two points of the section are the same when every coordinate differs by less
+        than ``tol`` of its range over the whole trajectory.
+
+    Returns
+    -------
+    int
+        The smallest p <= ``max_period`` with x_{n+p} = x_n over the whole section, or 0
+        when there is none (quasi-periodic or chaotic, not settled, or a section too
+        short to tell).
+    """
+    x = np.asarray(trajectory, dtype=float)
+    section = x[::samples_per_period]
+    max_period = min(max_period, (section.shape[0] - 1) // 2)
+    scale = np.ptp(x, axis=0) + 1e-300
+    for period in range(1, max_period + 1):
+        if np.all(np.abs(section[period:] - section[:-period]) <= tol * scale):
+            return period
+    return 0
 
 
 def speed_sweep(
@@ -33,8 +77,11 @@ def speed_sweep(
     measure: int = 50,
     samples_per_mesh: int = 64,
 ) -> list[dict[str, Any]]:
-    """Rows (direction, mesh_frequency, y1_rms, dynamic_factor, impacts_per_mesh,
-    gap_fraction) of a sweep up over ``frequencies`` (sorted) and back down.
+    """Rows (direction, mesh_frequency, y1_rms, dynamic_factor, orbit_period, and with a
+    contact law impacts_per_mesh, gap_fraction and back_fraction) of a sweep up over
+    ``frequencies`` (sorted) and back down. ``orbit_period`` is the settled response's
+    period in mesh periods (:func:`orbit_period`; 0 for none up to
+    :data:`MAX_ORBIT_PERIOD`).
 
     The first run starts on the periodic orbit of drive-side contact at the first
     frequency; each later run from the end state of the one before.
@@ -57,11 +104,22 @@ def speed_sweep(
                 transmission_error=transmission_error,
             )
             m = sim.metrics()
+            # The mesh's own coordinates: y1, y2, the mesh deflection and its rate (the
+            # angles also carry the coupling's creep, 0.09 1/s, which no orbit repeats).
+            held = sim.elastic_states[settle * samples_per_mesh :]
+            mesh_coordinates = np.column_stack(
+                [
+                    held[:, :2],
+                    sim.model.mesh_deflection(held),
+                    sim.model.mesh_deflection_rate(held),
+                ]
+            )
             row = {
                 "direction": direction,
                 "mesh_frequency": f,
                 "y1_rms": m["y1_rms"],
                 "dynamic_factor": m["dynamic_factor"],
+                "orbit_period": orbit_period(mesh_coordinates, samples_per_mesh),
             }
             if sim.contact is not None:
                 row.update(sim.contact_summary())
