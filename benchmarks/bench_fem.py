@@ -13,7 +13,7 @@ Not a test: these machines are noisy, so nothing here asserts a time.
 from __future__ import annotations
 
 import statistics
-import time
+import timeit
 
 import numpy as np
 
@@ -23,12 +23,8 @@ from gear_env.stiffness.potential_energy import clear_cache, potential_energy_me
 
 
 def median_time(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+    """Median wall time of ``repeat`` calls, s (the standard library's timeit)."""
+    return statistics.median(timeit.repeat(fn, number=1, repeat=repeat))
 
 
 def main() -> None:
