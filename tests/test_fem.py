@@ -137,6 +137,59 @@ def test_hertz_strip_approach_matches_the_half_plane(state):
     assert deep - top == pytest.approx(exact, rel=1e-3)
 
 
+def _clamped_beam(length: float, root: float, tip: float) -> float:
+    """FE tip deflection per unit load (parabolic end shear) of a plane-stress cantilever
+    of half depths ``root`` (clamped end, x = 0) to ``tip`` (loaded end), m/(N/m)."""
+    slope = (root - tip) / length
+    xs = np.linspace(0.0, length, 5)
+    loop = [
+        np.column_stack([xs, -(root - slope * xs)]),
+        np.column_stack([np.full(5, length), _segment(-tip, 0.0)]),
+        np.column_stack([np.full(5, length), _segment(0.0, tip)]),
+        np.column_stack([xs[::-1], root - slope * xs[::-1]]),
+        np.column_stack([np.zeros(5), _segment(root, -root)]),
+    ]
+    mesh = mesh_region(loop, base_size=tip / 20).skfem()
+    facets = mesh.boundary_facets()
+    mid = mesh.p[:, mesh.facets[:, facets]].mean(axis=1)
+    problem = PlaneElasticity(mesh, E, NU, "stress", facets[np.abs(mid[0]) < 1e-12])
+    end = facets[np.abs(mid[0] - length) < 1e-12]
+    load = problem.surface_traction(end, lambda x, y: (0 * x, 0.75 / tip**3 * (tip**2 - y**2)))
+    x = problem.solve(load)
+    return float(problem.at_vertex(x, problem.vertex_at(np.array([length, 0.0]), 1e-12))[1])
+
+
+def _timoshenko(length: float, root: float, tip: float) -> float:
+    """Beam theory of the potential-energy model: int M^2/EI + 1.2 int V^2/GA, per unit
+    load and thickness, for a linear half depth from ``root`` to ``tip``."""
+    from scipy.integrate import quad
+
+    g = E / (2 * (1 + NU))
+
+    def depth(s):
+        return 2 * (root + (tip - root) * s / length)
+
+    bend = quad(lambda s: 12 * (length - s) ** 2 / (E * depth(s) ** 3), 0, length)[0]
+    return bend + quad(lambda s: 1.2 / (g * depth(s)), 0, length)[0]
+
+
+@pytest.mark.parametrize("ratio", [0.5, 2.0, 4.0])
+def test_a_clamped_prismatic_cantilever_is_timoshenkos_beam(ratio):
+    """Down to a length of half its depth, the fully clamped FE cantilever is within 5 %
+    of Timoshenko's PL^3/3EI + 1.2 PL/GA (measured 3.9 %, 1.1 %, 0.5 %: the clamp's
+    restraint of warping): the beam part of the tooth is not soft for that reason."""
+    c = 2.5e-3
+    fe = _clamped_beam(ratio * 2 * c, c, c)
+    assert fe < _timoshenko(ratio * 2 * c, c, c) < 1.05 * fe
+
+
+def test_a_tapered_cantilever_is_softer_in_beam_theory_by_under_ten_percent():
+    """A straight taper of 20 degrees (half depth 1 to 2.8 mm over 5 mm): beam theory is
+    9 % more compliant than the FE (measured 8.7 %), short of the tooth's 17-90 %."""
+    fe = _clamped_beam(5e-3, 2.8e-3, 1e-3)
+    assert 1.05 * fe < _timoshenko(5e-3, 2.8e-3, 1e-3) < 1.12 * fe
+
+
 def test_lame_parameters_of_the_two_plane_states():
     lam, mu = lame_parameters(E, NU, "strain")
     assert mu == pytest.approx(E / 2.6)
