@@ -155,6 +155,8 @@ class PeriodicLQGPolicy:
                 break
         # back to physical units: X~ += D K Ci (y - C X~)
         self.kalman = np.einsum("ab,jbc,cd->jad", d, gains, ci)
+        #: Typical size of each entry of the filter's state (its scaled coordinates).
+        self.size = size
         self.delay = e.sensors.delay
         self.n_phases = n
         self.n_x = n_x
@@ -194,7 +196,16 @@ class PeriodicLQGPolicy:
         u = -self.lqr.gains[j_now] @ (x - self.lqr.static) - self.lqr.feedforward[j_now]
         u = min(max(float(u), -1.0), 1.0)
         self.history.append(u)
+        #: The predicted state the last action was computed from (physical units).
+        self.predicted = x
         return np.array([u], dtype=np.float32)
+
+    def record_applied(self, action: float) -> None:
+        """Make the filter predict with ``action`` (in [-1, 1]) as the one applied at the
+        last :meth:`act` instead of its own (a residual policy added to it)."""
+        if not -1.0 <= action <= 1.0:
+            raise InputError(f"an applied action must lie in [-1, 1], got {action!r}")
+        self.history[-1] = float(action)
 
 
 class FxLMSPolicy:
