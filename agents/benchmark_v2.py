@@ -12,13 +12,16 @@ the set's budget, and a check of the reference: on every test episode no seed of
 entry may score above the reference's 1 (the constrained MPC, :data:`REFERENCE_SLACK`).
 The test-score learning curve is the same choice made at each point of ``curve``.
 
-Each entry is published on its own, atomically, when it is done: ``OUT/entries/NAME.json``
-(every score per budget, seed and episode, the command, the entry's digest) and
-``OUT/models/NAME/budget_B/seed_NNN`` (plain SB3 run folders, with ``MANIFEST.json``
-over ``OUT/models``); the table (``OUT/agents.md``, ``OUT/agents.json``,
+Each seed is published on its own, atomically, when it is trained and scored:
+``OUT/seeds/NAME/seed_NNN.json`` (its checkpoints and per-episode scores at every budget
+and curve point) and ``OUT/models/NAME/budget_B/seed_NNN`` (plain SB3 run folders, with
+``MANIFEST.json`` over ``OUT/models``); each entry when all its seeds are:
+``OUT/entries/NAME.json`` (every score per budget, seed and episode, the baselines and the
+references, the statistics, the command, the entry's digest); the table (``OUT/agents.md``, ``OUT/agents.json``,
 ``OUT/agents_test_curves.png``) is assembled from every entry published, and names the
-entries not run yet. A rerun skips an entry whose published digest matches the spec
-(``force`` reruns it) and continues an interrupted training from ``WORK``. So the one
+entries not run yet. A rerun skips an entry or a seed whose published digest matches
+the spec (``force`` reruns it) and continues an interrupted training from ``WORK``;
+``max_seeds`` spreads an entry's seeds over several runs. So the one
 command regenerates the table, in one go or over several sessions.
 """
 
@@ -56,7 +59,7 @@ from agents.benchmark import (
 from agents.run_files import write_manifest
 from agents.selection import SetJudge
 from agents.train import load_checkpoint, resolve_task
-from baselines.scores import as_dicts, interquartile_mean, stratified_iqm
+from baselines.scores import Score, as_dicts, interquartile_mean, stratified_iqm
 from gear_env.envs.evaluation_sets import task_set
 from gear_env.support.atomic import OutputExistsError, read_marker, results_directory
 from gear_env.support.validation import InputError, integer
@@ -216,34 +219,56 @@ def _baselines(env_id: str) -> tuple[str, ...]:
     return (*BASELINES_V2, "lqg") if sensors else BASELINES_V2
 
 
-def _score_entry_v2(
-    entry: Entry, spec: Spec, runs: list[Path], selection: dict[str, dict[int, float]], quick: bool
+def _score_seed(
+    entry: Entry, spec: Spec, run: Path, selection: dict[int, float], quick: bool
 ) -> dict[str, Any]:
-    """Every budget's and curve point's scores of the entry on its report sets
-    (``selection``: each run's train-set score at each evaluation)."""
-    from baselines.policies import make_policy
-
+    """One seed's scores on its entry's report sets at every budget and curve point: the
+    checkpoint chosen there (``selection``: its train-set score at each evaluation) and
+    its per-episode scores, JSON-ready."""
     steps = QUICK_STEPS if quick else None
     points = sorted(set(spec.budgets) | set(spec.curve))
-    chosen = {t: {run.name: select_at(selection[run.name], t) for run in runs} for t in points}
-    env_kwargs = load_checkpoint(runs[0], chosen[points[0]][runs[0].name]).env_kwargs
+    chosen = {t: select_at(selection, t) for t in points}
+    env_kwargs = load_checkpoint(run, chosen[points[0]]).env_kwargs
     sets: dict[str, Any] = {}
     for set_name in entry.report:
         frozen = _quick_set(set_name) if quick else report_set(set_name)
         judge = SetJudge(frozen, entry.env, env_kwargs, steps=steps)
-        cache: dict[tuple[str, int], list[Any]] = {}
+        by_checkpoint: dict[int, list[dict[str, Any]]] = {}
+        for t in sorted(set(chosen.values())):
+            by_checkpoint[t] = as_dicts(judge.scores(load_checkpoint(run, t)))
+        sets[set_name] = {
+            str(t): {"timesteps": chosen[t], "scores": by_checkpoint[chosen[t]]} for t in points
+        }
+    return {"env_kwargs": env_kwargs, "sets": sets}
 
-        def scores(run: Path, t: int, judge: SetJudge = judge, cache: dict = cache) -> Any:
-            key = (run.name, t)
-            if key not in cache:
-                cache[key] = judge.scores(load_checkpoint(run, t))
-            return cache[key]
+
+def _score_entry_v2(
+    entry: Entry, spec: Spec, seeds: list[dict[str, Any]], quick: bool
+) -> dict[str, Any]:
+    """Every budget's and curve point's statistics of the entry on its report sets from
+    its seeds' records (:func:`_score_seed`, in seed order), beside the baselines and the
+    reference on the same episodes."""
+    from baselines.policies import make_policy
+
+    steps = QUICK_STEPS if quick else None
+    names = [f"seed_{r['seed']:03d}" for r in seeds]
+    env_kwargs = seeds[0]["env_kwargs"]
+    sets: dict[str, Any] = {}
+    for set_name in entry.report:
+        frozen = _quick_set(set_name) if quick else report_set(set_name)
+        judge = SetJudge(frozen, entry.env, env_kwargs, steps=steps)
+
+        def scores(i: int, t: int, set_name: str = set_name) -> list[Score]:
+            return [Score(**row) for row in seeds[i]["sets"][set_name][str(t)]["scores"]]
+
+        def chosen(i: int, t: int, set_name: str = set_name) -> int:
+            return int(seeds[i]["sets"][set_name][str(t)]["timesteps"])
 
         others = {name: judge.scores(make_policy(name)) for name in _baselines(entry.env)}
         matrices = {k: np.array([[s.score for s in v]]) for k, v in others.items()}
         budgets = {}
         for b in spec.budgets:
-            per_seed = [scores(run, chosen[b][run.name]) for run in runs]
+            per_seed = [scores(i, b) for i in range(len(seeds))]
             score = np.array([[s.score for s in seed] for seed in per_seed])
             db = np.array([[s.reduction_db for s in seed] for seed in per_seed])
             optimum_db = np.array([s.optimum_reduction_db for s in per_seed[0]])
@@ -251,7 +276,7 @@ def _score_entry_v2(
             stats["cost"] = cost_summary(per_seed, judge.set.cost_budget)
             worst = score.max(axis=0)
             budgets[str(b)] = {
-                "selected_timesteps": {r.name: chosen[b][r.name] for r in runs},
+                "selected_timesteps": {n: chosen(i, b) for i, n in enumerate(names)},
                 "statistics": stats,
                 "by_distribution": _by_distribution(score, judge.set),
                 "reduction_db_iqm": interquartile_mean(db.ravel()),
@@ -263,13 +288,10 @@ def _score_entry_v2(
                     "episodes_above": int(np.sum(worst > 1.0 + REFERENCE_SLACK)),
                     "slack": REFERENCE_SLACK,
                 },
-                "agents": {r.name: as_dicts(p) for r, p in zip(runs, per_seed, strict=True)},
+                "agents": {n: as_dicts(p) for n, p in zip(names, per_seed, strict=True)},
             }
         curve = [
-            [
-                interquartile_mean([s.score for s in scores(run, chosen[t][run.name])])
-                for run in runs
-            ]
+            [interquartile_mean([s.score for s in scores(i, t)]) for i in range(len(seeds))]
             for t in spec.curve
         ]
         sets[set_name] = {
@@ -324,6 +346,19 @@ def _command(spec: Spec, name: str | None, quick: bool) -> str:
     )
 
 
+def _seed_record(path: Path, digest: str, quick: bool) -> dict[str, Any] | None:
+    """A seed's published record if it is this entry version's, else None (refused when
+    it is another version's)."""
+    if not path.exists():
+        return None
+    record = json.loads(path.read_text())
+    if record.get("digest") == digest and record.get("quick") == quick:
+        return record
+    raise OutputExistsError(
+        f"{path} was made from another version of its entry: pass --force to rerun it"
+    )
+
+
 def run_benchmark_v2(
     spec_path: str | Path,
     out: str | Path | None = None,
@@ -333,12 +368,16 @@ def run_benchmark_v2(
     jobs: int = 1,
     address: str | None = None,
     force: bool = False,
+    max_seeds: int | None = None,
 ) -> Path:
     """Run the entries not yet published (or all of ``entries`` with ``force``), then
     assemble the table from every published entry; returns ``OUT/agents.md``.
 
     Parameters are :func:`agents.benchmark.run_benchmark`'s; ``force`` reruns the named
-    (or all) entries even where a matching one is published.
+    (or all) entries even where a matching one is published; ``max_seeds`` trains at
+    most that many of an entry's unpublished seeds in this run (each is published on its
+    own, ``OUT/seeds/NAME/seed_NNN.json`` and its models; the entry is published when
+    all its seeds are), so that an entry longer than one sitting spreads over several.
     """
     spec = load_spec_v2(spec_path)
     names = list(spec.entries) if entries is None else list(entries)
@@ -347,6 +386,8 @@ def run_benchmark_v2(
             known = ", ".join(spec.entries)
             raise InputError(f"unknown benchmark entry {name!r}; known: {known}")
     jobs = integer("jobs", jobs, low=1)
+    if max_seeds is not None:
+        max_seeds = integer("max_seeds", max_seeds, low=1)
     folders = QUICK_FOLDERS_V2 if quick else FOLDERS_V2
     out = folders[0] if out is None else Path(out)
     work = folders[1] if work is None else Path(work)
@@ -359,36 +400,64 @@ def run_benchmark_v2(
         pass  # created and marked before any model goes in
     for name in names:
         entry = spec.entries[name]
+        digest = spec.digests[name]
         done = published / f"{name}.json"
         if done.exists() and not force:
             record = json.loads(done.read_text())
-            if record.get("digest") == spec.digests[name] and record.get("quick") == quick:
+            if record.get("digest") == digest and record.get("quick") == quick:
                 continue
             raise OutputExistsError(
                 f"{done} was made from another version of entry {name}: pass --force to rerun it"
             )
         used = _quick(spec, entry) if quick else spec
         seeds = list(range(QUICK_SEEDS if quick else entry.seeds))
+        seed_dir = out / "seeds" / name
         models = out / "models" / name
-        check_published(
-            [models / f"budget_{b}" / f"seed_{s:03d}" for b in used.budgets for s in seeds]
-        )
+        records = {
+            s: None if force else _seed_record(seed_dir / f"seed_{s:03d}.json", digest, quick)
+            for s in seeds
+        }
+        todo = [s for s in seeds if records[s] is None][:max_seeds]
         root = work / name
-        train_seeds(
-            entry, root, seeds, used.budgets[-1], jobs, address, eval_freq=used.selection_interval
-        )
-        runs = [root / "runs" / f"seed_{s:03d}" for s in seeds]
-        selection = {run.name: protocol_scores(run) for run in runs}
-        sets = _score_entry_v2(entry, used, runs, selection, quick)
-        first = next(iter(sets.values()))  # the models are the same for every report set
-        for b, at in first["budgets"].items():
-            for run in runs:
-                t = at["selected_timesteps"][run.name]
-                target = models / f"budget_{b}" / run.name
-                _publish_checkpoint(run, t, selection[run.name][t], target)
+        if todo:
+            check_published(
+                [models / f"budget_{b}" / f"seed_{s:03d}" for b in used.budgets for s in todo]
+            )
+            train_seeds(
+                entry,
+                root,
+                todo,
+                used.budgets[-1],
+                jobs,
+                address,
+                eval_freq=used.selection_interval,
+            )
+        for s in todo:
+            run = root / "runs" / f"seed_{s:03d}"
+            selection = protocol_scores(run)
+            scored = _score_seed(entry, used, run, selection, quick)
+            for b in used.budgets:
+                t = select_at(selection, b)
+                _publish_checkpoint(run, t, selection[t], models / f"budget_{b}" / run.name)
+            records[s] = {
+                "digest": digest,
+                "quick": quick,
+                "seed": s,
+                "wall_time_s": wall_times([run])[0],
+                **scored,
+            }
+            write_manifest(out / "models")
+            with results_directory(
+                seed_dir, "benchmark", accept=("benchmark",), replace=True
+            ) as w:
+                w(f"seed_{s:03d}.json", json.dumps(records[s], indent=1) + "\n")
+        if any(records[s] is None for s in seeds):
+            continue  # the rest of its seeds in a later run
+        ordered = [records[s] for s in seeds]
+        sets = _score_entry_v2(entry, used, ordered, quick)
         record = {
             "command": _command(spec, name, quick),
-            "digest": spec.digests[name],
+            "digest": digest,
             "quick": quick,
             "title": entry.title,
             "algo": entry.algo,
@@ -401,10 +470,9 @@ def run_benchmark_v2(
             .command(0)
             .removesuffix(" --seed 0")
             + f" --eval-freq {used.selection_interval} --seed S",
-            "wall_time_s": wall_times(runs),
+            "wall_time_s": [r["wall_time_s"] for r in ordered],
             "sets": sets,
         }
-        write_manifest(out / "models")
         with results_directory(published, "benchmark", accept=("benchmark",), replace=True) as w:
             w(f"{name}.json", json.dumps(record, indent=1, default=json_default) + "\n")
     return _assemble(spec, out, quick)

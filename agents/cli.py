@@ -12,6 +12,7 @@ from typing import Any
 
 from baselines.cli import RUN_EVALUATORS, RUN_LOADERS
 from gear_env.cli import count
+from gear_env.support.validation import InputError
 
 __all__ = ["add_commands"]
 
@@ -102,8 +103,10 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
         "force": args.force,
     }
     if is_v2(args.spec):
-        path = run_benchmark_v2(args.spec, args.out, **common)
+        path = run_benchmark_v2(args.spec, args.out, max_seeds=args.max_seeds, **common)
     else:
+        if args.max_seeds is not None:
+            raise InputError("--max-seeds is for a version-2 spec (protocol 2)")
         path = run_benchmark(args.out, spec=args.spec, **common)
     print(path.read_text())
     print(f"wrote {path}")
@@ -217,6 +220,12 @@ def add_commands(sub: Any) -> None:
     )
     be.add_argument("--jobs", type=count(1), default=1, help="seeds at once, on Ray (1: here)")
     be.add_argument("--address", help="a Ray cluster for the seeds")
+    be.add_argument(
+        "--max-seeds",
+        type=count(1),
+        help="protocol 2: train at most this many unpublished seeds of an entry now; each "
+        "is published alone and the entry when all are (an entry over several sittings)",
+    )
     be.add_argument(
         "--spec",
         type=Path,

@@ -64,7 +64,15 @@ def test_a_quick_version_2_benchmark_publishes_entry_by_entry(tmp_path):
         'config = "ppo.yml"\nseeds = 5\n'
     )
     spec.write_text(text)
-    path = run_benchmark_v2(spec, out, work, entries=["ppo_full_state"], quick=True)
+    # One seed a run: the first publishes seed 0 alone, the entry waits for the rest.
+    path = run_benchmark_v2(spec, out, work, entries=["ppo_full_state"], quick=True, max_seeds=1)
+    first = out / "seeds" / "ppo_full_state" / "seed_000.json"
+    assert first.exists() and not (out / "entries" / "ppo_full_state.json").exists()
+    assert "Not run yet: ppo_full_state, ppo_sensors." in path.read_text()
+    assert not (work / "ppo_full_state" / "runs" / "seed_001").exists()
+    stamp = first.stat().st_mtime_ns
+    path = run_benchmark_v2(spec, out, work, entries=["ppo_full_state"], quick=True, max_seeds=1)
+    assert first.stat().st_mtime_ns == stamp  # seed 0 is not scored again
     record = json.loads((out / "entries" / "ppo_full_state.json").read_text())
     result = record["sets"]["benchmark-test"]
     assert record["seeds"] == 2 and len(result["budgets"]) == 2
@@ -81,8 +89,6 @@ def test_a_quick_version_2_benchmark_publishes_entry_by_entry(tmp_path):
             model = out / "models" / "ppo_full_state" / f"budget_{b}" / seed
             assert json.loads((model / "selection.json").read_text())["timesteps"] == t
             assert load_checkpoint(run, t).env_id == "SpurGearBenchmark-v0"
-    with pytest.raises(InputError, match=r"model_123_steps\.zip not found"):
-        load_checkpoint(run, 123)
         # The report read the sealed test set's first points; the reference's check.
         assert len(at["agents"]["seed_000"]) == 2 and at["agents"]["seed_000"][0]["steps"] == 256
         assert at["reference_check"]["max_score"] <= 1.0 + at["reference_check"]["slack"]
@@ -93,6 +99,8 @@ def test_a_quick_version_2_benchmark_publishes_entry_by_entry(tmp_path):
             "fxlms",
             "periodic-lqr",
         }
+    with pytest.raises(InputError, match=r"model_123_steps\.zip not found"):
+        load_checkpoint(run, 123)
     assert result["references"][0]["set"] == "benchmark-test"
     from stable_baselines3 import PPO
 
