@@ -17,12 +17,12 @@ Each seed is published on its own, atomically, when it is trained and scored:
 and curve point) and ``OUT/models/NAME/budget_B/seed_NNN`` (plain SB3 run folders, with
 ``MANIFEST.json`` over ``OUT/models``); each entry when all its seeds are:
 ``OUT/entries/NAME.json`` (every score per budget, seed and episode, the baselines and the
-references, the statistics, the command, the entry's digest); the table (``OUT/agents.md``, ``OUT/agents.json``,
-``OUT/agents_test_curves.png``) is assembled from every entry published, and names the
-entries not run yet. A rerun skips an entry or a seed whose published digest matches
-the spec (``force`` reruns it) and continues an interrupted training from ``WORK``;
-``max_seeds`` spreads an entry's seeds over several runs. So the one
-command regenerates the table, in one go or over several sessions.
+references, the statistics, the command, the entry's digest); the table
+(``OUT/agents.md``, ``OUT/agents.json``, ``OUT/agents_test_curves.png``) is assembled
+from every entry published, and names the entries not run yet. A rerun skips an entry
+or a seed whose published digest matches the spec (``force`` reruns it) and continues an
+interrupted training from ``WORK``; ``max_seeds`` spreads an entry's seeds over several
+runs. So the one command regenerates the table, in one go or over several sessions.
 """
 
 from __future__ import annotations
