@@ -229,6 +229,8 @@ def _cmd_stiffness(args: argparse.Namespace) -> int:
             raise InputError("--fe meshes the generated tooth form: drop --root radial")
         import gmsh  # noqa: F401  (the [fem] extra, before any work)
         import skfem  # noqa: F401
+
+        _check_fe_memory(args, p)
     mesh = potential_energy_mesh(p, fault, root=args.root)
     mesh_rows, pair_rows = curve_tables(p, fault, root=args.root)
     pair_k = [r["k_pair"] for r in pair_rows]
@@ -277,6 +279,30 @@ def _cmd_stiffness(args: argparse.Namespace) -> int:
                 fe_figure(fe["single"], fe["mean"], out / "fe_stiffness.png")
         print(f"wrote {args.out}")
     return 0
+
+
+def _check_fe_memory(args: argparse.Namespace, p) -> None:
+    """Refuse an FE study that cannot fit, before any work: the largest body at the
+    convergence check's finer sizes beside one at the default sizes, and ``--jobs``
+    positions at once."""
+    from dataclasses import replace
+
+    from gear_env.stiffness.fem.reference import FESettings, fe_bytes, gear_bodies
+    from gear_env.support.memory import check_memory
+
+    settings = replace(FESettings(), refine=args.fe_refine)
+    finer = replace(settings, refine=2.0 * args.fe_refine)
+    largest = max(gear_bodies(p), key=lambda b: fe_bytes(b, settings))
+    check_memory(
+        fe_bytes(largest, finer) + (min(args.jobs, 2) - 1) * fe_bytes(largest, settings),
+        f"spurgear stiffness --fe --fe-refine {args.fe_refine:g} --jobs {args.jobs}",
+        "a smaller --fe-refine or fewer --jobs",
+    )
+    check_memory(
+        args.jobs * fe_bytes(largest, settings),
+        f"{args.jobs} FE positions at once",
+        "fewer --jobs",
+    )
 
 
 def _fe_study(args: argparse.Namespace, p) -> dict:
@@ -539,7 +565,7 @@ def _build_parser() -> argparse.ArgumentParser:
         help="divide the FE's element sizes by this (default 1; the check runs it and 2x)",
     )
     stf.add_argument(
-        "--jobs", type=int, default=1, help="FE positions solved at once, one process each"
+        "--jobs", type=count(1), default=1, help="FE positions solved at once, one process each"
     )
     stf.add_argument("--out", type=Path, help="write CSV tables, params and a figure here")
     stf.add_argument(

@@ -365,6 +365,20 @@ def test_stiffness_fe_refuses_a_fault_before_any_work(capsys):
     assert captured.out == ""
 
 
+def test_an_fe_that_cannot_fit_is_refused_before_it_meshes(capsys, monkeypatch):
+    """The memory bound (8 kB per unknown and plane state, measured 5.6-6.0 kB) is
+    checked before gmsh runs: the command with sizes / 2 (its check at / 4: about 26 GB
+    for the seed's gear) under a 4 GB budget."""
+    monkeypatch.setenv("GEAR_ENV_MAX_MEMORY", "4G")
+    assert main(["stiffness", "--preset", "paper", "--fe", "--fe-refine", "2"]) == 2
+    captured = capsys.readouterr()
+    assert "needs about 26.1 GB" in captured.err and "--fe-refine" in captured.err
+    assert captured.out == ""  # refused before the potential-energy table too
+    _, gear = gear_bodies(GearboxParams.paper())
+    with pytest.raises(InputError, match="48-tooth body"):
+        LoadedBody(gear, [gear.flank_point(0.3)], [4e-5], E, NU, settings=FESettings(refine=3))
+
+
 @pytest.mark.slow
 def test_stiffness_fe_command_on_a_coarse_mesh(tmp_path, capsys):
     out = tmp_path / "fe"

@@ -37,14 +37,17 @@ from gear_env.stiffness.fem.elasticity import PLANE_STATES, PlaneElasticity
 from gear_env.stiffness.fem.meshing import Refinement, mesh_region
 from gear_env.stiffness.fem.outline import FlankPoint, GearBody, turned
 from gear_env.stiffness.local_contact import contact_half_width
+from gear_env.support.memory import check_memory
 from gear_env.support.validation import InputError, real_number
 
 __all__ = [
+    "BYTES_PER_DOF",
     "REGIONS",
     "BodySolution",
     "FESettings",
     "LoadedBody",
     "PairResult",
+    "fe_bytes",
     "fe_pair",
     "gear_bodies",
     "hertz_half_width",
@@ -84,6 +87,23 @@ class FESettings:
             real_number(name, getattr(self, name), low=0.0, low_open=True)
         if self.samples < 4:
             raise InputError(f"samples must be at least 4, got {self.samples}")
+
+
+#: Peak bytes per unknown of one plane state's factored problem (SuperLU's fill of P2
+#: elasticity): measured 5.6-6.0 kB per unknown and state (the seed's gear body, 79 k and
+#: 290 k unknowns, both states: 0.88 and 3.5 GB), with a margin.
+BYTES_PER_DOF = 8000
+#: Unknowns per unit area and element size squared (P2, two components: about four per
+#: triangle of area 0.433 h^2), with a margin for the refinements around the loads.
+_DOFS_PER_AREA = 4.0 / 0.433 * 1.5
+
+
+def fe_bytes(body: GearBody, settings: FESettings | None = None, states: int = 2) -> float:
+    """An upper bound of the memory one :class:`LoadedBody` of ``body`` takes, bytes."""
+    s = FESettings() if settings is None else settings
+    h = s.body_size * body.tooth.module / s.refine
+    area = math.pi * (body.tip_radius**2 - body.bore_radius**2)
+    return 5e7 + BYTES_PER_DOF * states * _DOFS_PER_AREA * area / h**2
 
 
 def gear_bodies(params: GearboxParams) -> tuple[GearBody, GearBody]:
@@ -228,6 +248,11 @@ class LoadedBody:
         start = time.perf_counter()
         m = body.tooth.module
         s = FESettings() if settings is None else settings
+        check_memory(
+            fe_bytes(body, s, len(states)),
+            f"the FE of a {body.teeth}-tooth body at element sizes / {s.refine:g}",
+            "a smaller refine (spurgear stiffness --fe-refine)",
+        )
         pitch_points = [
             turned(np.array([[0.0, body.tooth.pitch_radius]]), p.tooth * body.pitch_angle)[0]
             for p in loads
