@@ -219,20 +219,37 @@ def _baselines(env_id: str) -> tuple[str, ...]:
     return (*BASELINES_V2, "lqg") if sensors else BASELINES_V2
 
 
+def _judge(
+    entry: Entry, set_name: str, env_kwargs: dict[str, Any], quick: bool, judges: dict
+) -> SetJudge:
+    """The judge of ``set_name`` (its references computed once), shared by the seeds of
+    a run through ``judges``."""
+    key = (set_name, entry.env, json.dumps(env_kwargs, sort_keys=True, default=str))
+    if key not in judges:
+        frozen = _quick_set(set_name) if quick else report_set(set_name)
+        steps = QUICK_STEPS if quick else None
+        judges[key] = SetJudge(frozen, entry.env, env_kwargs, steps=steps)
+    return judges[key]
+
+
 def _score_seed(
-    entry: Entry, spec: Spec, run: Path, selection: dict[int, float], quick: bool
+    entry: Entry,
+    spec: Spec,
+    run: Path,
+    selection: dict[int, float],
+    quick: bool,
+    judges: dict | None = None,
 ) -> dict[str, Any]:
     """One seed's scores on its entry's report sets at every budget and curve point: the
     checkpoint chosen there (``selection``: its train-set score at each evaluation) and
     its per-episode scores, JSON-ready."""
-    steps = QUICK_STEPS if quick else None
+    judges = {} if judges is None else judges
     points = sorted(set(spec.budgets) | set(spec.curve))
     chosen = {t: select_at(selection, t) for t in points}
     env_kwargs = load_checkpoint(run, chosen[points[0]]).env_kwargs
     sets: dict[str, Any] = {}
     for set_name in entry.report:
-        frozen = _quick_set(set_name) if quick else report_set(set_name)
-        judge = SetJudge(frozen, entry.env, env_kwargs, steps=steps)
+        judge = _judge(entry, set_name, env_kwargs, quick, judges)
         by_checkpoint: dict[int, list[dict[str, Any]]] = {}
         for t in sorted(set(chosen.values())):
             by_checkpoint[t] = as_dicts(judge.scores(load_checkpoint(run, t)))
@@ -243,20 +260,23 @@ def _score_seed(
 
 
 def _score_entry_v2(
-    entry: Entry, spec: Spec, seeds: list[dict[str, Any]], quick: bool
+    entry: Entry,
+    spec: Spec,
+    seeds: list[dict[str, Any]],
+    quick: bool,
+    judges: dict | None = None,
 ) -> dict[str, Any]:
     """Every budget's and curve point's statistics of the entry on its report sets from
     its seeds' records (:func:`_score_seed`, in seed order), beside the baselines and the
     reference on the same episodes."""
     from baselines.policies import make_policy
 
-    steps = QUICK_STEPS if quick else None
+    judges = {} if judges is None else judges
     names = [f"seed_{r['seed']:03d}" for r in seeds]
     env_kwargs = seeds[0]["env_kwargs"]
     sets: dict[str, Any] = {}
     for set_name in entry.report:
-        frozen = _quick_set(set_name) if quick else report_set(set_name)
-        judge = SetJudge(frozen, entry.env, env_kwargs, steps=steps)
+        judge = _judge(entry, set_name, env_kwargs, quick, judges)
 
         def scores(i: int, t: int, set_name: str = set_name) -> list[Score]:
             return [Score(**row) for row in seeds[i]["sets"][set_name][str(t)]["scores"]]
@@ -419,6 +439,7 @@ def run_benchmark_v2(
         }
         todo = [s for s in seeds if records[s] is None][:max_seeds]
         root = work / name
+        judges: dict = {}
         if todo:
             check_published(
                 [models / f"budget_{b}" / f"seed_{s:03d}" for b in used.budgets for s in todo]
@@ -435,7 +456,7 @@ def run_benchmark_v2(
         for s in todo:
             run = root / "runs" / f"seed_{s:03d}"
             selection = protocol_scores(run)
-            scored = _score_seed(entry, used, run, selection, quick)
+            scored = _score_seed(entry, used, run, selection, quick, judges)
             for b in used.budgets:
                 t = select_at(selection, b)
                 _publish_checkpoint(run, t, selection[t], models / f"budget_{b}" / run.name)
@@ -454,7 +475,7 @@ def run_benchmark_v2(
         if any(records[s] is None for s in seeds):
             continue  # the rest of its seeds in a later run
         ordered = [records[s] for s in seeds]
-        sets = _score_entry_v2(entry, used, ordered, quick)
+        sets = _score_entry_v2(entry, used, ordered, quick, judges)
         record = {
             "command": _command(spec, name, quick),
             "digest": digest,
