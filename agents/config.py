@@ -17,7 +17,8 @@ lambdas, operators) is refused with an :class:`~gear_env.support.validation.Inpu
 file and the key. ``learning_rate`` and ``clip_range`` take a number or ``lin_<value>``
 (SB3's :class:`~stable_baselines3.common.utils.LinearSchedule` from the value to 0).
 ``env_kwargs`` is a YAML mapping, as rl-zoo3 reads it (the older string form
-``"dict(...)"`` is read by the same grammar). A file ending in ``.toml`` is read as TOML
+``"dict(...)"`` is read by the same grammar). ``env_wrapper`` may name the package's
+own wrappers only (:func:`env_wrapper`). A file ending in ``.toml`` is read as TOML
 with the same layout (a table per environment id).
 """
 
@@ -35,7 +36,14 @@ import yaml
 
 from gear_env.support.validation import InputError
 
-__all__ = ["NAMES", "SCHEDULE_KEYS", "parse_expression", "read_config", "resolve_entry"]
+__all__ = [
+    "NAMES",
+    "SCHEDULE_KEYS",
+    "env_wrapper",
+    "parse_expression",
+    "read_config",
+    "resolve_entry",
+]
 
 #: Names an expression may use, and what they stand for (module, attribute).
 NAMES: dict[str, tuple[str, str]] = {
@@ -68,7 +76,6 @@ SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
 EXPRESSION_KEYS = ("policy_kwargs", "normalize", "env_kwargs", "replay_buffer_kwargs")
 #: rl-zoo3 keys spurgear train does not apply (refused rather than ignored).
 UNSUPPORTED_KEYS = (
-    "env_wrapper",
     "callback",
     "vec_env_wrapper",
     "monitor_kwargs",
@@ -233,6 +240,7 @@ def resolve_entry(entry: Any, where: str, algo_parameters: set[str]) -> dict[str
         "normalize",
         "env_kwargs",
         "frame_stack",
+        "env_wrapper",
         *algo_parameters,
     }
     if "action_noise" in algo_parameters:  # rl-zoo3's exploration noise of TD3 and SAC
@@ -252,6 +260,8 @@ def resolve_entry(entry: Any, where: str, algo_parameters: set[str]) -> dict[str
             value = parse_expression(value, at)
         if key in SCHEDULE_KEYS:
             value = _schedule(value, at)
+        if key == "env_wrapper":
+            value = env_wrapper(value, at)
         hp[key] = value
     for key in ("n_envs", "n_timesteps", "frame_stack"):
         if key in hp:
@@ -274,6 +284,46 @@ def resolve_entry(entry: Any, where: str, algo_parameters: set[str]) -> dict[str
         raise InputError(f"{where}: policy must be a policy name, got {hp['policy']!r}")
     _check_noise(hp, where)
     return hp
+
+
+def env_wrapper(value: Any, where: str) -> tuple[str, dict[str, Any]] | None:
+    """rl-zoo3's ``env_wrapper`` read as data: the wrapper's name and its arguments.
+
+    rl-zoo3 writes a wrapper as its import path, alone (``agents.residual.Residual``) or
+    with arguments (``{agents.residual.Residual: {base: lqg}}``), either possibly in a
+    list. Only the names of :data:`agents.residual.WRAPPERS` are accepted (nothing is
+    imported by name), one wrapper at most; ``None`` or an empty list is none.
+    """
+    from agents.residual import WRAPPERS
+
+    if value is None or value == []:
+        return None
+    if isinstance(value, list):
+        if len(value) != 1:
+            raise InputError(f"{where}: one wrapper at most, got {len(value)}")
+        value = value[0]
+    if isinstance(value, str):
+        name, kwargs = value, {}
+    elif isinstance(value, Mapping) and len(value) == 1:
+        name, kwargs = next(iter(value.items()))
+        kwargs = {} if kwargs is None else kwargs
+    else:
+        raise InputError(f"{where}: must name a wrapper, or map one name to its arguments")
+    if name not in WRAPPERS:
+        raise InputError(
+            f"{where}: unknown wrapper {name!r}; spurgear train applies {', '.join(WRAPPERS)}"
+        )
+    if not isinstance(kwargs, Mapping) or not all(isinstance(k, str) for k in kwargs):
+        raise InputError(f"{where}: the arguments of {name} must be a mapping, got {kwargs!r}")
+    from agents.residual import ResidualController
+
+    try:  # the wrapper's own checks, before any environment is built
+        ResidualController(**kwargs)
+    except TypeError as exc:
+        raise InputError(f"{where}: {name}: {exc}") from None
+    except InputError as exc:
+        raise InputError(f"{where}: {name}: {exc}") from None
+    return str(name), dict(kwargs)
 
 
 #: rl-zoo3's keys for an off-policy algorithm's exploration noise, and their kinds.

@@ -1,25 +1,37 @@
-"""A residual policy on the LQG: the learner corrects a classical controller.
+"""Residual policies: the learner corrects a classical controller.
 
-``LQGResidual`` wraps a sensor task (``observation="sensors"``, e.g.
-``SpurGearSensors-v0``). At every step the periodic LQG of
-:class:`baselines.output_feedback.PeriodicLQGPolicy`, designed at reset on the nominal
-model at the observed contexts (what a real controller can have), computes its action
-u_LQG from the sensors; the agent's action a in [-1, 1] adds a correction, and the
-gearbox gets
+A :class:`ResidualController` puts a classical controller, the *base*, under the agent:
+at every step the base computes its action u_b, the agent's action a in [-1, 1] adds a
+correction, and the gearbox is commanded
 
-    u = clip(u_LQG + authority a, -1, 1)
+    u = u_b + authority a
 
-(action units of the environment: fractions of its torque bound). The LQG's Kalman
-filter then predicts with the u actually applied, so its estimate stays that of the
-plant it drives. The agent observes the sensors followed by u_LQG and the LQG's
-predicted state, less the LQR's set point, divided by its typical size (so each entry
-is of order one on the open-loop orbit); it can learn where the nominal model is wrong
-(hidden stiffness and damping scales, faults) and leave the LQG alone where it is right.
-With a = 0 the wrapped task is the LQG's closed loop, step for step (tests/test_residual.py).
+(action units of the environment: fractions of its torque bound; the task clips u to
+[-1, 1] and counts the step as saturated, as it does for any policy). Two bases, each a
+controller that needs nothing a real one could not have (the nominal gearbox at the
+observed contexts, :meth:`gear_env.envs.core.GearboxEnvCore.known_point`):
 
-``info`` gains ``applied_action`` (u), ``lqg_action`` (its LQG part) and
-``residual_clipped`` (the agent's actions outside [-1, 1] this episode, bounded as the
-task bounds its own).
+``"lqg"`` (a sensor task, ``observation="sensors"``: ``SpurGearSensors-v0``)
+    The periodic LQG of :class:`baselines.output_feedback.PeriodicLQGPolicy`. Its Kalman
+    filter predicts with the action the gearbox gets (u within the bound), so its
+    estimate stays that of the plant it drives. The agent observes the sensors followed
+    by u_b and the LQG's predicted state less the LQR's set point, divided by its typical
+    size (each entry of order one on the open-loop orbit).
+``"nominal-lqr"`` (a full-state task: ``SpurGearBenchmark-v0``, ``SpurGearFault-v0``)
+    The periodic LQR designed on the nominal model,
+    :class:`baselines.controllers.NominalPeriodicLQRPolicy`. The agent observes the
+    task's observation followed by u_b.
+
+Either way the agent can learn where the nominal model is wrong (the hidden stiffness
+and damping scales, a fault) and leave the base alone where it is right; with a = 0 the
+residual task is the base's closed loop, step for step (tests/test_residual.py).
+
+The same controller serves training and scoring: :class:`Residual` wraps a task for the
+learner (Gymnasium wrapper: rl-zoo3's ``env_wrapper``, so an rl-zoo3 hyperparameter file
+names it as ``env_wrapper: [{agents.residual.Residual: {base: lqg}}]``), and a trained
+model is scored on the raw task, the controller running on the policy's side
+(:class:`agents.train.ResidualAgentPolicy`), so the classical controllers and the
+references play the very same episodes.
 """
 
 from __future__ import annotations
@@ -30,95 +42,164 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from baselines.controllers import NominalPeriodicLQRPolicy
 from baselines.output_feedback import PeriodicLQGPolicy
 from gear_env.support.validation import InputError, real_number
 
-__all__ = ["DEFAULT_AUTHORITY", "LQGResidual"]
+__all__ = ["BASES", "DEFAULT_AUTHORITY", "WRAPPERS", "Residual", "ResidualController"]
 
 #: The correction's range, in action units (half the torque bound either way).
 DEFAULT_AUTHORITY = 0.5
+#: The base controllers, and the observation each needs.
+BASES = {"lqg": "sensors", "nominal-lqr": "state"}
 
 
-class LQGResidual(gym.Wrapper, gym.utils.RecordConstructorArgs):
-    """The agent's action corrects the LQG's (see the module docstring).
+def _observation(env: gym.Env) -> str:
+    return str(getattr(env.unwrapped, "observation", "state"))
+
+
+class ResidualController:
+    """A base controller and the agent's correction (see the module docstring).
 
     Parameters
     ----------
-    env : gym.Env
-        A task observed through its sensors.
+    base : {"lqg", "nominal-lqr"}
+        The classical controller under the agent.
     authority : float
         How far the correction reaches, action units, in (0, 2].
     lqg : dict, optional
-        Keyword arguments of :class:`PeriodicLQGPolicy` (its noise levels).
+        Keyword arguments of :class:`PeriodicLQGPolicy` (its noise levels); base "lqg" only.
     """
 
     def __init__(
-        self, env: gym.Env, authority: float = DEFAULT_AUTHORITY, lqg: dict | None = None
+        self, base: str = "lqg", authority: float = DEFAULT_AUTHORITY, lqg: dict | None = None
     ) -> None:
-        gym.utils.RecordConstructorArgs.__init__(self, authority=authority, lqg=lqg)
-        gym.Wrapper.__init__(self, env)
-        if getattr(env.unwrapped, "observation", None) != "sensors":
-            raise InputError("LQGResidual needs a task with observation='sensors'")
+        if base not in BASES:
+            raise InputError(f"base must be one of {', '.join(BASES)}, got {base!r}")
+        if lqg is not None and base != "lqg":
+            raise InputError("lqg settings go with base 'lqg' only")
+        self.base = base
         self.authority = real_number("authority", authority, low=0.0, high=2.0, low_open=True)
-        self._lqg_kwargs = dict(lqg or {})
-        self.lqg = PeriodicLQGPolicy(**self._lqg_kwargs)
-        inner = env.observation_space
+        self.policy: Any = (
+            PeriodicLQGPolicy(**(lqg or {})) if base == "lqg" else (NominalPeriodicLQRPolicy())
+        )
+        self.base_action = 0.0
+        self.n_extra: int | None = None
+        self.clipped = 0
+
+    def check(self, env: gym.Env) -> None:
+        """Refuse a task this base cannot control."""
+        need = BASES[self.base]
+        got = _observation(env)
+        if (got == "sensors") != (need == "sensors"):
+            raise InputError(
+                f"base {self.base!r} needs a task with observation="
+                f"{'sensors' if need == 'sensors' else 'state'!r}, got observation={got!r}"
+            )
+        if getattr(env.unwrapped, "action_mode", "torque") != "torque":
+            raise InputError("a residual policy needs a torque task")
+
+    def reset(self, env: gym.Env) -> None:
+        """Design the base for the episode ``env`` was just reset to."""
+        self.check(env)
+        self.policy.reset(env)
+        self.clipped = 0
+        n = self.policy.n_x + 1 if self.base == "lqg" else 1
+        if self.n_extra is not None and n != self.n_extra:
+            raise RuntimeError("the base controller's state size changed between resets")
+        self.n_extra = n
+
+    def observation_space(self, inner: gym.Space) -> gym.spaces.Box:
+        """The agent's observation space over the task's ``inner`` (after a reset)."""
         if not isinstance(inner, gym.spaces.Box) or len(inner.shape) != 1:
-            raise InputError("LQGResidual needs a flat Box observation")
-        self._u_lqg = 0.0
-        self._clipped = 0
-        # The filter's state (the gearbox, the actuator's lag and pending commands) has a
-        # size the task fixes, not its context: one design at construction sizes the
-        # observation space, as Gymnasium wants it before the first reset.
-        self.env.reset()
-        self.lqg.reset(self.env)
-        self._n_x = self.lqg.n_x
-        # u_LQG lies in [-1, 1]; the scaled estimate is of order one but has no bound.
-        extra = np.full(self._n_x, np.inf, dtype=np.float32)
-        self.observation_space = gym.spaces.Box(
+            raise InputError("a residual policy needs a flat Box observation")
+        if self.n_extra is None:
+            raise RuntimeError("reset the controller on the task first")
+        # u_b lies in [-1, 1]; the LQG's scaled estimate is of order one but has no bound.
+        extra = np.full(self.n_extra - 1, np.inf)
+        return gym.spaces.Box(
             np.concatenate([inner.low, [-1.0], -extra]).astype(np.float32),
             np.concatenate([inner.high, [1.0], extra]).astype(np.float32),
             dtype=np.float32,
         )
 
-    def _augment(self, obs: NDArray[np.float32], info: dict[str, Any]) -> NDArray[np.float32]:
-        """The LQG's next action from ``obs``, and the observation the agent gets."""
-        u = float(self.lqg.act(obs, info)[0])
-        self._u_lqg = u
-        n_x = self._n_x
-        if self.lqg.n_x != n_x:
-            raise RuntimeError("the LQG's state size changed between resets")
-        scaled = (self.lqg.predicted - self.lqg.lqr.static) / self.lqg.size[:n_x]
-        return np.concatenate([obs, [u], scaled]).astype(np.float32)
+    def features(self, obs: NDArray[np.float32], info: dict[str, Any]) -> NDArray[np.float32]:
+        """The base's next action from ``obs`` and ``info``, and the agent's observation."""
+        u = min(max(float(self.policy.act(obs, info)[0]), -1.0), 1.0)
+        self.base_action = u
+        if self.base == "lqg":
+            lqg = self.policy
+            scaled = (lqg.predicted - lqg.lqr.static) / lqg.size[: lqg.n_x]
+            return np.concatenate([obs, [u], scaled]).astype(np.float32)
+        return np.concatenate([obs, [u]]).astype(np.float32)
 
-    def reset(self, **kwargs: Any) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        obs, info = self.env.reset(**kwargs)
-        self.lqg.reset(self.env)
-        self._clipped = 0
-        return self._augment(obs, info), info
-
-    def step(self, action: Any) -> tuple[NDArray[np.float32], float, bool, bool, dict]:
+    def command(self, action: Any) -> float:
+        """The command for the agent's ``action`` (its correction, in [-1, 1]: bounded as
+        a task bounds its own, and counted in :attr:`clipped`)."""
         a = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
         if not np.isfinite(a):
             raise InputError(f"the residual action must be finite, got {action!r}")
-        if not -1.0 <= a <= 1.0:  # the agent's Box, bounded as the task bounds its own
+        if not -1.0 <= a <= 1.0:
             a = min(max(a, -1.0), 1.0)
-            self._clipped += 1
-        lqg_part = self._u_lqg
-        commanded = lqg_part + self.authority * a
-        applied = min(max(commanded, -1.0), 1.0)  # the torque bound
-        if applied != lqg_part:
-            # (unchanged, the filter keeps its own unrounded action: a = 0 is the LQG's
-            # closed loop bit for bit)
-            self.lqg.record_applied(applied)
+            self.clipped += 1
+        commanded = float(np.float32(self.base_action + self.authority * a))
+        applied = min(max(commanded, -1.0), 1.0)  # what the task applies
+        if self.base == "lqg" and applied != self.base_action:
+            # (unchanged, the filter keeps its own action: a = 0 is the LQG's closed loop
+            # bit for bit)
+            self.policy.record_applied(applied)
+        return commanded
+
+
+class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """A task whose action corrects a classical controller's (see the module docstring).
+
+    Parameters
+    ----------
+    env : gym.Env
+        A torque task (sensors for base "lqg", the full state for "nominal-lqr").
+    base, authority, lqg
+        As :class:`ResidualController`.
+
+    ``info`` gains ``base_action`` (u_b), ``commanded_action`` (u, before the task's
+    bound) and ``residual_clipped`` (the agent's actions outside [-1, 1] this episode).
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        base: str = "lqg",
+        authority: float = DEFAULT_AUTHORITY,
+        lqg: dict | None = None,
+    ) -> None:
+        gym.utils.RecordConstructorArgs.__init__(self, base=base, authority=authority, lqg=lqg)
+        gym.Wrapper.__init__(self, env)
+        self.controller = ResidualController(base, authority, lqg)
+        self.controller.check(env)
+        # The base's state (the LQG's: the gearbox, the actuator's lag and pending
+        # commands) has a size the task fixes, not its context: one design at
+        # construction sizes the observation space, as Gymnasium wants it before a reset.
+        self.env.reset()
+        self.controller.reset(self.env)
+        self.observation_space = self.controller.observation_space(env.observation_space)
+
+    def reset(self, **kwargs: Any) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        self.controller.reset(self.env)
+        return self.controller.features(obs, info), info
+
+    def step(self, action: Any) -> tuple[NDArray[np.float32], float, bool, bool, dict]:
+        c = self.controller
+        base = c.base_action
+        commanded = c.command(action)
         obs, reward, terminated, truncated, info = self.env.step(
-            np.array([applied], dtype=np.float32)
+            np.array([commanded], dtype=np.float32)
         )
-        aug = self._augment(obs, info)
-        info = dict(
-            info,
-            applied_action=applied,
-            lqg_action=lqg_part,
-            residual_clipped=self._clipped,
-        )
+        aug = c.features(obs, info)
+        info = dict(info, base_action=base, commanded_action=commanded, residual_clipped=c.clipped)
         return aug, reward, terminated, truncated, info
+
+
+#: The wrappers a hyperparameter file's ``env_wrapper`` may name (rl-zoo3's key), by the
+#: import path rl-zoo3 would use: a file is data, so nothing else is imported.
+WRAPPERS: dict[str, type[gym.Wrapper]] = {"agents.residual.Residual": Residual}

@@ -82,7 +82,9 @@ __all__ = [
     "ALGOS",
     "ENV_IDS",
     "AgentPolicy",
+    "ResidualAgentPolicy",
     "Task",
+    "agent_policy",
     "finished_run",
     "has_checkpoint",
     "load_agent",
@@ -229,9 +231,14 @@ def make_env(
     training: bool = True,
     env_kwargs: dict[str, Any] | None = None,
     frame_stack: int | None = None,
+    env_wrapper: tuple[str, dict[str, Any]] | None = None,
 ) -> VecEnv:
     """The batched environment of ``task`` (VecNormalize on top when the settings ask,
     then ``VecFrameStack`` of ``frame_stack`` observations: rl-zoo3's order).
+
+    ``env_wrapper`` (name, arguments), as :func:`agents.config.env_wrapper` reads it:
+    each environment wrapped in it (a residual policy's task, :mod:`agents.residual`),
+    under SB3's ``DummyVecEnv``.
 
     ``task``: a :class:`Task`, a registered id or an action mode. ``env_kwargs`` (the
     ``env_kwargs`` entry of the hyperparameter file, as rl-zoo3 reads it) are passed to
@@ -244,7 +251,18 @@ def make_env(
     task = _task(task)
     kwargs: dict[str, Any] = {**task.kwargs, **(env_kwargs or {})}
     inner: SpurGearVecEnv | SeededDummyVecEnv
-    if float(kwargs.get("backlash", 0.0)) > 0.0:
+    if env_wrapper is not None:
+        from agents.residual import WRAPPERS
+
+        name, wrapper_kwargs = env_wrapper
+        steps = task.episode_steps
+
+        def wrapped() -> gym.Env:
+            env = gym.make(task.env_id, max_episode_steps=steps, **(env_kwargs or {}))
+            return WRAPPERS[name](env, **wrapper_kwargs)
+
+        inner = SeededDummyVecEnv([wrapped] * n_envs)
+    elif float(kwargs.get("backlash", 0.0)) > 0.0:
         steps = task.episode_steps
         inner = SeededDummyVecEnv(
             [lambda: gym.make(task.env_id, max_episode_steps=steps, **(env_kwargs or {}))] * n_envs
@@ -291,9 +309,11 @@ class ProtocolMetrics(BaseCallback):
         best: Path | None = None,
         frame_stack: int | None = None,
         validation: bool = False,
+        env_wrapper: tuple[str, dict[str, Any]] | None = None,
     ):
         super().__init__()
         self.frame_stack = frame_stack
+        self.env_wrapper = env_wrapper
         # Also the task's version-2 validation set (a search's judge), where it has one.
         self.validation_set = task_set(task.env_id, "validation") if validation else None
         self._validation_judge: Any = None
@@ -313,12 +333,13 @@ class ProtocolMetrics(BaseCallback):
             self.selection_set = str(recorded.get("set", "train"))
 
     def _on_step(self) -> bool:
-        policy = AgentPolicy(
+        policy = agent_policy(
             self.model,
             unwrap_vec_normalize(self.training_env),
             env_kwargs=self.env_kwargs,
             env_id=self.task.env_id,
             frame_stack=self.frame_stack,
+            env_wrapper=self.env_wrapper,
         )
         if self.task.action_mode == "torque":
             from agents.selection import SetJudge
@@ -428,7 +449,56 @@ class AgentPolicy:
         return np.asarray(action)
 
 
-def load_agent(run: str | Path, which: str = "model", trust: bool = False) -> AgentPolicy:
+class ResidualAgentPolicy:
+    """A model trained on a residual task (:mod:`agents.residual`) acting on the raw
+    task: the base controller runs on the policy's side, the model's action corrects
+    it, and the policy returns the command, so that the baselines and the references
+    play the same episodes as it does.
+
+    Episodes run one at a time (the base is designed per episode at its reset): the
+    policy has no ``act_batch``.
+    """
+
+    def __init__(self, agent: AgentPolicy, env_wrapper: tuple[str, dict[str, Any]]):
+        from agents.residual import ResidualController
+
+        _, kwargs = env_wrapper  # (the one wrapper of agents.residual.WRAPPERS)
+        self.agent = agent
+        self.controller = ResidualController(**kwargs)
+        self.env_wrapper = env_wrapper
+        self.name = agent.name
+        self.model = agent.model
+        self.vecnormalize = agent.vecnormalize
+        self.env_kwargs = agent.env_kwargs
+        self.env_id = agent.env_id
+
+    def reset(self, env: Any) -> None:
+        self.controller.reset(env)
+        self.agent.reset(env)
+
+    def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+        features = self.controller.features(np.asarray(obs, dtype=np.float32), info)
+        correction = self.agent.act(features, info)
+        return np.array([self.controller.command(correction)], dtype=np.float32)
+
+
+def agent_policy(
+    model: Any,
+    vecnormalize: VecNormalize | None,
+    *,
+    env_wrapper: tuple[str, dict[str, Any]] | None = None,
+    **kwargs: Any,
+) -> AgentPolicy | ResidualAgentPolicy:
+    """The policy of a trained model on its raw task: :class:`AgentPolicy` (``kwargs``
+    its arguments), under :class:`ResidualAgentPolicy` when it was trained with a
+    residual ``env_wrapper``."""
+    agent = AgentPolicy(model, vecnormalize, **kwargs)
+    return agent if env_wrapper is None else ResidualAgentPolicy(agent, env_wrapper)
+
+
+def load_agent(
+    run: str | Path, which: str = "model", trust: bool = False
+) -> AgentPolicy | ResidualAgentPolicy:
     """The agent of a run directory: ``which`` = ``"model"`` (final) or ``"best"`` (in
     torque mode the checkpoint with the best score on the ``train`` set).
 
@@ -446,7 +516,9 @@ def load_agent(run: str | Path, which: str = "model", trust: bool = False) -> Ag
     return _load_policy(run, model_path, where / NORMALIZATION, trust)
 
 
-def load_checkpoint(run: str | Path, steps: int, trust: bool = False) -> AgentPolicy:
+def load_checkpoint(
+    run: str | Path, steps: int, trust: bool = False
+) -> AgentPolicy | ResidualAgentPolicy:
     """The agent of a run's checkpoint after ``steps`` environment steps
     (``RUN/checkpoints/model_STEPS_steps.zip`` with its statistics), read as
     :func:`load_agent` reads a run: nothing unpickled."""
@@ -457,7 +529,9 @@ def load_checkpoint(run: str | Path, steps: int, trust: bool = False) -> AgentPo
     return _load_policy(run, folder / f"model_{steps}_steps.zip", stats, trust)
 
 
-def _load_policy(run: Path, model_path: Path, stats: Path, trust: bool) -> AgentPolicy:
+def _load_policy(
+    run: Path, model_path: Path, stats: Path, trust: bool
+) -> AgentPolicy | ResidualAgentPolicy:
     """A run's model file with its statistics file (if the run normalises)."""
     verify_manifest(run)
     config = read_run_config(run)
@@ -470,23 +544,25 @@ def _load_policy(run: Path, model_path: Path, stats: Path, trust: bool) -> Agent
     if not model_path.exists():
         raise InputError(f"{model_path} not found: is {run} a spurgear train run?")
     env_kwargs = _env_kwargs(config)
-    stack = hp.get("frame_stack")
-    shaped = make_env(task, 1, 0, None, env_kwargs=env_kwargs, frame_stack=stack)
+    stack, wrapper = hp.get("frame_stack"), hp.get("env_wrapper")
+    common = dict(env_kwargs=env_kwargs, env_wrapper=wrapper)
+    shaped = make_env(task, 1, 0, None, frame_stack=stack, **common)
     spaces = (shaped.observation_space, shaped.action_space)
     shaped.close()
     model = load_model(cls, model_path, hyperparams=hp, spaces=spaces, trust=trust, device="cpu")
     vecnorm = None
     if has_normalization(stats.parent, stats.stem):
-        dummy = make_env(task, 1, 0, None, env_kwargs=env_kwargs)
+        dummy = make_env(task, 1, 0, None, **common)
         vecnorm = load_normalization(stats, dummy, training=False, trust=trust)
         vecnorm.norm_reward = False
-    return AgentPolicy(
+    return agent_policy(
         model,
         vecnorm,
         name=f"{algo} agent",
         env_kwargs=env_kwargs,
         env_id=task.env_id,
         frame_stack=stack,
+        env_wrapper=wrapper,
     )
 
 
@@ -809,6 +885,10 @@ class TrainingSettings:
         return self.hp.get("frame_stack")
 
     @property
+    def env_wrapper(self) -> tuple[str, dict[str, Any]] | None:
+        return self.hp.get("env_wrapper")
+
+    @property
     def algo_kwargs(self) -> dict[str, Any]:
         return {k: v for k, v in self.hp.items() if k not in _NOT_ALGO_KEYS}
 
@@ -889,7 +969,11 @@ def _settings(
 def _make_envs(settings: TrainingSettings) -> tuple[VecEnv, VecEnv]:
     """The training environments and the evaluation environment: the run seed's
     "train" and "evaluation" streams (:func:`gear_env.support.seeding.stream_seeds`)."""
-    common = dict(env_kwargs=settings.env_kwargs, frame_stack=settings.frame_stack)
+    common = dict(
+        env_kwargs=settings.env_kwargs,
+        frame_stack=settings.frame_stack,
+        env_wrapper=settings.env_wrapper,
+    )
     env = make_env(settings.task, settings.n_envs, settings.seed, settings.normalize, **common)
     eval_env = make_env(
         settings.task, 1, settings.seed, settings.normalize, training=False, **common
@@ -965,6 +1049,7 @@ def _learn(
             best=run / "best" if torque else None,
             frame_stack=frame_stack,
             validation=validation,
+            env_wrapper=settings.env_wrapper,
         ),
         callback_on_new_best=None
         if torque

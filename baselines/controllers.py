@@ -19,6 +19,8 @@ policies read the full physical state ``info["state"]`` and the mesh phase
   per-phase maps, with the agents' discount: for the reward (a quadratic cost on the
   state after each step plus a quadratic action cost), with the action bound inactive,
   no policy does better.
+- :class:`NominalPeriodicLQRPolicy`: the same designed on the nominal model at the
+  observed contexts (hidden scales and faults at their nominal values).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from numpy.typing import NDArray
 
 from baselines.linear import averaged_system
 from gear_env.dynamics.propagation import periodic_fixed_point
-from gear_env.envs.actuator import AugmentedSystem
+from gear_env.envs.actuator import AugmentedSystem, augment
 from gear_env.envs.plant import Plant
 from gear_env.model.gearbox import N_STATE, Y1
 
@@ -39,6 +41,7 @@ __all__ = [
     "POLICIES",
     "FeedforwardPolicy",
     "LQRPolicy",
+    "NominalPeriodicLQRPolicy",
     "PeriodicLQRPolicy",
     "Policy",
     "ZeroPolicy",
@@ -379,6 +382,31 @@ class PeriodicLQRPolicy:
         x = info["augmented_state"] if self.augmented else info["state"]
         u = -self.gains[j] @ (x - self.static) - self.feedforward[j]
         return np.array([u], dtype=np.float32)
+
+
+class NominalPeriodicLQRPolicy(PeriodicLQRPolicy):
+    """The periodic LQR designed on the nominal model: what a state-feedback controller
+    can have when the model is not known exactly.
+
+    :class:`PeriodicLQRPolicy` designed at each reset on the plant of
+    ``env.unwrapped.known_point()`` (the observed contexts at their values, the hidden
+    ones, such as the stiffness and damping scales or a fault's size, at their nominal
+    values) with the task's actuator, then acting on the true state of ``info``. Where
+    nothing is hidden it is the periodic LQR itself.
+    """
+
+    name = "nominal-lqr"
+
+    def reset(self, env: Any) -> None:
+        e = env.unwrapped
+        p = e.model_plant(e.known_point())
+        self.design(env, p, augment(p, e.actuator))
+        # The set point: the nominal static state moved by the open loop's measured mean
+        # less the model's (the gearbox runs in open loop before the controller starts,
+        # where its full state is observed).
+        shift = e.plant.orbit.mean(axis=0) - p.orbit.mean(axis=0)
+        self.static = self.static.copy()
+        self.static[:N_STATE] += shift
 
 
 POLICIES = {

@@ -1,4 +1,5 @@
-"""The residual policy on the LQG (agents/residual.py)."""
+"""Residual policies on a classical controller (agents/residual.py), in training and in
+scoring."""
 
 from __future__ import annotations
 
@@ -6,49 +7,114 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from agents.residual import LQGResidual
+from agents.config import env_wrapper
+from agents.residual import Residual, ResidualController
+from baselines.controllers import NominalPeriodicLQRPolicy, PeriodicLQRPolicy
 from baselines.output_feedback import PeriodicLQGPolicy
 from gear_env.support.validation import InputError
 
 ID = "SpurGearSensors-v0"
+FULL = "SpurGearBenchmark-v0"
 STEPS = 300
 
 
-def test_a_zero_residual_is_the_lqg_closed_loop_step_for_step():
-    """With a = 0 every applied action, observation and reward is the LQG's own closed
-    loop on the same seed, bit for bit."""
-    plain = gym.make(ID)
-    lqg = PeriodicLQGPolicy()
-    obs, info = plain.reset(seed=7)
-    lqg.reset(plain)
-    expected = []
-    for _ in range(STEPS):
-        u = lqg.act(obs, info)
-        obs, reward, *_, info = plain.step(u)
-        expected.append((float(u[0]), reward, obs.copy()))
-    wrapped = LQGResidual(gym.make(ID))
+def _closed_loop(env_id, policy, seed, steps=STEPS):
+    env = gym.make(env_id)
+    obs, info = env.reset(seed=seed)
+    policy.reset(env)
+    out = []
+    for _ in range(steps):
+        u = policy.act(obs, info)
+        obs, reward, *_, info = env.step(u)
+        out.append((u, reward, obs.copy()))
+    return out
+
+
+@pytest.mark.parametrize(
+    ("env_id", "base", "policy"),
+    [(ID, "lqg", PeriodicLQGPolicy), (FULL, "nominal-lqr", NominalPeriodicLQRPolicy)],
+)
+def test_a_zero_residual_is_the_base_closed_loop_step_for_step(env_id, base, policy):
+    """With a = 0 every command, observation and reward is the base controller's own
+    closed loop on the same seed, bit for bit (the base's action within the bound, as
+    the task would clip it)."""
+    expected = _closed_loop(env_id, policy(), seed=7)
+    wrapped = Residual(gym.make(env_id), base=base)
     aug, info = wrapped.reset(seed=7)
     assert aug.shape == wrapped.observation_space.shape
     for u, reward, inner in expected:
         aug, r, *_, info = wrapped.step(np.zeros(1, dtype=np.float32))
-        assert info["applied_action"] == u == info["lqg_action"]
+        assert info["base_action"] == min(max(float(u[0]), -1.0), 1.0)
+        assert info["commanded_action"] == info["base_action"]
         assert r == reward
         np.testing.assert_array_equal(aug[: inner.size], inner)
+        assert aug[inner.size] == np.float32(wrapped.controller.base_action)
 
 
 def test_the_filter_predicts_with_the_action_applied():
-    """A constant correction: the LQG's pending action is the applied total, and the
-    total is bounded by the torque bound."""
-    env = LQGResidual(gym.make(ID), authority=0.5)
+    """A constant correction: the LQG's pending action is the applied total, which the
+    task bounds; the agent's own action is bounded to [-1, 1] and counted."""
+    env = Residual(gym.make(ID), authority=0.5)
     env.reset(seed=3)
+    lqg = env.controller.policy
     for _ in range(50):
         _, _, _, _, info = env.step(np.array([0.4], dtype=np.float32))
-        total = info["lqg_action"] + 0.5 * float(np.float32(0.4))
-        assert info["applied_action"] == pytest.approx(min(max(total, -1.0), 1.0), abs=1e-15)
-        assert env.lqg.history[-2] == info["applied_action"]
+        total = float(np.float32(info["base_action"] + 0.5 * float(np.float32(0.4))))
+        assert info["commanded_action"] == total
+        assert lqg.history[-2] == min(max(total, -1.0), 1.0)
     _, _, _, _, info = env.step(np.array([3.0], dtype=np.float32))
     assert info["residual_clipped"] == 1
-    assert info["applied_action"] == pytest.approx(min(info["lqg_action"] + 0.5, 1.0))
+    assert info["commanded_action"] == pytest.approx(info["base_action"] + 0.5)
+
+
+def test_the_nominal_lqr_is_the_periodic_lqr_where_nothing_is_hidden():
+    """On the nominal gearbox (no hidden scale drawn away from 1, no fault) the nominal
+    design is the periodic LQR's; with a hidden stiffness scale it differs and scores
+    no better than the LQR that knows it."""
+    env = gym.make("SpurGear-v0")
+    env.reset(seed=0)
+    a, b = NominalPeriodicLQRPolicy(), PeriodicLQRPolicy()
+    a.reset(env)
+    b.reset(env)
+    np.testing.assert_allclose(a.gains, b.gains, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(a.feedforward, b.feedforward, rtol=1e-12, atol=1e-300)
+    hidden = {"mesh_stiffness_scale": 1.3, "damping_scale": 0.7}
+    env = gym.make(FULL)
+    env.reset(seed=0, options=hidden)
+    a.reset(env)
+    b.reset(env)
+    assert np.abs(a.gains - b.gains).max() > 1e-3 * np.abs(b.gains).max()
+    ret = {}
+    for name, policy in (("nominal", a), ("oracle", b)):
+        obs, info = env.reset(seed=0, options=hidden)
+        policy.reset(env)
+        total = 0.0
+        for _ in range(400):
+            obs, reward, *_, info = env.step(policy.act(obs, info))
+            total += reward
+        ret[name] = total
+    assert ret["oracle"] >= ret["nominal"]
+
+
+def test_env_wrapper_is_read_as_data():
+    """rl-zoo3's forms of env_wrapper; only the package's wrapper, with its own checks."""
+    name = "agents.residual.Residual"
+    assert env_wrapper(name, "f") == (name, {})
+    assert env_wrapper([{name: {"base": "nominal-lqr"}}], "f") == (name, {"base": "nominal-lqr"})
+    assert env_wrapper({name: None}, "f") == (name, {})
+    assert env_wrapper([], "f") is None
+    with pytest.raises(InputError, match=r"unknown wrapper 'os\.system'"):
+        env_wrapper("os.system", "f")
+    with pytest.raises(InputError, match="one wrapper at most"):
+        env_wrapper([name, name], "f")
+    with pytest.raises(InputError, match="must name a wrapper"):
+        env_wrapper(3, "f")
+    with pytest.raises(InputError, match="base must be one of"):
+        env_wrapper({name: {"base": "pid"}}, "f")
+    with pytest.raises(InputError, match="unexpected keyword"):
+        env_wrapper({name: {"gain": 2}}, "f")
+    with pytest.raises(InputError, match="authority"):
+        env_wrapper({name: {"authority": 0}}, "f")
 
 
 # The estimate's entries have no bound (their scale is of order one), and a wrapper is
@@ -57,20 +123,60 @@ def test_the_filter_predicts_with_the_action_applied():
 @pytest.mark.slow
 @pytest.mark.filterwarnings("ignore:.*Box observation space m:UserWarning")
 @pytest.mark.filterwarnings("ignore:.*is different from the unwrapped version:UserWarning")
-def test_the_wrapped_task_passes_gymnasiums_checker():
+def test_the_wrapped_tasks_pass_gymnasiums_checker():
     from gymnasium.utils.env_checker import check_env
 
-    check_env(LQGResidual(gym.make(ID)), skip_render_check=True)
+    check_env(Residual(gym.make(ID)), skip_render_check=True)
+    check_env(Residual(gym.make(FULL), base="nominal-lqr"), skip_render_check=True)
 
 
 def test_residual_refusals():
     with pytest.raises(InputError, match="observation='sensors'"):
-        LQGResidual(gym.make("SpurGearBenchmark-v0"))
+        Residual(gym.make(FULL))
+    with pytest.raises(InputError, match="observation='state'"):
+        Residual(gym.make(ID), base="nominal-lqr")
+    with pytest.raises(InputError, match="torque task"):
+        ResidualController(base="nominal-lqr").check(gym.make("SpurGearContactRatio-v0"))
     with pytest.raises(InputError, match="authority"):
-        LQGResidual(gym.make(ID), authority=0.0)
-    env = LQGResidual(gym.make(ID))
+        ResidualController(authority=0.0)
+    with pytest.raises(InputError, match="lqg settings"):
+        ResidualController(base="nominal-lqr", lqg={})
+    env = Residual(gym.make(ID))
     env.reset(seed=0)
     with pytest.raises(InputError, match="finite"):
         env.step(np.array([np.nan], dtype=np.float32))
     with pytest.raises(InputError, match="applied action"):
-        env.lqg.record_applied(1.5)
+        env.controller.policy.record_applied(1.5)
+
+
+def test_a_residual_run_trains_loads_and_scores_on_the_raw_task(tmp_path):
+    """rl-zoo3's env_wrapper in a hyperparameter file: the run trains on the wrapped task,
+    its config.yml keeps the wrapper, and the loaded agent acting on the raw task commands
+    what the same model commands through the wrapper, step for step."""
+    from agents.train import ResidualAgentPolicy, load_agent, train
+
+    config = tmp_path / "ppo.yml"
+    config.write_text(
+        f"{FULL}:\n  n_envs: 2\n  policy: 'MlpPolicy'\n"
+        "  normalize: \"{'norm_obs': True, 'norm_reward': True}\"\n"
+        "  env_wrapper:\n    - agents.residual.Residual:\n        base: nominal-lqr\n"
+        "        authority: 0.25\n  n_steps: 64\n  batch_size: 128\n  n_epochs: 1\n"
+    )
+    out = tmp_path / "run"
+    train("ppo", env_id=FULL, timesteps=128, seed=0, out=out, config=config, eval_freq=10**6)
+    agent = load_agent(out)
+    assert isinstance(agent, ResidualAgentPolicy)
+    assert agent.controller.authority == 0.25 and not hasattr(agent, "act_batch")
+    raw = gym.make(FULL, max_episode_steps=64)
+    wrapped = Residual(gym.make(FULL, max_episode_steps=64), base="nominal-lqr", authority=0.25)
+    obs, info = raw.reset(seed=5)
+    agent.reset(raw)
+    aug, _ = wrapped.reset(seed=5)
+    for _ in range(64):
+        u = agent.act(obs, info)
+        x = agent.vecnormalize.normalize_obs(aug[None])
+        a, _ = agent.model.predict(x, deterministic=True)
+        aug, _, _, _, winfo = wrapped.step(a[0])
+        assert float(u[0]) == winfo["commanded_action"]
+        obs, _, _, _, info = raw.step(u)
+        np.testing.assert_array_equal(obs, aug[: obs.size])
