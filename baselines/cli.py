@@ -331,8 +331,9 @@ def add_commands(sub: Any) -> None:
     ev = sub.add_parser("evaluate", help="the evaluation protocol for a controller")
     ev.add_argument(
         "policy",
-        help="a baseline (zero, lqr, feedforward, periodic-lqr), all of them, or a "
-        "spurgear train run directory (evaluated beside every baseline)",
+        help="a baseline (zero, lqr, feedforward, periodic-lqr, mpc, mpc-cost; with --set "
+        "also lqg, fxlms, nominal-lqr), all of them, or a spurgear train run directory "
+        "(evaluated beside every baseline)",
     )
     ev.add_argument(
         "--episodes", type=count(2), default=10, help="episodes (at least 2: the CI needs two)"

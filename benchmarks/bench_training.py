@@ -1,0 +1,112 @@
+"""Benchmark: training throughput of each benchmark entry, against CartPole-v1 with the
+same algorithm and settings, measured in the same run.
+
+The agents' updates, not the environment, take most of a run's time: this prints, per
+entry, SB3's training steps per second (environment steps, the updates included, the
+protocol's evaluations left out) through ``spurgear train``'s own pipeline
+(:func:`agents.train.train`), beside CartPole-v1 trained by the same algorithm with the
+same hyperparameters (its ``n_envs`` copies under ``DummyVecEnv`` and ``VecNormalize``
+where the entry normalises), and the ratio. A ratio near 1 says the learner dominates; a
+ratio well below 1, that the task's environment or a base controller does. Not a test:
+nothing asserts a time.
+
+    .venv/bin/python benchmarks/bench_training.py [--steps N] [--threads T]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import gymnasium as gym
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+import gear_env  # noqa: F401  (registers the environments)
+from agents.config import NOISE_KEYS, action_noise
+from agents.train import ALGOS, HYPERPARAMS, load_hyperparams, train
+
+#: (label, algorithm, registered id, hyperparameter file, steps as a multiple of --steps)
+ENTRIES = (
+    ("ppo_full_state", "ppo", "SpurGearBenchmark-v0", "ppo.yml", 1.0),
+    ("ppo_sensors (4 frames)", "ppo", "SpurGearSensors-v0", "ppo.yml", 1.0),
+    ("ppo_residual_full_state", "ppo", "SpurGearBenchmark-v0", "ppo_residual.yml", 1.0),
+    ("ppo_residual_sensors", "ppo", "SpurGearSensors-v0", "ppo_residual.yml", 1.0),
+    ("sac_full_state", "sac", "SpurGearBenchmark-v0", "sac.yml", 0.125),
+    ("td3_full_state", "td3", "SpurGearBenchmark-v0", "td3.yml", 0.125),
+)
+#: Settings that shape the environment, not the learner: left out on CartPole.
+_ENV_ONLY = ("env_kwargs", "env_wrapper", "frame_stack", "n_timesteps", "n_envs", "policy")
+
+
+def gear_rate(algo: str, env_id: str, config: Path, steps: int, threads: int) -> float:
+    """Training steps per second of ``spurgear train`` on the entry (no evaluation)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "run"
+        train(
+            algo,
+            env_id=env_id,
+            timesteps=steps,
+            seed=0,
+            out=out,
+            config=config,
+            eval_freq=10 * steps,
+            threads=threads,
+        )
+        wall = json.loads((out / "train.json").read_text())[-1]["wall_time_s"]
+    return steps / wall
+
+
+def cartpole_rate(algo: str, env_id: str, config: Path, steps: int, threads: int) -> float:
+    """Training steps per second of the same algorithm and settings on CartPole-v1 (SAC
+    and TD3 on Pendulum-v1: they need a continuous action)."""
+    import torch
+
+    torch.set_num_threads(threads)
+    hp = load_hyperparams(algo, env_id, config)
+    n_envs = int(hp.get("n_envs", 1))
+    reference = "CartPole-v1" if algo == "ppo" else "Pendulum-v1"
+    venv = DummyVecEnv([lambda: gym.make(reference)] * n_envs)
+    normalize = hp.get("normalize")
+    if normalize:
+        venv = VecNormalize(venv, **(normalize if isinstance(normalize, dict) else {}))
+    kwargs = {k: v for k, v in hp.items() if k not in (*_ENV_ONLY, *NOISE_KEYS)}
+    noise = action_noise(hp, 1)
+    if noise is not None:
+        kwargs["action_noise"] = noise
+    policy_kwargs = dict(kwargs.pop("policy_kwargs", {}) or {})
+    if reference == "CartPole-v1":
+        policy_kwargs.pop("log_std_init", None)  # (a continuous action's setting)
+    model = ALGOS[algo](
+        "MlpPolicy", venv, seed=0, device="cpu", policy_kwargs=policy_kwargs, **kwargs
+    )
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=steps)
+    wall = time.perf_counter() - t0
+    venv.close()
+    return steps / wall
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=32768, help="PPO steps an entry")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads")
+    args = parser.parse_args()
+    for label, algo, env_id, file, share in ENTRIES:
+        steps = max(int(args.steps * share), 1024)
+        config = HYPERPARAMS / file
+        ours = gear_rate(algo, env_id, config, steps, args.threads)
+        ref = cartpole_rate(algo, env_id, config, steps, args.threads)
+        name = "CartPole-v1" if algo == "ppo" else "Pendulum-v1"
+        print(
+            f"{label:26s} {env_id:22s} {ours:8,.0f} steps/s; {name} with its settings "
+            f"{ref:8,.0f} steps/s; ratio {ours / ref:.2f} ({steps} steps, "
+            f"{args.threads} torch thread{'s' if args.threads > 1 else ''})",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()
