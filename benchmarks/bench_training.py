@@ -28,17 +28,26 @@ import gear_env  # noqa: F401  (registers the environments)
 from agents.config import NOISE_KEYS, action_noise
 from agents.train import ALGOS, HYPERPARAMS, load_hyperparams, train
 
-#: (label, algorithm, registered id, hyperparameter file, steps as a multiple of --steps)
+#: (label, algorithm, registered id, hyperparameter file, steps as a multiple of --steps,
+#: beyond an off-policy run's learning_starts)
 ENTRIES = (
     ("ppo_full_state", "ppo", "SpurGearBenchmark-v0", "ppo.yml", 1.0),
     ("ppo_sensors (4 frames)", "ppo", "SpurGearSensors-v0", "ppo.yml", 1.0),
     ("ppo_residual_full_state", "ppo", "SpurGearBenchmark-v0", "ppo_residual.yml", 1.0),
     ("ppo_residual_sensors", "ppo", "SpurGearSensors-v0", "ppo_residual.yml", 1.0),
-    ("sac_full_state", "sac", "SpurGearBenchmark-v0", "sac.yml", 0.125),
-    ("td3_full_state", "td3", "SpurGearBenchmark-v0", "td3.yml", 0.125),
+    ("sac_full_state", "sac", "SpurGearBenchmark-v0", "sac.yml", 0.5),
+    ("td3_full_state", "td3", "SpurGearBenchmark-v0", "td3.yml", 0.5),
 )
 #: Settings that shape the environment, not the learner: left out on CartPole.
-_ENV_ONLY = ("env_kwargs", "env_wrapper", "frame_stack", "n_timesteps", "n_envs", "policy")
+_ENV_ONLY = (
+    "env_kwargs",
+    "env_wrapper",
+    "frame_stack",
+    "n_timesteps",
+    "n_envs",
+    "policy",
+    "normalize",
+)
 
 
 def gear_rate(algo: str, env_id: str, config: Path, steps: int, threads: int) -> float:
@@ -95,8 +104,10 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1, help="torch threads")
     args = parser.parse_args()
     for label, algo, env_id, file, share in ENTRIES:
-        steps = max(int(args.steps * share), 1024)
         config = HYPERPARAMS / file
+        # (an off-policy run first fills its buffer for learning_starts steps: past them)
+        starts = int(load_hyperparams(algo, env_id, config).get("learning_starts", 0))
+        steps = max(int(args.steps * share), 1024) + (starts if algo != "ppo" else 0)
         ours = gear_rate(algo, env_id, config, steps, args.threads)
         ref = cartpole_rate(algo, env_id, config, steps, args.threads)
         name = "CartPole-v1" if algo == "ppo" else "Pendulum-v1"

@@ -9,7 +9,7 @@ import pytest
 
 from agents.config import env_wrapper
 from agents.residual import Residual, ResidualController
-from baselines.controllers import NominalPeriodicLQRPolicy, PeriodicLQRPolicy
+from baselines.controllers import NominalPeriodicLQRPolicy, PeriodicLQRPolicy, ZeroPolicy
 from baselines.output_feedback import PeriodicLQGPolicy
 from gear_env.support.validation import InputError
 
@@ -69,8 +69,11 @@ def test_the_filter_predicts_with_the_action_applied():
 
 def test_the_nominal_lqr_is_the_periodic_lqr_where_nothing_is_hidden():
     """On the nominal gearbox (no hidden scale drawn away from 1, no fault) the nominal
-    design is the periodic LQR's; with a hidden stiffness scale it differs and scores
-    no better than the LQR that knows it."""
+    design is the periodic LQR's; with hidden scales (30 % stiffer mesh, 30 % less
+    damping) it differs, keeps the teeth in contact and most of the LQR's gain over the
+    open loop (measured 0.87 of it on 400 steps; without its measured set point it
+    separates the teeth within 5 steps), and scores no better than the LQR that knows
+    the scales."""
     env = gym.make("SpurGear-v0")
     env.reset(seed=0)
     a, b = NominalPeriodicLQRPolicy(), PeriodicLQRPolicy()
@@ -85,15 +88,18 @@ def test_the_nominal_lqr_is_the_periodic_lqr_where_nothing_is_hidden():
     b.reset(env)
     assert np.abs(a.gains - b.gains).max() > 1e-3 * np.abs(b.gains).max()
     ret = {}
-    for name, policy in (("nominal", a), ("oracle", b)):
+    for name, policy in (("nominal", a), ("oracle", b), ("open", ZeroPolicy())):
         obs, info = env.reset(seed=0, options=hidden)
         policy.reset(env)
         total = 0.0
         for _ in range(400):
-            obs, reward, *_, info = env.step(policy.act(obs, info))
+            obs, reward, terminated, _, info = env.step(policy.act(obs, info))
+            assert not terminated, name
             total += reward
         ret[name] = total
     assert ret["oracle"] >= ret["nominal"]
+    gain = (ret["nominal"] - ret["open"]) / (ret["oracle"] - ret["open"])
+    assert gain > 0.8
 
 
 def test_env_wrapper_is_read_as_data():
