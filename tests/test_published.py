@@ -46,24 +46,50 @@ def test_the_published_models_match_their_manifest_and_hold_no_pickle():
     assert on_disk - {MANIFEST} == set(listed)
 
 
-def test_a_published_protocol_two_model_scores_its_committed_test_numbers():
-    """runs/results/v2: a model of the first published entry loads and scores two
-    episodes of its sealed test set to the committed numbers (the report's own reading)."""
+def _published_v2() -> list[tuple[str, str, int, list[dict]]]:
+    """(entry, report set, selected timesteps, committed scores of its first two test
+    episodes) of seed 0 at the 5 M budget, for every protocol-2 entry with a published
+    seed: from its seed record, or from the entry's table (entries published before the
+    seed records)."""
+    v2 = RESULTS / "v2"
+    out = {}
+    for path in sorted((v2 / "entries").glob("[!.]*.json")):  # (not the run marker)
+        ((set_name, at),) = json.loads(path.read_text())["sets"].items()
+        budget = at["budgets"]["5000000"]
+        chosen = budget["selected_timesteps"]["seed_000"]
+        out[path.stem] = (path.stem, set_name, chosen, budget["agents"]["seed_000"][:2])
+    for path in sorted((v2 / "seeds").glob("*/seed_000.json")):
+        ((set_name, at),) = json.loads(path.read_text())["sets"].items()
+        point = at["5000000"]
+        entry = path.parent.name
+        out.setdefault(entry, (entry, set_name, point["timesteps"], point["scores"][:2]))
+    return [out[k] for k in sorted(out)]
+
+
+@pytest.mark.parametrize(("entry", "set_name", "chosen", "committed"), _published_v2())
+def test_a_published_protocol_two_model_scores_its_committed_test_numbers(
+    entry, set_name, chosen, committed
+):
+    """runs/results/v2: seed 0's 5 M-step model of every published entry loads with
+    plain SB3 and through the package, and scores the first two episodes of its sealed
+    test set to the committed numbers (the report's own reading)."""
     import dataclasses
 
+    from agents.run_files import read_run_config
+    from agents.train import ALGOS
     from gear_env.envs.evaluation_sets import evaluation_set
 
-    entry = json.loads((RESULTS / "v2" / "entries" / "ppo_fault.json").read_text())
-    at = entry["sets"]["fault-test"]["budgets"]["5000000"]
-    model = RESULTS / "v2" / "models" / "ppo_fault" / "budget_5000000" / "seed_000"
-    assert verify_manifest(model)
+    model = RESULTS / "v2" / "models" / entry / "budget_5000000" / "seed_000"
+    assert verify_manifest(model)  # (before anything in it is read)
     selection = json.loads((model / "selection.json").read_text())
-    assert selection["timesteps"] == at["selected_timesteps"]["seed_000"]
-    full = evaluation_set("fault-test", unseal=True)
+    assert selection["timesteps"] == chosen
+    algo = read_run_config(model)["algo"]
+    plain = ALGOS[algo].load(model / "model.zip", device="cpu")  # the project's own file
+    assert plain.observation_space.shape is not None
+    full = evaluation_set(set_name, unseal=True)
     two = dataclasses.replace(
         full, points=full.points[:1], seeds=full.seeds[:2], distributions=full.distributions[:1]
     )
-    committed = at["agents"]["seed_000"][:2]  # point 0, seeds 300 and 301
     scores = evaluate_published(model, two)
     for s, r in zip(scores, committed, strict=True):
         assert (s.point, s.seed) == (r["point"], r["seed"])
