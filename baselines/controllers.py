@@ -391,8 +391,12 @@ class NominalPeriodicLQRPolicy(PeriodicLQRPolicy):
     :class:`PeriodicLQRPolicy` designed at each reset on the plant of
     ``env.unwrapped.known_point()`` (the observed contexts at their values, the hidden
     ones, such as the stiffness and damping scales or a fault's size, at their nominal
-    values) with the task's actuator, then acting on the true state of ``info``. Where
-    nothing is hidden it is the periodic LQR itself.
+    values) with the task's actuator, then acting on the true state of ``info``. Its set
+    point is the nominal static state moved by the difference between the open-loop
+    orbit's mean and the model's: the gearbox runs in open loop before the controller
+    starts, where its full state is observed. Without that shift a hidden scale's
+    static mismatch (1e-6 m, 2e-5 rad), times the large gains, separates the teeth.
+    Where nothing is hidden it is the periodic LQR itself.
     """
 
     name = "nominal-lqr"
