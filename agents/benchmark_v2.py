@@ -366,16 +366,18 @@ def _command(spec: Spec, name: str | None, quick: bool) -> str:
     )
 
 
-def _seed_record(path: Path, digest: str, quick: bool) -> dict[str, Any] | None:
-    """A seed's published record if it is this entry version's, else None (refused when
-    it is another version's)."""
+def _published_record(
+    path: Path, digest: str, quick: bool, what: str = "its entry"
+) -> dict[str, Any] | None:
+    """A published record (a seed's, or an entry's: ``what``) if it is this entry
+    version's; None if there is none; refused when it is another version's."""
     if not path.exists():
         return None
     record = json.loads(path.read_text())
     if record.get("digest") == digest and record.get("quick") == quick:
         return record
     raise OutputExistsError(
-        f"{path} was made from another version of its entry: pass --force to rerun it"
+        f"{path} was made from another version of {what}: pass --force to rerun it"
     )
 
 
@@ -422,19 +424,14 @@ def run_benchmark_v2(
         entry = spec.entries[name]
         digest = spec.digests[name]
         done = published / f"{name}.json"
-        if done.exists() and not force:
-            record = json.loads(done.read_text())
-            if record.get("digest") == digest and record.get("quick") == quick:
-                continue
-            raise OutputExistsError(
-                f"{done} was made from another version of entry {name}: pass --force to rerun it"
-            )
+        if not force and _published_record(done, digest, quick, f"entry {name}") is not None:
+            continue
         used = _quick(spec, entry) if quick else spec
         seeds = list(range(QUICK_SEEDS if quick else entry.seeds))
         seed_dir = out / "seeds" / name
         models = out / "models" / name
         records = {
-            s: None if force else _seed_record(seed_dir / f"seed_{s:03d}.json", digest, quick)
+            s: None if force else _published_record(seed_dir / f"seed_{s:03d}.json", digest, quick)
             for s in seeds
         }
         todo = [s for s in seeds if records[s] is None][:max_seeds]

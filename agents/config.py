@@ -294,7 +294,7 @@ def env_wrapper(value: Any, where: str) -> tuple[str, dict[str, Any]] | None:
     list. Only the names of :data:`agents.residual.WRAPPERS` are accepted (nothing is
     imported by name), one wrapper at most; ``None`` or an empty list is none.
     """
-    from agents.residual import WRAPPERS
+    from agents.residual import WRAPPERS, ResidualController
 
     if value is None or value == []:
         return None
@@ -315,8 +315,6 @@ def env_wrapper(value: Any, where: str) -> tuple[str, dict[str, Any]] | None:
         )
     if not isinstance(kwargs, Mapping) or not all(isinstance(k, str) for k in kwargs):
         raise InputError(f"{where}: the arguments of {name} must be a mapping, got {kwargs!r}")
-    from agents.residual import ResidualController
-
     try:  # the wrapper's own checks, before any environment is built
         ResidualController(**kwargs)
     except TypeError as exc:

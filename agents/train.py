@@ -81,6 +81,7 @@ from gear_env.support.validation import InputError, integer
 __all__ = [
     "ALGOS",
     "ENV_IDS",
+    "NOT_ALGO_KEYS",
     "AgentPolicy",
     "ResidualAgentPolicy",
     "Task",
@@ -104,8 +105,9 @@ OFF_POLICY = ("sac", "td3")
 #: ``env_id`` is given.
 ENV_IDS = {"torque": "SpurGear-v0", "contact_ratio": "SpurGearContactRatio-v0"}
 HYPERPARAMS = Path(__file__).parent / "hyperparams"
-#: Keys of an rl-zoo3 entry that are not arguments of the algorithm.
-_NOT_ALGO_KEYS = (
+#: Keys of an rl-zoo3 entry that are not arguments of the algorithm (they shape the
+#: environment, the normalisation or the exploration noise).
+NOT_ALGO_KEYS = (
     "n_envs",
     "n_timesteps",
     "policy",
@@ -465,7 +467,6 @@ class ResidualAgentPolicy:
         _, kwargs = env_wrapper  # (the one wrapper of agents.residual.WRAPPERS)
         self.agent = agent
         self.controller = ResidualController(**kwargs)
-        self.env_wrapper = env_wrapper
         self.name = agent.name
         self.model = agent.model
         self.vecnormalize = agent.vecnormalize
@@ -545,16 +546,18 @@ def _load_policy(
         raise InputError(f"{model_path} not found: is {run} a spurgear train run?")
     env_kwargs = _env_kwargs(config)
     stack, wrapper = hp.get("frame_stack"), hp.get("env_wrapper")
-    common = dict(env_kwargs=env_kwargs, env_wrapper=wrapper)
-    shaped = make_env(task, 1, 0, None, frame_stack=stack, **common)
+    # One environment gives the model's spaces (frames stacked as in training) and the
+    # statistics' (a residual task's base is designed at its construction: once).
+    dummy = make_env(task, 1, 0, None, env_kwargs=env_kwargs, env_wrapper=wrapper)
+    shaped = VecFrameStack(dummy, stack) if stack is not None and stack > 1 else dummy
     spaces = (shaped.observation_space, shaped.action_space)
-    shaped.close()
     model = load_model(cls, model_path, hyperparams=hp, spaces=spaces, trust=trust, device="cpu")
     vecnorm = None
     if has_normalization(stats.parent, stats.stem):
-        dummy = make_env(task, 1, 0, None, **common)
         vecnorm = load_normalization(stats, dummy, training=False, trust=trust)
         vecnorm.norm_reward = False
+    else:
+        dummy.close()
     return agent_policy(
         model,
         vecnorm,
@@ -890,7 +893,7 @@ class TrainingSettings:
 
     @property
     def algo_kwargs(self) -> dict[str, Any]:
-        return {k: v for k, v in self.hp.items() if k not in _NOT_ALGO_KEYS}
+        return {k: v for k, v in self.hp.items() if k not in NOT_ALGO_KEYS}
 
 
 def _settings(

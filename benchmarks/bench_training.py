@@ -25,8 +25,8 @@ import gymnasium as gym
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 import gear_env  # noqa: F401  (registers the environments)
-from agents.config import NOISE_KEYS, action_noise
-from agents.train import ALGOS, HYPERPARAMS, load_hyperparams, train
+from agents.config import action_noise
+from agents.train import ALGOS, HYPERPARAMS, NOT_ALGO_KEYS, load_hyperparams, train
 
 #: (label, algorithm, registered id, hyperparameter file, steps as a multiple of --steps,
 #: beyond an off-policy run's learning_starts)
@@ -37,16 +37,6 @@ ENTRIES = (
     ("ppo_residual_sensors", "ppo", "SpurGearSensors-v0", "ppo_residual.yml", 1.0),
     ("sac_full_state", "sac", "SpurGearBenchmark-v0", "sac.yml", 0.5),
     ("td3_full_state", "td3", "SpurGearBenchmark-v0", "td3.yml", 0.5),
-)
-#: Settings that shape the environment, not the learner: left out on CartPole.
-_ENV_ONLY = (
-    "env_kwargs",
-    "env_wrapper",
-    "frame_stack",
-    "n_timesteps",
-    "n_envs",
-    "policy",
-    "normalize",
 )
 
 
@@ -81,7 +71,7 @@ def cartpole_rate(algo: str, env_id: str, config: Path, steps: int, threads: int
     normalize = hp.get("normalize")
     if normalize:
         venv = VecNormalize(venv, **(normalize if isinstance(normalize, dict) else {}))
-    kwargs = {k: v for k, v in hp.items() if k not in (*_ENV_ONLY, *NOISE_KEYS)}
+    kwargs = {k: v for k, v in hp.items() if k not in NOT_ALGO_KEYS}
     noise = action_noise(hp, 1)
     if noise is not None:
         kwargs["action_noise"] = noise
