@@ -9,7 +9,8 @@ stays hidden) with the environment's actuator.
 - :class:`PeriodicLQGPolicy` (``lqg``, sensor observation only): the periodic LQR of
   :class:`~baselines.controllers.PeriodicLQRPolicy` on the model, fed by a periodic
   steady-state Kalman filter of the augmented state from the two encoder angles and the
-  accelerometer, with the sensors' noise model (white noise plus the encoders'
+  accelerometer (its Riccati equation solved by doubling over periods,
+  :mod:`baselines.riccati`), with the sensors' noise model (white noise plus the encoders'
   quantisation q^2/12) and two process noises that stand for the model's mismatch: a
   white motor torque of ``torque_noise`` x max_torque and a white force along the mesh
   of ``force_noise`` x the static mesh force (how a hidden stiffness error acts: k
@@ -57,6 +58,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.controllers import PeriodicLQRPolicy, periodic_response, state_sizes
+from baselines.riccati import periodic_filter_prior
 from gear_env.envs.actuator import augment
 from gear_env.envs.sensors import N_RAW, sensor_rows
 from gear_env.model.gearbox import N_STATE, TH_B, TH_M, Y1
@@ -79,14 +81,14 @@ class PeriodicLQGPolicy:
     def __init__(
         self,
         torque_noise: float = 0.0005,
-        tol: float = 1e-10,
-        max_periods: int = 2000,
+        tol: float = 1e-12,
+        max_doublings: int = 64,
         force_noise: float = 0.003,
     ):
         self.torque_noise = torque_noise
         self.force_noise = force_noise
         self.tol = tol
-        self.max_periods = max_periods
+        self.max_doublings = max_doublings
 
     def reset(self, env: Any) -> None:
         e = env.unwrapped
@@ -115,7 +117,12 @@ class PeriodicLQGPolicy:
         s = e.sensors
         quant = s.quantum**2 / 12.0
         enc = s.encoder_noise**2 + quant
-        r = np.diag([enc, enc, s.accelerometer_noise**2])
+        # The observation is float32: its rounding at a unit-size entry (half a spacing
+        # of 2^-23, variance spacing^2 / 12) is measurement noise too. It is the floor
+        # that keeps R positive definite with ideal sensors (encoder_counts=0 and no
+        # noise), and at most 2e-7 of the cited sensors' variances.
+        rounding = (self.scale[[0, 2, 4]] * 2.0**-23) ** 2 / 12.0
+        r = np.diag(np.array([enc, enc, s.accelerometer_noise**2]) + rounding)
         # Work in scaled coordinates: the entries of the state span 20 decades.
         size = np.ones(m)
         size[:n_x] = state_sizes(p, system)
@@ -139,20 +146,21 @@ class PeriodicLQGPolicy:
         ci = np.diag(1.0 / meas)
         c_s = ci @ self.c @ d
         r_s = ci @ r @ ci
-        # Periodic filter Riccati: P-_{j+1} = Phi_j P+_j Phi_j^T + Qw, then the update.
-        prior = np.eye(m)
+        # Periodic filter Riccati: the steady prior at phase 0 by doubling over periods
+        # (baselines.riccati), then one period of P-_{j+1} = Phi_j P+_j Phi_j^T + Qw with
+        # the update, for the gains.
+        prior = periodic_filter_prior(
+            phi_s, qw, c_s, r_s, tol=self.tol, max_doublings=self.max_doublings
+        )
         gains = np.zeros((n, m, N_RAW))
-        for _ in range(self.max_periods):
-            start = prior.copy()
-            for j in range(n):
+        for j in range(n):
+            if j:
                 prior = phi_s[j] @ prior @ phi_s[j].T + qw[j]
                 prior = 0.5 * (prior + prior.T)
-                innov = c_s @ prior @ c_s.T + r_s
-                k = np.linalg.solve(innov, c_s @ prior).T
-                gains[j] = k
-                prior = (np.eye(m) - k @ c_s) @ prior
-            if np.abs(prior - start).max() <= self.tol * max(np.abs(prior).max(), 1e-300):
-                break
+            innov = c_s @ prior @ c_s.T + r_s
+            k = np.linalg.solve(innov, c_s @ prior).T
+            gains[j] = k
+            prior = (np.eye(m) - k @ c_s) @ prior
         # back to physical units: X~ += D K Ci (y - C X~)
         self.kalman = np.einsum("ab,jbc,cd->jad", d, gains, ci)
         #: Typical size of each entry of the filter's state (its scaled coordinates).

@@ -10,7 +10,7 @@ where the entry normalises), and the ratio. A ratio near 1 says the learner domi
 ratio well below 1, that the task's environment or a base controller does. Not a test:
 nothing asserts a time.
 
-    .venv/bin/python benchmarks/bench_training.py [--steps N] [--threads T]
+    .venv/bin/python benchmarks/bench_training.py [--steps N] [--threads T] [--entries E ...]
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from agents.train import ALGOS, HYPERPARAMS, NOT_ALGO_KEYS, load_hyperparams, tr
 #: beyond an off-policy run's learning_starts)
 ENTRIES = (
     ("ppo_full_state", "ppo", "SpurGearBenchmark-v0", "ppo.yml", 1.0),
-    ("ppo_sensors (4 frames)", "ppo", "SpurGearSensors-v0", "ppo.yml", 1.0),
+    ("ppo_sensors", "ppo", "SpurGearSensors-v0", "ppo.yml", 1.0),
     ("ppo_residual_full_state", "ppo", "SpurGearBenchmark-v0", "ppo_residual.yml", 1.0),
     ("ppo_residual_sensors", "ppo", "SpurGearSensors-v0", "ppo_residual.yml", 1.0),
     ("sac_full_state", "sac", "SpurGearBenchmark-v0", "sac.yml", 0.5),
@@ -92,8 +92,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=32768, help="PPO steps an entry")
     parser.add_argument("--threads", type=int, default=1, help="torch threads")
+    labels = [entry[0] for entry in ENTRIES]
+    parser.add_argument(
+        "--entries", nargs="+", choices=labels, default=labels, help="entries to measure"
+    )
     args = parser.parse_args()
     for label, algo, env_id, file, share in ENTRIES:
+        if label not in args.entries:
+            continue
         config = HYPERPARAMS / file
         # (an off-policy run first fills its buffer for learning_starts steps: past them)
         starts = int(load_hyperparams(algo, env_id, config).get("learning_starts", 0))
