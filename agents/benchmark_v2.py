@@ -31,6 +31,7 @@ import dataclasses
 import hashlib
 import json
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -67,6 +68,7 @@ from gear_env.support.validation import InputError, integer
 __all__ = [
     "REFERENCE_SLACK",
     "Spec",
+    "learning_verdict",
     "load_spec_v2",
     "run_benchmark_v2",
     "select_at",
@@ -85,8 +87,13 @@ QUICK_FOLDERS_V2 = (
 #: Quick mode: report-set episodes kept (the first points, the first seed).
 QUICK_POINTS = 2
 #: Classical controllers beside the agents (full state: feedforward, FxLMS, the
-#: periodic LQR on the true model clipped at the bound; the sensor task adds LQG).
+#: periodic LQR on the true model clipped at the bound; the full-state tasks add the
+#: periodic LQR on the nominal model, the sensor task the LQG: :func:`_baselines`).
 BASELINES_V2 = (*BASELINES, "periodic-lqr")
+#: The classical controllers that know only what a real one can (the nominal model at
+#: the observed contexts, the sensors it is given): the ones "Where learning wins"
+#: measures an agent against. Feedforward and the periodic LQR read the true plant.
+NOMINAL_MODEL = ("fxlms", "lqg", "nominal-lqr")
 
 _KEYS = {"version", "budgets", "selection_interval", "curve", "entries"}
 _ENTRY_KEYS = {"title", "algo", "env", "config", "seeds", "report"}
@@ -216,7 +223,13 @@ def _quick_set(name: str) -> Any:
 
 def _baselines(env_id: str) -> tuple[str, ...]:
     sensors = resolve_task(env_id=env_id).kwargs.get("observation") == "sensors"
-    return (*BASELINES_V2, "lqg") if sensors else BASELINES_V2
+    return (*BASELINES_V2, "lqg") if sensors else (*BASELINES_V2, "nominal-lqr")
+
+
+def _has_baselines(record: dict[str, Any], env_id: str) -> bool:
+    """Whether a published entry holds every classical controller the table now names
+    (an entry published before one was added is re-derived from its seeds' records)."""
+    return all(set(_baselines(env_id)) <= set(s["baselines"]) for s in record["sets"].values())
 
 
 def _judge(
@@ -424,8 +437,10 @@ def run_benchmark_v2(
         entry = spec.entries[name]
         digest = spec.digests[name]
         done = published / f"{name}.json"
-        if not force and _published_record(done, digest, quick, f"entry {name}") is not None:
-            continue
+        if not force:
+            record = _published_record(done, digest, quick, f"entry {name}")
+            if record is not None and _has_baselines(record, entry.env):
+                continue  # (else its seeds are published: the entry is scored again)
         used = _quick(spec, entry) if quick else spec
         seeds = list(range(QUICK_SEEDS if quick else entry.seeds))
         seed_dir = out / "seeds" / name
@@ -611,6 +626,7 @@ def _markdown_v2(summary: dict[str, Any]) -> str:
                     f"| {set_name} | {k} | {v['score_iqm']:.2f} | {v['reduction_db_iqm']:.2f} | "
                     f"{v['cost_rate_mean']:.4f} |"
                 )
+    lines += _where_learning_wins(summary["entries"], est)
     lines += ["", "## Entries", ""]
     for name, e in summary["entries"].items():
         wall = np.array(e["wall_time_s"]) / 60.0
@@ -622,3 +638,52 @@ def _markdown_v2(summary: dict[str, Any]) -> str:
     if summary["missing"]:
         lines += ["", "Not run yet: " + ", ".join(summary["missing"]) + "."]
     return "\n".join(lines) + "\n"
+
+
+def learning_verdict(agent: dict[str, Any], best: float, improvement: dict[str, Any]) -> str:
+    """Whether an agent beats a controller of score IQM ``best``: "wins" when its IQM's
+    interval lies above ``best`` and so does P(agent > controller)'s above 0.5, "loses"
+    when both lie below, else "neither" (the intervals overlap)."""
+    low, high = agent["ci95"]
+    p_low, p_high = improvement["ci95"]
+    if low > best and p_low > 0.5:
+        return "wins"
+    if high < best and p_high < 0.5:
+        return "loses"
+    return "neither"
+
+
+def _where_learning_wins(entries: dict[str, Any], est: Callable[[dict], str]) -> list[str]:
+    """Each entry at its largest budget against the best classical controller that knows
+    only the nominal model (:data:`NOMINAL_MODEL`), and the true-plant periodic LQR."""
+    lines = [
+        "",
+        "## Where learning wins",
+        "",
+        "Each entry at its largest budget against the best of the classical controllers "
+        "that know only the nominal model at the observed contexts (FxLMS, the nominal "
+        "periodic LQR, the LQG), on the same episodes. *wins*: the agent's IQM interval "
+        "lies above that controller's IQM and P(agent > it) above 0.5; *loses*: both "
+        "below; *neither*: the intervals overlap. The periodic LQR on the true plant "
+        "(clipped at the bound) and the constrained MPC (1) know the hidden model.",
+        "",
+        "| set | entry | agent IQM | best nominal-model controller | its IQM | "
+        "P(agent > it) | agent | periodic LQR, true plant |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name, e in entries.items():
+        for set_name, s in e["sets"].items():
+            known = {k: v for k, v in s["baselines"].items() if k in NOMINAL_MODEL}
+            if not known:
+                continue
+            best = max(known, key=lambda k: known[k]["score_iqm"])
+            budget = max(s["budgets"], key=int)
+            st = s["budgets"][budget]["statistics"]
+            iqm, imp = st["aggregates"]["iqm"], st["improvement_over"][best]
+            lines.append(
+                f"| {set_name} | {name} ({int(budget) / 1e6:g} M) | {est(iqm)} | {best} | "
+                f"{known[best]['score_iqm']:.2f} | {est(imp)} | "
+                f"{learning_verdict(iqm, known[best]['score_iqm'], imp)} | "
+                f"{s['baselines']['periodic-lqr']['score_iqm']:.2f} |"
+            )
+    return lines

@@ -7,7 +7,7 @@ import pytest
 
 pytest.importorskip("stable_baselines3")  # the [agents] extra
 
-from agents.benchmark_v2 import load_spec_v2, run_benchmark_v2, select_at
+from agents.benchmark_v2 import learning_verdict, load_spec_v2, run_benchmark_v2, select_at
 from agents.train import load_checkpoint
 from gear_env.support.validation import InputError
 
@@ -19,6 +19,17 @@ def test_a_budget_keeps_the_best_train_score_at_or_before_it():
     assert select_at(scores, 400) == 400
     with pytest.raises(InputError, match="no evaluation at or before 50"):
         select_at(scores, 50)
+
+
+def test_an_agent_wins_only_where_both_intervals_say_so():
+    def est(point, low, high):
+        return {"point": point, "ci95": [low, high]}
+
+    assert learning_verdict(est(0.9, 0.85, 0.95), 0.8, est(0.7, 0.6, 0.8)) == "wins"
+    assert learning_verdict(est(0.9, 0.85, 0.95), 0.8, est(0.5, 0.4, 0.6)) == "neither"
+    assert learning_verdict(est(0.9, 0.75, 0.95), 0.8, est(0.7, 0.6, 0.8)) == "neither"
+    assert learning_verdict(est(0.7, 0.65, 0.75), 0.8, est(0.2, 0.1, 0.3)) == "loses"
+    assert learning_verdict(est(0.7, 0.65, 0.75), 0.8, est(0.5, 0.4, 0.6)) == "neither"
 
 
 def test_the_version_2_table_is_checked(tmp_path):
@@ -98,6 +109,7 @@ def test_a_quick_version_2_benchmark_publishes_entry_by_entry(tmp_path):
             "feedforward",
             "fxlms",
             "periodic-lqr",
+            "nominal-lqr",
         }
     with pytest.raises(InputError, match=r"model_123_steps\.zip not found"):
         load_checkpoint(run, 123)
@@ -113,6 +125,26 @@ def test_a_quick_version_2_benchmark_publishes_entry_by_entry(tmp_path):
     run_benchmark_v2(spec, out, tmp_path / "elsewhere", entries=["ppo_full_state"], quick=True)
     assert (out / "entries" / "ppo_full_state.json").stat().st_mtime_ns == stamp
     assert not (tmp_path / "elsewhere").exists()
+    # The agent against the classical controllers that know only the nominal model.
+    assert "## Where learning wins" in table
+    assert "| benchmark-test | ppo_full_state (0.008192 M) |" in table
+    # An entry published before a classical controller joined the table is scored
+    # again from its seeds' records (none retrained or rescored), and gets it.
+    entry_path = out / "entries" / "ppo_full_state.json"
+    older = json.loads(entry_path.read_text())
+    del older["sets"]["benchmark-test"]["baselines"]["nominal-lqr"]
+    entry_path.write_text(json.dumps(older))
+    seed_stamp = first.stat().st_mtime_ns
+    run_benchmark_v2(spec, out, tmp_path / "elsewhere", entries=["ppo_full_state"], quick=True)
+    again = json.loads(entry_path.read_text())
+    assert (
+        again["sets"]["benchmark-test"]["baselines"]
+        == record["sets"]["benchmark-test"]["baselines"]
+    )
+    assert (
+        again["sets"]["benchmark-test"]["budgets"] == record["sets"]["benchmark-test"]["budgets"]
+    )
+    assert first.stat().st_mtime_ns == seed_stamp and not (tmp_path / "elsewhere").exists()
     # Another version of the entry is refused without --force, and the table says it is
     # not run.
     spec.write_text(text.replace("seeds = 10", "seeds = 9"))
