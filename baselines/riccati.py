@@ -16,9 +16,10 @@ W = (I + H_1 G_2)^-1 A_1),
 
 so the n steps of a period compose to one map, and that map composed with itself k
 times is the recursion over 2^k periods started from P = 0; its H converges to the
-fixed point quadratically (the structured doubling algorithm; Chu, Fan and Lin,
-"A structure-preserving doubling algorithm for periodic discrete-time algebraic Riccati
-equations", 2005, and Anderson and Moore, *Optimal Filtering*, 1979, for the recursion).
+fixed point quadratically: the doubling algorithm for the Riccati recursion (Anderson
+and Moore, *Optimal Filtering*, 1979, chapter 6), applied to the period's map. The
+composition rule is checked against the steps in turn, and the fixed point against the
+plain recursion, in tests/test_riccati.py.
 
 Why not iterate the recursion: the filter of ``SpurGearSensors-v0`` has an error mode
 that decays by 0.99986 per mesh period, so plain iteration needs about 10^5 periods to

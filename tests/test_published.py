@@ -19,6 +19,12 @@ MODELS = RESULTS / "models"
 #: move by that order; measured between two CPUs: 2.2e-6. 1e-4 leaves a factor of 7 over
 #: the bound, and is 50 times below the table's printed precision (0.01 dB of 8 dB).
 FLOAT32_REL = 1e-4
+#: On the sensor task the scores move further: the quantised encoders turn such float32
+#: differences into other counts, so an episode's score moves by up to 7e-4 between a
+#: batch of 192 episodes (the report's) and one of 2 (measured on sensors-train,
+#: docs/agents.md "Scoring in batches"; 1.3e-4 on ppo_sensors' first test episode).
+#: 2e-3 leaves a factor of 3 over that, and is 5 times below the printed precision.
+SENSOR_ABS = 2e-3
 
 
 def test_a_published_model_scores_the_committed_numbers():
@@ -91,7 +97,12 @@ def test_a_published_protocol_two_model_scores_its_committed_test_numbers(
         full, points=full.points[:1], seeds=full.seeds[:2], distributions=full.distributions[:1]
     )
     scores = evaluate_published(model, two)
+    counts = set_name.startswith("sensors")  # (quantised encoders: see SENSOR_ABS)
     for s, r in zip(scores, committed, strict=True):
         assert (s.point, s.seed) == (r["point"], r["seed"])
-        assert s.score == pytest.approx(r["score"], rel=FLOAT32_REL, abs=1e-9)
-        assert s.reduction_db == pytest.approx(r["reduction_db"], rel=FLOAT32_REL, abs=1e-9)
+        tol = dict(rel=FLOAT32_REL, abs=SENSOR_ABS if counts else 1e-9)
+        assert s.score == pytest.approx(r["score"], **tol)
+        # dB, with counts: measured 6.6e-4 dB beside the score's 1.3e-4 (5 dB per unit
+        # of score), so SENSOR_ABS of the score is 0.01 dB; 0.02 dB leaves a factor 2
+        tol_db = dict(rel=FLOAT32_REL, abs=0.02 if counts else 1e-9)
+        assert s.reduction_db == pytest.approx(r["reduction_db"], **tol_db)
