@@ -58,7 +58,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baselines.controllers import PeriodicLQRPolicy, periodic_response, state_sizes
-from baselines.riccati import periodic_filter_prior
+from baselines.riccati import periodic_kalman_gains
 from gear_env.envs.actuator import augment
 from gear_env.envs.sensors import N_RAW, sensor_rows
 from gear_env.model.gearbox import N_STATE, TH_B, TH_M, Y1
@@ -146,21 +146,11 @@ class PeriodicLQGPolicy:
         ci = np.diag(1.0 / meas)
         c_s = ci @ self.c @ d
         r_s = ci @ r @ ci
-        # Periodic filter Riccati: the steady prior at phase 0 by doubling over periods
-        # (baselines.riccati), then one period of P-_{j+1} = Phi_j P+_j Phi_j^T + Qw with
-        # the update, for the gains.
-        prior = periodic_filter_prior(
+        # Periodic filter Riccati: the steady prior by doubling over periods, then one
+        # period of P-_{j+1} = Phi_j P+_j Phi_j^T + Qw with the update (baselines.riccati).
+        gains = periodic_kalman_gains(
             phi_s, qw, c_s, r_s, tol=self.tol, max_doublings=self.max_doublings
         )
-        gains = np.zeros((n, m, N_RAW))
-        for j in range(n):
-            if j:
-                prior = phi_s[j] @ prior @ phi_s[j].T + qw[j]
-                prior = 0.5 * (prior + prior.T)
-            innov = c_s @ prior @ c_s.T + r_s
-            k = np.linalg.solve(innov, c_s @ prior).T
-            gains[j] = k
-            prior = (np.eye(m) - k @ c_s) @ prior
         # back to physical units: X~ += D K Ci (y - C X~)
         self.kalman = np.einsum("ab,jbc,cd->jad", d, gains, ci)
         #: Typical size of each entry of the filter's state (its scaled coordinates).

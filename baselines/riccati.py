@@ -33,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["RiccatiMap", "compose", "periodic_filter_prior"]
+__all__ = ["RiccatiMap", "compose", "periodic_filter_prior", "periodic_kalman_gains"]
 
 #: (A, G, H) of the map F(P) = H + A P (I + G P)^-1 A^T; G and H symmetric.
 RiccatiMap = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
@@ -124,3 +124,33 @@ def periodic_filter_prior(
     raise ArithmeticError(
         f"the periodic filter Riccati recursion did not settle in 2^{max_doublings} periods"
     )
+
+
+def periodic_kalman_gains(
+    phi: NDArray[np.float64],
+    q: NDArray[np.float64],
+    c: NDArray[np.float64],
+    r: NDArray[np.float64],
+    tol: float = 1e-12,
+    max_doublings: int = 64,
+) -> NDArray[np.float64]:
+    """The periodic steady-state Kalman gains: from the prior of
+    :func:`periodic_filter_prior` (same arguments), one period of the recursion.
+
+    Returns
+    -------
+    ndarray, shape (n, m, p)
+        K_j of the update x+ = x- + K_j (y - C x-) at each phase j.
+    """
+    prior = periodic_filter_prior(phi, q, c, r, tol=tol, max_doublings=max_doublings)
+    n, m = phi.shape[0], phi.shape[1]
+    gains = np.zeros((n, m, c.shape[0]))
+    for j in range(n):
+        if j:
+            prior = phi[j] @ prior @ phi[j].T + q[j]
+            prior = _symmetric(prior)
+        innov = c @ prior @ c.T + r
+        k = np.linalg.solve(innov, c @ prior).T
+        gains[j] = k
+        prior = (np.eye(m) - k @ c) @ prior
+    return gains

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from baselines.riccati import compose, periodic_filter_prior
+from baselines.riccati import compose, periodic_filter_prior, periodic_kalman_gains
 
 
 def _system(seed: int, n: int = 5, m: int = 4, p: int = 2, radius: float = 0.97):
@@ -84,3 +84,13 @@ def test_an_undetectable_growing_mode_is_refused():
     cc[:, :4] = c
     with pytest.raises(ArithmeticError, match="Riccati"):
         periodic_filter_prior(big, qq, cc, r)
+
+
+def test_the_gains_are_the_recursion_s_after_it_settles():
+    phi, q, c, r = _system(5)
+    gains = periodic_kalman_gains(phi, q, c, r)
+    prior = _iterate(phi, q, c, r, np.zeros((4, 4)), 2000)  # settled: see above
+    for j in range(len(phi)):
+        k = np.linalg.solve(c @ prior @ c.T + r, c @ prior).T
+        np.testing.assert_allclose(gains[j], k, rtol=1e-9, atol=1e-14)
+        prior = _step(phi[(j + 1) % len(phi)], q[(j + 1) % len(phi)], c, r, prior)
