@@ -62,8 +62,11 @@ __all__ = [
     "ToothProfile",
     "build_potential_energy",
     "build_potential_energy_radial",
+    "centre_line_roll",
+    "check_teeth",
     "clear_cache",
     "contact_path",
+    "geometry_key",
     "hertz_stiffness",
     "pair_compliance",
     "path_of_contact",
@@ -91,6 +94,8 @@ _TOOTH_TERMS = ("bending", "shear", "axial", "foundation")
 SHEAR_FACTOR = 1.2
 #: Gauss-Legendre points per interval between two contact stations.
 _GAUSS_POINTS = 6
+#: Its nodes and weights on [-1, 1].
+_GAUSS = np.polynomial.legendre.leggauss(_GAUSS_POINTS)
 #: Fewest equal intervals of the Gauss rule along the involute.
 _MIN_INTERVALS = 32
 #: Intervals of the Gauss rule along the generated fillet (graded towards the root).
@@ -344,60 +349,135 @@ def _crack_kinks(profile: ToothProfile, h_q: float, tau_end: float) -> list[tupl
     return kinks
 
 
+def _integrate(
+    profile: ToothProfile, kind: str, lo: NDArray[np.float64], hi: NDArray[np.float64], h_q: float
+) -> NDArray[np.float64]:
+    """J0, J1, J2, JA over the intervals [lo, hi] of segment ``kind`` (Gauss-Legendre in
+    its parameter), shape (4, intervals)."""
+    x_root, _ = profile.root_section
+    nodes, weights = _GAUSS
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    s = mid[:, None] + half[:, None] * nodes[None, :]
+    x, h, dx = profile.segment(kind)(s)
+    t = h + np.minimum(h, h_q)
+    xi = x - x_root
+    w = weights[None, :] * half[:, None] * dx
+    return np.stack(
+        [
+            (w / t**3).sum(1),
+            (w * xi / t**3).sum(1),
+            (w * xi**2 / t**3).sum(1),
+            (w / t).sum(1),
+        ]
+    )
+
+
+def _loaded_half_thickness(profile: ToothProfile, fault: ToothFault | None) -> float:
+    """What the loaded side of each section carries at most (inf: the whole half)."""
+    # A fault may cap it (a root crack, from the critical section).
+    h_start = profile.critical_section[1]
+    return math.inf if fault is None else fault.loaded_half_thickness(h_start)
+
+
+def _root_cuts(profile: ToothProfile, kinks: list[tuple[str, float]], end: float | None) -> list:
+    """Interval ends of the Gauss rule below the involute, from the root to ``end`` (the
+    segment's own end when None) in the segment's parameter."""
+    kind, lo, hi = profile.root_segment
+    top = hi if end is None else end
+    cuts = [lo, *sorted((v for k, v in kinks if k == kind), reverse=hi < lo), hi]
+    if kind == "fillet":
+        # The fillet turns fast near the root circle: more intervals, graded there.
+        inner = lo + (hi - lo) * np.linspace(0.0, 1.0, _FILLET_INTERVALS + 1) ** 2
+        cuts = sorted({*cuts, *inner.tolist()}, reverse=hi < lo)
+    if end is None:
+        return cuts
+    inside = [c for c in cuts if (c - lo) * (top - c) > 0.0]
+    return [lo, *inside, top]
+
+
 def _section_integrals(
     profile: ToothProfile, tau_c: NDArray[np.float64], fault: ToothFault | None
 ) -> NDArray[np.float64]:
     """Cumulative J0, J1, J2 (int xi^n dx / t^3) and JA (int dx / t) from the root section.
 
     xi = x - x_root; t is the section thickness (2 h, or h plus the cracked side's);
-    returned per contact station, shape (4, n). Gauss-Legendre on every interval between
-    consecutive stations and section kinks (form circle, crack-tip crossings), in the
-    parameter of each segment (the fillet's rack-tip angle, the radial line's radius,
-    the involute's roll).
+    returned per end station on the involute (roll ``tau_c``), shape (4, n). Gauss-Legendre
+    on every interval between consecutive stations and section kinks (form circle,
+    crack-tip crossings), in the parameter of each segment (the fillet's rack-tip angle,
+    the radial line's radius, the involute's roll).
     """
-    x_root, _ = profile.root_section
-    # A fault may cap what the loaded side of each section carries (a root crack, from
-    # the critical section).
-    h_start = profile.critical_section[1]
-    h_q = math.inf if fault is None else fault.loaded_half_thickness(h_start)
-    nodes, weights = np.polynomial.legendre.leggauss(_GAUSS_POINTS)
-
-    def integrate(kind: str, lo: NDArray[np.float64], hi: NDArray[np.float64]):
-        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        s = mid[:, None] + half[:, None] * nodes[None, :]
-        x, h, dx = profile.segment(kind)(s)
-        t = h + np.minimum(h, h_q)
-        xi = x - x_root
-        w = weights[None, :] * half[:, None] * dx
-        return np.stack(
-            [
-                (w / t**3).sum(1),
-                (w * xi / t**3).sum(1),
-                (w * xi**2 / t**3).sum(1),
-                (w / t).sum(1),
-            ]
-        )
-
+    h_q = _loaded_half_thickness(profile, fault)
     # Below the involute (the fillet, or the radial flank): one block of intervals.
     total_root = np.zeros(4)
     kinks = _crack_kinks(profile, h_q, float(tau_c.max())) if math.isfinite(h_q) else []
     root = profile.root_segment
     if root is not None:
-        kind, lo, hi = root
-        cuts = [lo, *sorted((v for k, v in kinks if k == kind), reverse=hi < lo), hi]
-        if kind == "fillet":
-            # The fillet turns fast near the root circle: more intervals, graded there.
-            inner = lo + (hi - lo) * np.linspace(0.0, 1.0, _FILLET_INTERVALS + 1) ** 2
-            cuts = sorted({*cuts, *inner.tolist()}, reverse=hi < lo)
-        total_root = integrate(kind, np.array(cuts[:-1]), np.array(cuts[1:])).sum(1)
+        cuts = _root_cuts(profile, kinks, None)
+        total_root = _integrate(profile, root[0], np.array(cuts[:-1]), np.array(cuts[1:]), h_q)
+        total_root = total_root.sum(1)
     # Involute: intervals between sorted stations, kinks and a floor of _MIN_INTERVALS
     # equal intervals (for few stations), then cumulative sums.
     grid = np.linspace(profile.involute_start, float(tau_c.max()), _MIN_INTERVALS + 1)
     stations = np.unique(np.concatenate([grid, tau_c, [v for k, v in kinks if k == "involute"]]))
-    parts = integrate("involute", stations[:-1], stations[1:])
+    parts = _integrate(profile, "involute", stations[:-1], stations[1:], h_q)
     cum = np.concatenate([np.zeros((4, 1)), np.cumsum(parts, axis=1)], axis=1)
     idx = np.searchsorted(stations, tau_c)
     return cum[:, idx] + total_root[:, None]
+
+
+def _root_integrals(
+    profile: ToothProfile, x_end: NDArray[np.float64], fault: ToothFault | None
+) -> NDArray[np.float64]:
+    """J0, J1, J2, JA from the root section to the fillet's stations ``x_end`` (between the
+    root and form circles), shape (4, n): the root block's rule up to the interval that
+    holds each end, then Gauss on that interval's part."""
+    h_q = _loaded_half_thickness(profile, fault)
+    kinks = _crack_kinks(profile, h_q, profile.involute_start) if math.isfinite(h_q) else []
+    cuts = np.array(_root_cuts(profile, kinks, None))
+    parts = _integrate(profile, "fillet", cuts[:-1], cuts[1:], h_q)
+    cum = np.concatenate([np.zeros((4, 1)), np.cumsum(parts, axis=1)], axis=1)
+    # x grows from the root circle (gamma = pi/2) to the form circle along the cuts.
+    x_cuts = profile.fillet(cuts)[0]
+    idx = np.clip(np.searchsorted(x_cuts, x_end, side="right") - 1, 0, cuts.size - 2)
+    gamma = cuts[idx] + (cuts[idx + 1] - cuts[idx]) * (x_end - x_cuts[idx]) / (
+        x_cuts[idx + 1] - x_cuts[idx]
+    )
+    for _ in range(60):
+        x, _, dx = profile.fillet(gamma)
+        step = (x - x_end) / dx
+        gamma = np.clip(
+            gamma - step,
+            np.minimum(cuts[idx], cuts[idx + 1]),
+            np.maximum(cuts[idx], cuts[idx + 1]),
+        )
+        if np.all(np.abs(step) <= 1e-13):
+            break
+    else:
+        raise RuntimeError("fillet station: Newton's method did not converge")
+    return cum[:, idx] + _integrate(profile, "fillet", cuts[idx], gamma, h_q)
+
+
+def centre_line_roll(profile: ToothProfile, tau_c: ArrayLike) -> NDArray[np.float64]:
+    """Where the line of action of a contact at roll ``tau_c`` crosses the centre line.
+
+    Returns the involute roll parameter whose station x equals
+    x* = x_c - h_c tan(beta) (beta = tau_c - psi_b, the force's angle to the normal of
+    the centre line), by Newton's method from the contact; NaN where x* lies below the
+    form circle (on the fillet).
+    """
+    tau_c = np.atleast_1d(np.asarray(tau_c, dtype=float))
+    x_c, h_c, _ = profile.involute(tau_c)
+    target = x_c - h_c * np.tan(tau_c - profile.base_half_angle)
+    x_form = float(profile.involute(profile.involute_start)[0])
+    on = target >= x_form
+    tau = np.where(on, tau_c, np.nan)
+    for _ in range(60):
+        x, _, dx = profile.involute(tau[on])
+        step = (x - target[on]) / dx
+        tau[on] = np.maximum(tau[on] - step, profile.involute_start)
+        if np.all(np.abs(step) <= 1e-13 * (1.0 + np.abs(tau[on]))):
+            return tau
+    raise RuntimeError("centre-line crossing: Newton's method did not converge")
 
 
 @dataclass(frozen=True)
@@ -436,6 +516,7 @@ def tooth_compliance(
     poisson_ratio: float,
     face_width: float,
     fault: ToothFault | None = None,
+    reach: str = "contact",
 ) -> dict[str, NDArray[np.float64]]:
     """Bending, shear, axial and fillet-foundation compliances of one tooth, m/N.
 
@@ -448,6 +529,12 @@ def tooth_compliance(
         Pa, -, m.
     fault : ToothFault, optional
         A fault of this tooth (its :meth:`~ToothFault.loaded_half_thickness` applies).
+    reach : {"contact", "centre_line"}
+        Where the beam integrals end: at the contact point's section (Yang and Lin; the
+        model of ``mesh="potential_energy"``), or where the line of action crosses the
+        centre line (:func:`centre_line_roll`): the displacement of that point along the
+        line of action, the tooth compliance Weber and Banaschek's contact term needs
+        (``mesh="potential_energy_wb"``; docs/model.md).
 
     Returns
     -------
@@ -455,6 +542,8 @@ def tooth_compliance(
         ``bending``, ``shear``, ``axial``, ``foundation`` arrays like ``tau_c``, and the
         load angle ``beta`` (rad) between the force and the normal to the centre line.
     """
+    if reach not in ("contact", "centre_line"):
+        raise InputError(f"reach must be 'contact' or 'centre_line', got {reach!r}")
     tau_c = np.atleast_1d(np.asarray(tau_c, dtype=float))
     e, width = youngs_modulus, face_width
     g = e / (2.0 * (1.0 + poisson_ratio))
@@ -462,7 +551,24 @@ def tooth_compliance(
     x_c, h_c, _ = profile.involute(tau_c)
     beta = tau_c - profile.base_half_angle
     cb, sb = np.cos(beta), np.sin(beta)
-    j0, j1, j2, ja = _section_integrals(profile, tau_c, fault)
+    if reach == "contact":
+        j0, j1, j2, ja = _section_integrals(profile, tau_c, fault)
+    else:
+        # Up to the lower of the contact's section and the crossing (a unit force at
+        # the crossing and the mesh force share their section resultants below both).
+        tau_end = np.minimum(centre_line_roll(profile, tau_c), tau_c)
+        on = np.isfinite(tau_end)
+        j = np.empty((4, tau_c.size))
+        if on.any():
+            j[:, on] = _section_integrals(profile, tau_end[on], fault)
+        if not on.all():
+            if profile.generated is None:
+                raise InputError(
+                    "reach='centre_line' below the form circle needs the generated root"
+                )
+            x_end = x_c - h_c * np.tan(beta)
+            j[:, ~on] = _root_integrals(profile, x_end[~on], fault)
+        j0, j1, j2, ja = j
     arm = (x_c - x_root) * cb - h_c * sb  # moment arm at the root, per unit force
     bending = 12.0 * (arm**2 * j0 - 2.0 * arm * cb * j1 + cb**2 * j2) / (e * width)
     shear = SHEAR_FACTOR * cb**2 * ja / (g * width)
@@ -798,8 +904,8 @@ def potential_energy_mesh(
     # at the reference modulus, whatever else the params say (torques, speed, inertias,
     # damping: the environments' per-episode contexts), and scale it. The teeth's checks
     # depend on the same fields: once per geometry.
-    key = _geometry_key(params)
-    _check_teeth(key, root)
+    key = geometry_key(params)
+    check_teeth(key, root)
     if fault is not None and not isinstance(fault, ToothFault):
         raise InputError(
             f"fault must be a ToothFault (RootCrack, Spall), got {type(fault).__name__}"
@@ -812,7 +918,7 @@ def potential_energy_mesh(
 
 
 @lru_cache(maxsize=512)
-def _check_teeth(params: GearboxParams, root: str) -> None:
+def check_teeth(params: GearboxParams, root: str) -> None:
     """Refuse teeth the model does not describe (the geometry, the bores and rims, the
     foundation fit's range, the generated tooth form); cached per geometry (a refusal
     raises again on every call)."""
@@ -870,7 +976,7 @@ def _reference_params() -> GearboxParams:
     return GearboxParams.paper()
 
 
-def _geometry_key(params: GearboxParams) -> GearboxParams:
+def geometry_key(params: GearboxParams) -> GearboxParams:
     """``params`` reduced to what the curve depends on: Table 1 with its teeth and material,
     at Table 1's Young's modulus."""
     ref = _reference_params()
@@ -899,7 +1005,7 @@ def clear_cache() -> None:
     _build.cache_clear()
     _healthy_pair_curve.cache_clear()
     _healthy_tooth.cache_clear()
-    _check_teeth.cache_clear()
+    check_teeth.cache_clear()
 
 
 @lru_cache(maxsize=512)
@@ -982,7 +1088,11 @@ def build_potential_energy(
 
 
 #: The tooth root of each registered geometric mesh model.
-MESH_ROOTS = {"potential_energy": "generated", "potential_energy_radial": "radial"}
+MESH_ROOTS = {
+    "potential_energy": "generated",
+    "potential_energy_radial": "radial",
+    "potential_energy_wb": "generated",
+}
 
 
 def reachable_contact_ratio(params: GearboxParams, mesh: str = "potential_energy") -> float:
@@ -1007,7 +1117,7 @@ def reachable_contact_ratio(params: GearboxParams, mesh: str = "potential_energy
     """
     if mesh not in MESH_ROOTS:
         raise InputError(f"mesh must be one of {', '.join(MESH_ROOTS)}, got {mesh!r}")
-    return _reachable(_geometry_key(params), MESH_ROOTS[mesh])
+    return _reachable(geometry_key(params), MESH_ROOTS[mesh])
 
 
 @lru_cache(maxsize=64)

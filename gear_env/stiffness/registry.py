@@ -20,6 +20,7 @@ from typing import Any
 from gear_env.model.params import GearboxParams
 from gear_env.stiffness.base import MeshStiffness
 from gear_env.stiffness.faults import RootCrack, Spall, ToothFault
+from gear_env.stiffness.loaded_mesh import build_potential_energy_wb
 from gear_env.stiffness.potential_energy import (
     build_potential_energy,
     build_potential_energy_radial,
@@ -138,7 +139,10 @@ def mesh_stiffness_model(
         A name of :func:`mesh_names`: ``"rectangular"`` (eq. 17, generalised),
         ``"fourier"`` (eq. 18), ``"potential_energy"`` (from the tooth geometry, with
         the generated root fillet), ``"potential_energy_radial"`` (the same with the
-        radial flank below the base circle, the model of release 0.1).
+        radial flank below the base circle, the model of release 0.1),
+        ``"potential_energy_wb"`` (the generated teeth at the operating load, with
+        Weber and Banaschek's contact term and the beams to the centre line; checked
+        against the FE reference, :mod:`gear_env.stiffness.loaded_mesh`).
     n_harmonics : int
         Harmonics of the Fourier model (ignored by the others).
     fault : ToothFault, optional
@@ -188,6 +192,7 @@ register_mesh_model("rectangular", build_rectangular)
 register_mesh_model("fourier", build_fourier)
 register_mesh_model("potential_energy", build_potential_energy)
 register_mesh_model("potential_energy_radial", build_potential_energy_radial)
+register_mesh_model("potential_energy_wb", build_potential_energy_wb)
 register_fault(RootCrack)
 register_fault(Spall)
 

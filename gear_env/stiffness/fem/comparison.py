@@ -3,7 +3,8 @@
 ``single_pair_table``: one pair alone at nine positions along its path (the interior
 points of ten equal steps from the start to the end of active contact): its stiffness
 and the split of its compliance into each tooth's part and the local contact part, FE
-in plane stress and plane strain, against :func:`pair_compliance`.
+in plane stress and plane strain, against :func:`pair_compliance` (``mesh="potential_energy"``)
+and :func:`loaded_pair_compliance` (``mesh="potential_energy_wb"``).
 ``mesh_mean``: the mean of the mesh stiffness over one mesh period (every pair in contact
 at each instant), by Gauss-Legendre points in each zone of constant pair count.
 ``convergence``: one position at two mesh refinements.
@@ -24,6 +25,7 @@ from gear_env.model.geometry import geometry
 from gear_env.model.params import GearboxParams
 from gear_env.stiffness.fem.elasticity import PLANE_STATES
 from gear_env.stiffness.fem.reference import FESettings, PairResult, fe_pair
+from gear_env.stiffness.loaded_mesh import loaded_pair_compliance, loaded_potential_energy_mesh
 from gear_env.stiffness.potential_energy import pair_compliance, potential_energy_mesh
 from gear_env.support.validation import InputError, integer
 
@@ -77,6 +79,9 @@ def single_pair_table(
         against the bending, shear and axial terms) and foundation (``foundation1_*``,
         ``foundation2_*``: the FE's tooth less its beam, against Sainsot's term), plane
         stress; the Hertzian half width ``half_width`` (m) and the FE's ``seconds``.
+        The model at the operating load (``mesh="potential_energy_wb"``): ``k_wb``,
+        ``tooth1_wb``, ``tooth2_wb`` (to the centre line), ``contact_wb`` (Weber and
+        Banaschek's) and ``beam1_wb``, ``beam2_wb``.
     """
     settings = FESettings() if settings is None else settings
     u = single_pair_positions(params, points)
@@ -84,21 +89,28 @@ def single_pair_table(
     pe = pair_compliance(params, u)
     beam_pe = pe.bending + pe.shear + pe.axial
     teeth_pe = beam_pe + pe.foundation
+    wb = loaded_pair_compliance(params, u)
+    beam_wb = wb.bending + wb.shear + wb.axial
+    teeth_wb = beam_wb + wb.foundation
     rows = []
     for i, r in enumerate(results):
         row = {"position": float(u[i])}
         for state in PLANE_STATES:
             row[f"k_fe_{state}"] = r.stiffness[state]
         row["k_pe"] = float(pe.stiffness[i])
+        row["k_wb"] = float(wb.stiffness[i])
         for state in PLANE_STATES:
             row[f"tooth1_fe_{state}"], row[f"tooth2_fe_{state}"] = r.tooth[state]
         row["tooth1_pe"], row["tooth2_pe"] = float(teeth_pe[0, i]), float(teeth_pe[1, i])
+        row["tooth1_wb"], row["tooth2_wb"] = float(teeth_wb[0, i]), float(teeth_wb[1, i])
         for state in PLANE_STATES:
             row[f"contact_fe_{state}"] = r.contact[state]
         row["contact_pe"] = float(pe.hertz[i])
+        row["contact_wb"] = float(wb.hertz[i])
         for t in range(2):
             row[f"beam{t + 1}_fe_stress"] = r.beam["stress"][t]
             row[f"beam{t + 1}_pe"] = float(beam_pe[t, i])
+            row[f"beam{t + 1}_wb"] = float(beam_wb[t, i])
             row[f"foundation{t + 1}_fe_stress"] = r.tooth["stress"][t] - r.beam["stress"][t]
             row[f"foundation{t + 1}_pe"] = float(pe.foundation[t, i])
         row["half_width"] = r.half_widths[0]
@@ -123,7 +135,9 @@ class MeanComparison:
         The potential-energy curve's exact mean.
     rows : list of dict
         ``phase``, ``pairs``, ``k_fe_stress``, ``k_fe_strain``, ``k_fe_parallel_stress``,
-        ``k_fe_parallel_strain``, ``k_pe`` at each point.
+        ``k_fe_parallel_strain``, ``k_pe``, ``k_wb`` at each point.
+    wb_points, wb : float
+        The same two of the model at the operating load (``mesh="potential_energy_wb"``).
     """
 
     fe: dict
@@ -131,6 +145,8 @@ class MeanComparison:
     pe_points: float
     pe: float
     rows: list
+    wb_points: float = math.nan
+    wb: float = math.nan
 
 
 def _zones(eps: float) -> list[tuple[float, float]]:
@@ -159,6 +175,8 @@ def mesh_mean(
     results = _map([(params, float(p), "mesh", settings) for p in phases], jobs)
     mesh = potential_energy_mesh(params)
     k_pe = mesh.at_phase(np.array(phases))
+    loaded = loaded_potential_energy_mesh(params)
+    k_wb = loaded.at_phase(np.array(phases))
     rows = [
         {
             "phase": float(p),
@@ -166,14 +184,21 @@ def mesh_mean(
             **{f"k_fe_{s}": r.stiffness[s] for s in PLANE_STATES},
             **{f"k_fe_parallel_{s}": r.parallel[s] for s in PLANE_STATES},
             "k_pe": float(k),
+            "k_wb": float(kw),
         }
-        for p, r, k in zip(phases, results, k_pe, strict=True)
+        for p, r, k, kw in zip(phases, results, k_pe, k_wb, strict=True)
     ]
     wts = np.array(weights)
     fe = {s: float(wts @ np.array([r.stiffness[s] for r in results])) for s in PLANE_STATES}
     par = {s: float(wts @ np.array([r.parallel[s] for r in results])) for s in PLANE_STATES}
     return MeanComparison(
-        fe=fe, fe_parallel=par, pe_points=float(wts @ k_pe), pe=mesh.mean, rows=rows
+        fe=fe,
+        fe_parallel=par,
+        pe_points=float(wts @ k_pe),
+        pe=mesh.mean,
+        rows=rows,
+        wb_points=float(wts @ k_wb),
+        wb=loaded.mean,
     )
 
 

@@ -20,6 +20,7 @@ def fe_figure(single: list[dict], mean: MeanComparison, path: Path) -> None:
         ("k_fe_stress", "FE, plane stress", "o-"),
         ("k_fe_strain", "FE, plane strain", "s-"),
         ("k_pe", "potential energy", "k--"),
+        ("k_wb", "potential energy at the load (WB)", "k-"),
     ):
         ax1.plot(u, [r[key] / 1e8 for r in single], style, label=label)
     ax1.set_xlabel("contact position [base pitches from the start of contact]")
@@ -40,6 +41,13 @@ def fe_figure(single: list[dict], mean: MeanComparison, path: Path) -> None:
             color=colour,
             label=f"{part}, potential energy",
         )
+        ax2.plot(
+            u,
+            [r[f"{part}_wb"] * 1e9 for r in single],
+            ":",
+            color=colour,
+            label=f"{part}, at the load (WB)",
+        )
     ax2.set_xlabel("contact position [base pitches]")
     ax2.set_ylabel("compliance [1e-9 m/N]")
     ax2.legend(fontsize=7, ncol=2)
@@ -49,6 +57,7 @@ def fe_figure(single: list[dict], mean: MeanComparison, path: Path) -> None:
         ("k_fe_strain", "FE strain, pairs coupled", "s"),
         ("k_fe_parallel_stress", "FE stress, pairs in parallel", "^"),
         ("k_pe", "potential energy", "kx"),
+        ("k_wb", "potential energy at the load (WB)", "k+"),
     ):
         ax3.plot(ph, [r[key] / 1e8 for r in mean.rows], style, label=label)
     ax3.set_xlabel("phase [mesh periods]")

@@ -36,6 +36,7 @@ from gear_env.model.tooth_form import generated_teeth
 from gear_env.stiffness.fem.elasticity import PLANE_STATES, PlaneElasticity
 from gear_env.stiffness.fem.meshing import Refinement, mesh_region
 from gear_env.stiffness.fem.outline import FlankPoint, GearBody, turned
+from gear_env.stiffness.loaded_mesh import mesh_force
 from gear_env.stiffness.local_contact import contact_half_width
 from gear_env.support.memory import check_memory
 from gear_env.support.validation import InputError, real_number
@@ -112,11 +113,6 @@ def gear_bodies(params: GearboxParams) -> tuple[GearBody, GearBody]:
     teeth = generated_teeth(params)
     bores = (params.pinion_bore_radius, params.gear_bore_radius)
     return tuple(GearBody(teeth[i], g.tip_radius[i], bores[i]) for i in range(2))
-
-
-def mesh_force(params: GearboxParams) -> float:
-    """The nominal mesh force M_1 / r_b1, N (the load the FE applies)."""
-    return params.motor_torque / geometry(params).base_radius[0]
 
 
 def hertz_half_width(
