@@ -328,6 +328,37 @@ def _fe_study(args: argparse.Namespace, p) -> dict:
     return {"single": single, "mean": mean, "convergence_rows": convergence_rows(study)}
 
 
+def _cmd_fe_validation(args: argparse.Namespace) -> int:
+    """``spurgear fe-validation``: the FE reference on the validation geometries."""
+    from dataclasses import replace
+
+    from gear_env.study.stiffness_validation import (
+        BODY_SIZE,
+        GEOMETRIES,
+        geometry_params,
+        run_fe_validation,
+    )
+
+    names = list(GEOMETRIES) if args.geometries is None else args.geometries.split(",")
+    params = [geometry_params(n) for n in names]
+    import gmsh  # noqa: F401  (the [fem] extra, before any work)
+    import skfem  # noqa: F401
+
+    from gear_env.stiffness.fem.reference import FESettings, fe_bytes, gear_bodies
+    from gear_env.support.memory import check_memory
+
+    finer = replace(FESettings(), body_size=BODY_SIZE, refine=2.0 * args.fe_refine)
+    largest = max(fe_bytes(b, finer) for p in params for b in gear_bodies(p))
+    check_memory(
+        args.jobs * largest,
+        f"spurgear fe-validation --fe-refine {args.fe_refine:g} --jobs {args.jobs}",
+        "a smaller --fe-refine or fewer --jobs",
+    )
+    out = run_fe_validation(args.out, names, args.fe_refine, args.jobs, args.force)
+    print(f"wrote {out}")
+    return 0
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     import time
 
@@ -572,6 +603,27 @@ def _build_parser() -> argparse.ArgumentParser:
         "--force", "--overwrite", action="store_true", help="replace a completed run in --out"
     )
     stf.set_defaults(func=_cmd_stiffness)
+
+    fev = sub.add_parser(
+        "fe-validation",
+        help="the FE reference on six geometries beside the mesh-stiffness models "
+        "(needs gear_env[fem]; docs/model.md)",
+    )
+    fev.add_argument("--out", type=Path, required=True, help="directory to write")
+    fev.add_argument("--geometries", help="comma-separated names (default all; see docs/model.md)")
+    fev.add_argument(
+        "--fe-refine",
+        type=number(low=0.0, low_open=True),
+        default=1.0,
+        help="divide the FE's element sizes by this (default 1; the check runs it and 2x)",
+    )
+    fev.add_argument(
+        "--jobs", type=count(1), default=1, help="FE positions solved at once, one process each"
+    )
+    fev.add_argument(
+        "--force", "--overwrite", action="store_true", help="replace a completed run in --out"
+    )
+    fev.set_defaults(func=_cmd_fe_validation)
 
     rep = sub.add_parser(
         "reproduce", help="the paper's contact-ratio study: figures, tables and report.md"

@@ -197,3 +197,21 @@ def test_bad_requests_to_the_loaded_model(params):
         loaded_pair_compliance(params, [0.5], force=-1.0)
     with pytest.raises(InputError, match="reach"):
         tooth_compliance(tooth_profiles(params)[0], [0.4], 2e11, 0.3, 0.01, reach="tip")
+
+
+def test_the_tangent_stiffness_is_the_secant_less_the_contacts_log_term(params):
+    """d(F C(F))/dF = C(F) - 2 / (pi E L) (a ~ sqrt(F) in both teeth's ln(2 h / a)): the
+    stiffness of small vibrations about the operating load, which docs/model.md states
+    (2.5-3.3 % above the secant along the seed's path), against central differences."""
+    u = np.linspace(0.05, 1.6, 5)
+    force = mesh_force(params)
+    step = 1e-3 * force
+
+    def approach(f):
+        return f * loaded_pair_compliance(params, u, force=f).total
+
+    slope = (approach(force + step) - approach(force - step)) / (2 * step)
+    own = loaded_pair_compliance(params, u).total
+    s = 2 / (math.pi * params.youngs_modulus * params.face_width)
+    np.testing.assert_allclose(slope, own - s, rtol=1e-7)
+    assert np.all((1.02 < own / slope) & (own / slope < 1.04))

@@ -9,14 +9,17 @@ unit face width) and the mesh stiffness c_gamma_alpha (mean over the mesh cycle)
     C_B = [1 + 0.5 (1.2 - h_fP / m)] [1 - 0.02 (20 deg - alpha)],
     c_gamma_alpha = c' (0.75 eps_alpha + 0.25),
 
-in N/(mm um) per mm of face width, for a line load F_t / b of at least 100 N/mm (the
-linear range the potential-energy model describes). Used to check the model
+in N/(mm um) per mm of face width, for a line load F_t K_A / b of at least 100 N/mm;
+below it the standard lowers both by the factor (F_t K_A / b / 100 N/mm)^0.25
+(:attr:`IsoStiffness.low_load_factor`; F_t the nominal tangential force at the
+reference circle, K_A = 1 here). Used to check the model
 (docs/model.md, "Validation against ISO 6336-1") and reported beside it by
 ``spurgear reproduce``.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from gear_env.model.geometry import geometry
@@ -42,11 +45,32 @@ class IsoStiffness:
         c_gamma_alpha b: the mean mesh stiffness.
     contact_ratio : float
         eps_alpha used for ``mesh``.
+    line_load : float
+        F_t / b at the params' motor torque, N/mm (F_t = M_1 / r_1).
     """
 
     single: float
     mesh: float
     contact_ratio: float
+    line_load: float = math.nan
+
+    @property
+    def low_load_factor(self) -> float:
+        """(F_t / b / 100 N/mm)^0.25 below 100 N/mm, else 1: the standard's reduction
+        of c' and c_gamma for light loads (1 when the line load is unknown)."""
+        if not math.isfinite(self.line_load) or self.line_load >= 100.0:
+            return 1.0
+        return (self.line_load / 100.0) ** 0.25
+
+    @property
+    def single_at_load(self) -> float:
+        """:attr:`single` times :attr:`low_load_factor`, N/m."""
+        return self.single * self.low_load_factor
+
+    @property
+    def mesh_at_load(self) -> float:
+        """:attr:`mesh` times :attr:`low_load_factor`, N/m."""
+        return self.mesh * self.low_load_factor
 
 
 def iso_6336_stiffness(params: GearboxParams, face_width: float | None = None) -> IsoStiffness:
@@ -65,6 +89,8 @@ def iso_6336_stiffness(params: GearboxParams, face_width: float | None = None) -
     >>> iso = iso_6336_stiffness(GearboxParams.paper())
     >>> f"{iso.single:.4g}", f"{iso.mesh:.4g}", round(iso.contact_ratio, 4)
     ('2.053e+08', '3.047e+08', 1.6456)
+    >>> round(iso.line_load, 1), round(iso.low_load_factor, 3), f"{iso.mesh_at_load:.4g}"
+    (24.7, 0.705, '2.147e+08')
     """
     width = params.face_width if face_width is None else face_width
     q = ISO_C1 + ISO_C2 / params.pinion_teeth + ISO_C3 / params.gear_teeth
@@ -74,6 +100,10 @@ def iso_6336_stiffness(params: GearboxParams, face_width: float | None = None) -
     c_single = ISO_CM * ISO_CR * c_b / q  # N/(mm um) per mm = 1e9 N/m per m
     eps = geometry(params).contact_ratio
     scale = width * 1e9
+    tangential = params.motor_torque / geometry(params).pitch_radius[0]
     return IsoStiffness(
-        single=c_single * scale, mesh=c_single * (0.75 * eps + 0.25) * scale, contact_ratio=eps
+        single=c_single * scale,
+        mesh=c_single * (0.75 * eps + 0.25) * scale,
+        contact_ratio=eps,
+        line_load=tangential / (width * 1e3),
     )

@@ -56,12 +56,14 @@ from gear_env.stiffness.potential_energy import (
     tooth_compliance,
     tooth_profiles,
 )
+from gear_env.stiffness.potential_energy import clear_cache as clear_pe_cache
 from gear_env.support.validation import InputError, real_number
 
 __all__ = [
     "MESH_NAME",
     "PLANE_STATE",
     "build_potential_energy_wb",
+    "clear_cache",
     "loaded_pair_compliance",
     "loaded_potential_energy_mesh",
     "mesh_force",
@@ -317,6 +319,14 @@ def _build(
         jumps=jumps,
         description=description,
     )
+
+
+def clear_cache() -> None:
+    """Empty the caches of this model and of the potential-energy model it builds on
+    (benchmarks time a cold build)."""
+    _build.cache_clear()
+    _load_key.cache_clear()
+    clear_pe_cache()
 
 
 def build_potential_energy_wb(
