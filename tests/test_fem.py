@@ -190,6 +190,61 @@ def test_a_tapered_cantilever_is_softer_in_beam_theory_by_under_ten_percent():
     assert 1.05 * fe < _timoshenko(5e-3, 2.8e-3, 1e-3) < 1.12 * fe
 
 
+def _side_loaded_block(lever: float, c: float, above: float, a: float = 4e-5) -> float:
+    """FE displacement per unit load, along the load, of the centre-line point under a
+    Hertzian strip on the side of a plane-stress block (half depth ``c``) clamped at
+    x = 0, the strip at x = ``lever`` and ``above`` of block beyond it."""
+    length = lever + above
+
+    def line(p, q):
+        return np.column_stack([np.linspace(p[0], q[0], 5), np.linspace(p[1], q[1], 5)])
+
+    loop = [
+        line((0, -c), (length, -c)),
+        line((length, -c), (length, c)),
+        line((length, c), (lever + a, c)),
+        line((lever + a, c), (lever - a, c)),
+        line((lever - a, c), (0, c)),
+        line((0, c), (0, -c)),
+    ]
+    mesh = mesh_region(
+        loop,
+        base_size=c / 6,
+        refinements=[
+            Refinement((lever, c), a / 6, 2 * a, 0.25),
+            Refinement((lever, 0.0), c / 30, c, 0.25),
+        ],
+        embedded=[(lever, 0.0)],
+    ).skfem()
+    facets = mesh.boundary_facets()
+    mid = mesh.p[:, mesh.facets[:, facets]].mean(axis=1)
+    problem = PlaneElasticity(mesh, E, NU, "stress", facets[np.abs(mid[0]) < 1e-12])
+    strip = facets[(np.abs(mid[1] - c) < 1e-12) & (np.abs(mid[0] - lever) < a)]
+    load = problem.traction(
+        strip,
+        lambda x, y: np.sqrt(np.maximum(1 - (x - lever) ** 2 / a**2, 0.0)),
+        np.array([0, -1.0]),
+    )
+    total = -load[problem.components(np.arange(problem.dofs)) == 1].sum()
+    x = problem.solve(load / total)
+    return float(-problem.at_vertex(x, problem.vertex_at(np.array([lever, 0.0]), 1e-12))[1])
+
+
+def test_a_short_block_loaded_on_its_side_is_stiffer_than_timoshenkos_beam():
+    """A rigidly clamped block loaded by a strip on its side, measured at its centre line
+    under the load (the FE's beam of a tooth): Timoshenko's PL^3/3EI + 1.2 PL/GA is 1.055
+    times the FE at a lever of one depth and 1.167 at half a depth (measured, 4 mm of
+    block above the load): what remains of the beam ratio once the potential-energy
+    beams end at the centre line (docs/model.md)."""
+    c = 3e-3
+    g = E / (2 * (1 + NU))
+    ratios = []
+    for lever in (6e-3, 3e-3):
+        beam = lever**3 / (3 * E * 2 * c**3 / 3) + 1.2 * lever / (g * 2 * c)
+        ratios.append(beam / _side_loaded_block(lever, c, 4e-3))
+    assert 1.02 < ratios[0] < 1.09 and 1.12 < ratios[1] < 1.22
+
+
 def test_lame_parameters_of_the_two_plane_states():
     lam, mu = lame_parameters(E, NU, "strain")
     assert mu == pytest.approx(E / 2.6)
@@ -405,3 +460,25 @@ def test_stiffness_fe_command_on_a_coarse_mesh(tmp_path, capsys):
         assert (out / name).is_file()
     rows = (out / "fe_single_pair.csv").read_text().splitlines()
     assert len(rows) == 10
+
+
+@pytest.mark.slow
+def test_fe_validation_command_on_a_coarse_mesh(tmp_path, capsys):
+    """spurgear fe-validation on one geometry at coarse sizes: the data and the tables
+    are written, the FE converged, the loaded model lies in the band; a second run into
+    the same folder is refused."""
+    import json
+
+    from gear_env.study.stiffness_validation import validation_rows
+
+    out = tmp_path / "fev"
+    args = ["fe-validation", "--geometries", "z17-17", "--fe-refine", "0.3", "--out", str(out)]
+    assert main(args) == 0
+    data = json.loads((out / "fe_validation.json").read_text())
+    assert list(data["geometries"]) == ["z17-17"]
+    assert "| z17-17 | 17/17 |" in (out / "fe_validation.md").read_text()
+    (row,) = validation_rows(data)
+    assert row["in_band"] and row["convergence"] < 0.01
+    capsys.readouterr()
+    assert main(args) == 2
+    assert "fe-validation" in capsys.readouterr().err

@@ -82,3 +82,55 @@ def test_standard_geometry_has_positive_tip_thickness_and_clearance(paper):
     g = geometry(paper)
     assert min(g.tip_thickness) > 0.3 * paper.module
     assert g.clearance == pytest.approx((0.25 * paper.module,) * 2)
+
+
+# ------------------------------------------------------------ profile shift (V-zero)
+
+
+@pytest.mark.parametrize("x", [0.2, 0.4])
+def test_a_profile_shift_moves_the_circles_and_thickens_the_pinion(paper, x):
+    """V-zero shift x1 = x, x2 = -x: the same centre distance and line of action, tip
+    radii r + (1 +- x) m, the contact ratio of those tips (closed form), and the tip
+    thickness 2 r_a (pi/(2z) + 2 x tan(alpha)/z + inv(alpha) - inv(alpha_a)) equal to
+    the generated tooth's involute there (an independent code path)."""
+    from gear_env.model.geometry import involute
+    from gear_env.model.tooth_form import generated_teeth
+
+    p = paper.replace(profile_shift=x)
+    g, g0 = geometry(p), geometry(paper)
+    m, alpha = p.module, p.pressure_angle
+    assert g.centre_distance == g0.centre_distance
+    for i, (z, sign) in enumerate(((p.pinion_teeth, 1), (p.gear_teeth, -1))):
+        r = m * z / 2
+        assert g.tip_radius[i] == pytest.approx(r + (1 + sign * x) * m, rel=1e-15)
+        assert g.root_radius[i] == pytest.approx(r - (1.25 - sign * x) * m, rel=1e-15)
+        alpha_a = math.acos(r * math.cos(alpha) / g.tip_radius[i])
+        half = math.pi / (2 * z) + 2 * sign * x * math.tan(alpha) / z
+        s_a = 2 * g.tip_radius[i] * (half + involute(alpha) - involute(alpha_a))
+        assert g.tip_thickness[i] == pytest.approx(s_a, rel=1e-12)
+        tooth = generated_teeth(p)[i]
+        assert s_a == pytest.approx(
+            2 * g.tip_radius[i] * float(tooth.involute_half_angle(g.tip_radius[i])), rel=1e-12
+        )
+    rb = [m * z / 2 * math.cos(alpha) for z in (p.pinion_teeth, p.gear_teeth)]
+    path = sum(math.sqrt(ra**2 - b**2) for ra, b in zip(g.tip_radius, rb, strict=True))
+    path -= g.centre_distance * math.sin(alpha)
+    assert g.contact_ratio == pytest.approx(path / (math.pi * m * math.cos(alpha)), rel=1e-14)
+    assert g.tip_thickness[0] < g0.tip_thickness[0] and g.contact_ratio < g0.contact_ratio
+
+
+def test_profile_shift_is_checked_and_the_equal_addenda_family_refuses_it(paper):
+    from gear_env.model.geometry import equal_addenda, max_contact_ratio
+    from gear_env.support.validation import InputError
+
+    with pytest.raises(InputError, match="profile_shift must be in"):
+        paper.replace(profile_shift=1.2)
+    shifted = paper.replace(profile_shift=0.3)
+    for call in (
+        lambda: max_contact_ratio(shifted),
+        lambda: addendum_for_contact_ratio(shifted, 1.5),
+        lambda: equal_addenda(shifted, 1.5),
+    ):
+        with pytest.raises(InputError, match="unshifted teeth"):
+            call()
+    assert geometry(paper.replace(profile_shift=0.0)) == geometry(paper)

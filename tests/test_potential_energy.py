@@ -519,3 +519,27 @@ def test_curve_is_built_once_per_geometry_and_scaled_with_youngs_modulus():
     a = potential_energy_mesh(base)
     b = potential_energy_mesh(base.replace(mesh_frequency=833.0, bearing_damping=1.0e5))
     assert a is b
+
+
+def test_profile_shift_in_the_tooth_profiles_and_iso(params):
+    """A V-zero shift reaches both teeth as the generated tooth form has it (root and tip
+    circles, psi_b), and ISO's q' takes its x terms (by hand: C4 x1 + C5 x1/z1 + C6 x2 +
+    C7 x2/z2 + C8 x1^2 + C9 x2^2); unshifted, the model's numbers are unchanged."""
+    from gear_env.model.tooth_form import generated_teeth
+    from gear_env.stiffness.iso6336 import ISO_C1, ISO_C2, ISO_C3
+    from gear_env.stiffness.potential_energy import tooth_profiles
+
+    x = 0.4
+    p = params.replace(profile_shift=x)
+    for profile, tooth in zip(tooth_profiles(p), generated_teeth(p), strict=True):
+        assert profile.root_radius == pytest.approx(tooth.root_radius, rel=1e-15)
+        assert profile.base_half_angle == pytest.approx(tooth.base_half_angle, rel=1e-15)
+        assert profile.form_radius == tooth.form_radius
+    z1, z2 = p.pinion_teeth, p.gear_teeth
+    q = ISO_C1 + ISO_C2 / z1 + ISO_C3 / z2
+    q += -0.00635 * x - 0.11654 * x / z1 + 0.00193 * x + 0.24188 * x / z2
+    q += 0.00529 * x**2 + 0.00182 * x**2
+    c_b = 1 + 0.5 * (1.2 - 1.25)
+    want = 0.8 * c_b / q * p.face_width * 1e9
+    assert iso_6336_stiffness(p).single == pytest.approx(want, rel=1e-12)
+    assert potential_energy_mesh(p).mean != potential_energy_mesh(params).mean

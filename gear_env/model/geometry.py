@@ -118,18 +118,22 @@ class GearGeometry:
     clearance: tuple[float, float]
 
 
-def _tip_thickness(r: float, rb: float, ra: float, m: float, alpha: float) -> float:
+def _tip_thickness(
+    r: float, rb: float, ra: float, m: float, alpha: float, x: float = 0.0
+) -> float:
     alpha_a = math.acos(min(rb / ra, 1.0))
-    return 2.0 * ra * (math.pi * m / (4.0 * r) + involute(alpha) - involute(alpha_a))
+    half = math.pi * m / (4.0 * r) + x * m * math.tan(alpha) / r
+    return 2.0 * ra * (half + involute(alpha) - involute(alpha_a))
 
 
 def _geometry(
-    m: float, n1: int, n2: int, alpha: float, ha1: float, ha2: float, hf: float
+    m: float, n1: int, n2: int, alpha: float, ha1: float, ha2: float, hf: float, x: float = 0.0
 ) -> GearGeometry:
     r = (m * n1 / 2.0, m * n2 / 2.0)
     rb = (r[0] * math.cos(alpha), r[1] * math.cos(alpha))
-    ra = (r[0] + ha1 * m, r[1] + ha2 * m)
-    rf = (r[0] - hf * m, r[1] - hf * m)
+    shift = (x, -x)  # V-zero: the pinion's x, the gear's -x
+    ra = (r[0] + (ha1 + shift[0]) * m, r[1] + (ha2 + shift[1]) * m)
+    rf = (r[0] - (hf - shift[0]) * m, r[1] - (hf - shift[1]) * m)
     a = r[0] + r[1]
     # Tip radii below the base circle have no involute: treat the reach as zero.
     reach = tuple(math.sqrt(max(ra[i] ** 2 - rb[i] ** 2, 0.0)) for i in range(2))
@@ -138,7 +142,7 @@ def _geometry(
     pb = math.pi * m * math.cos(alpha)
     # Lowest contact point on gear i is where the other gear's tip meets the line.
     low = tuple(math.sqrt(rb[i] ** 2 + max(line - reach[1 - i], 0.0) ** 2) for i in range(2))
-    thick = tuple(_tip_thickness(r[i], rb[i], ra[i], m, alpha) for i in range(2))
+    thick = tuple(_tip_thickness(r[i], rb[i], ra[i], m, alpha, shift[i]) for i in range(2))
     clear = ((hf - ha2) * m, (hf - ha1) * m)
     return GearGeometry(
         centre_distance=a,
@@ -165,6 +169,7 @@ def geometry(params: ToothedPair) -> GearGeometry:
         params.pinion_addendum_coefficient,
         params.gear_addendum_coefficient,
         params.dedendum_coefficient,
+        getattr(params, "profile_shift", 0.0),
     )
 
 
@@ -230,6 +235,15 @@ def check_geometry(params: ToothedPair) -> None:
         raise InputError("infeasible gear geometry: " + "; ".join(problems))
 
 
+def _unshifted(params: ToothedPair, what: str) -> None:
+    """The equal-addenda family is of unshifted teeth: refuse a profile shift."""
+    x = getattr(params, "profile_shift", 0.0)
+    if x != 0.0:
+        raise InputError(
+            f"{what} describes unshifted teeth (the equal-addenda family); got profile_shift={x!r}"
+        )
+
+
 def max_contact_ratio(params: ToothedPair) -> tuple[float, float]:
     """Largest contact ratio of equal addenda before tip interference, and its h_a.
 
@@ -243,6 +257,7 @@ def max_contact_ratio(params: ToothedPair) -> tuple[float, float]:
     >>> round(eps, 4), round(h, 4)
     (2.0567, 1.2962)
     """
+    _unshifted(params, "max_contact_ratio")
     m, n1, n2 = params.module, params.pinion_teeth, params.gear_teeth
     alpha, hf = params.pressure_angle, params.dedendum_coefficient
     line = (m * (n1 + n2) / 2.0) * math.sin(alpha)
@@ -320,6 +335,7 @@ def addendum_for_contact_ratio(params: ToothedPair, contact_ratio: float) -> flo
     """
     if not isinstance(params, ToothedPair):
         raise InputError(f"params must be a GearboxParams, got {type(params).__name__}")
+    _unshifted(params, "addendum_for_contact_ratio")
     eps = real_number("contact_ratio", contact_ratio, low=1.0)
     m, n1, n2, alpha = params.module, params.pinion_teeth, params.gear_teeth, params.pressure_angle
     hf = params.dedendum_coefficient

@@ -34,6 +34,8 @@ ISO_53_A_TIP_RADIUS = 0.38
 _INTEGER_FIELDS = ("pinion_teeth", "gear_teeth")
 #: Fields that may be zero (all others must be positive).
 _NON_NEGATIVE_FIELDS = ("load_damping",)
+#: Fields that may have either sign (checked for range in __post_init__).
+_SIGNED_FIELDS = ("profile_shift",)
 
 
 @dataclass(frozen=True)
@@ -116,6 +118,12 @@ class GearboxParams:
         profile A). The rack's addendum is ``dedendum_coefficient`` (it cuts the root
         circles). Only the potential-energy mesh model uses it (the generated root
         fillet, :mod:`gear_env.model.tooth_form`). Not in the paper.
+    profile_shift : float
+        The pinion's profile shift coefficient x_1 (the cutting rack moved x_1 m away
+        from its centre); the gear's is -x_1 ("V-zero" shift: the centre distance and
+        the operating pressure angle stay those of unshifted teeth, the tip and root
+        circles move by x m and the tooth thickness at the pitch circle by 2 x m
+        tan(alpha)). -1 < x_1 < 1; 0 (the default, and the paper's) is unshifted.
 
     Notes
     -----
@@ -163,6 +171,7 @@ class GearboxParams:
     pinion_bore_radius: float = 0.0125
     gear_bore_radius: float = 0.020
     rack_tip_radius_coefficient: float = ISO_53_A_TIP_RADIUS
+    profile_shift: float = 0.0
 
     # ------------------------------------------------------------------ presets
     @classmethod
@@ -237,7 +246,10 @@ class GearboxParams:
                 raise InputError(f"{f.name} must be a real number, got {value!r}")
             if not math.isfinite(value):
                 raise InputError(f"{f.name} must be finite, got {value!r}")
-            if f.name in _NON_NEGATIVE_FIELDS:
+            if f.name in _SIGNED_FIELDS:
+                if not -1.0 < value < 1.0:
+                    raise InputError(f"{f.name} must be in (-1, 1), got {value!r}")
+            elif f.name in _NON_NEGATIVE_FIELDS:
                 if value < 0.0:
                     raise InputError(f"{f.name} must be non-negative, got {value!r}")
             elif value <= 0.0:

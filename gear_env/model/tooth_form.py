@@ -130,7 +130,7 @@ class GeneratedTooth(GearCircles):
     rack : BasicRack
     profile_shift : float
         x, modules (the rack's pitch line is x m off the pitch circle, outward for
-        x > 0). The pair geometry of the package has none; the tooth alone takes it.
+        x > 0). A pair's are ``GearboxParams.profile_shift`` and its negative.
 
     Notes
     -----
@@ -321,11 +321,13 @@ def rack_of(params: ToothedPair) -> BasicRack:
 
 
 def generated_teeth(params: ToothedPair) -> tuple[GeneratedTooth, GeneratedTooth]:
-    """(pinion, gear) teeth of ``params`` as :func:`rack_of` generates them (no profile shift)."""
+    """(pinion, gear) teeth of ``params`` as :func:`rack_of` generates them, with the
+    profile shifts x_1 and -x_1 (``profile_shift``)."""
     rack = rack_of(params)
+    x = getattr(params, "profile_shift", 0.0)
     return (
-        GeneratedTooth(params.pinion_teeth, params.module, rack),
-        GeneratedTooth(params.gear_teeth, params.module, rack),
+        GeneratedTooth(params.pinion_teeth, params.module, rack, x),
+        GeneratedTooth(params.gear_teeth, params.module, rack, -x),
     )
 
 

@@ -1,10 +1,13 @@
 """ISO 6336-1 Method B mesh stiffness: the standard's reference for spur gears.
 
-ISO 6336-1:2006, clause 9 (Method B), for external spur gears of solid steel bodies
-without profile shift: the single stiffness c' (largest stiffness of one tooth pair per
-unit face width) and the mesh stiffness c_gamma_alpha (mean over the mesh cycle),
+ISO 6336-1:2006, clause 9 (Method B), for external spur gears of solid steel bodies:
+the single stiffness c' (largest stiffness of one tooth pair per unit face width) and
+the mesh stiffness c_gamma_alpha (mean over the mesh cycle),
 
-    q' = C1 + C2 / z1 + C3 / z2,   C1 = 0.04723, C2 = 0.15551, C3 = 0.25791 mm um/N
+    q' = C1 + C2 / z1 + C3 / z2 + C4 x1 + C5 x1 / z1 + C6 x2 + C7 x2 / z2 + C8 x1^2
+         + C9 x2^2 mm um/N,   C1 = 0.04723, C2 = 0.15551, C3 = 0.25791, C4 = -0.00635,
+    C5 = -0.11654, C6 = -0.00193, C7 = -0.24188, C8 = 0.00529, C9 = 0.00182
+    (x1 = ``profile_shift``, x2 = -x1)
     c' = (1 / q') C_M C_R C_B,     C_M = 0.8, C_R = 1 (solid bodies),
     C_B = [1 + 0.5 (1.2 - h_fP / m)] [1 - 0.02 (20 deg - alpha)],
     c_gamma_alpha = c' (0.75 eps_alpha + 0.25),
@@ -25,10 +28,12 @@ from dataclasses import dataclass
 from gear_env.model.geometry import geometry
 from gear_env.model.params import GearboxParams
 
-__all__ = ["ISO_C1", "ISO_C2", "ISO_C3", "IsoStiffness", "iso_6336_stiffness"]
+__all__ = ["ISO_C1", "ISO_C2", "ISO_C3", "ISO_SHIFT_TERMS", "IsoStiffness", "iso_6336_stiffness"]
 
-#: Coefficients of q' for x = 0, mm um/N (ISO 6336-1:2006, table 7).
+#: Coefficients of q', mm um/N (ISO 6336-1:2006, table 7): the unshifted terms ...
 ISO_C1, ISO_C2, ISO_C3 = 0.04723, 0.15551, 0.25791
+#: ... and those of the profile shifts x1, x2 (C4 to C9).
+ISO_SHIFT_TERMS = (-0.00635, -0.11654, -0.00193, -0.24188, 0.00529, 0.00182)
 #: Theoretical-to-measured correction C_M and solid-body factor C_R.
 ISO_CM, ISO_CR = 0.8, 1.0
 
@@ -93,7 +98,13 @@ def iso_6336_stiffness(params: GearboxParams, face_width: float | None = None) -
     (24.7, 0.705, '2.147e+08')
     """
     width = params.face_width if face_width is None else face_width
-    q = ISO_C1 + ISO_C2 / params.pinion_teeth + ISO_C3 / params.gear_teeth
+    z1, z2 = params.pinion_teeth, params.gear_teeth
+    q = ISO_C1 + ISO_C2 / z1 + ISO_C3 / z2
+    x1 = params.profile_shift
+    if x1 != 0.0:
+        x2 = -x1
+        c4, c5, c6, c7, c8, c9 = ISO_SHIFT_TERMS
+        q += c4 * x1 + c5 * x1 / z1 + c6 * x2 + c7 * x2 / z2 + c8 * x1**2 + c9 * x2**2
     c_b = (1.0 + 0.5 * (1.2 - params.dedendum_coefficient)) * (
         1.0 - 0.02 * (20.0 - params.pressure_angle_deg)
     )

@@ -153,6 +153,9 @@ class ToothProfile(GearCircles):
         fillet; the model of release 0.1).
     rack_tip_radius : float
         The cutting rack's tip radius rho_fP, modules (``root="generated"`` only).
+    profile_shift : float
+        x, modules: the tip and root circles move out by x m and the tooth thickens by
+        2 x m tan(alpha) at the pitch circle (psi_b grows by 2 x tan(alpha) / N).
 
     Notes
     -----
@@ -171,6 +174,7 @@ class ToothProfile(GearCircles):
     bore_radius: float
     root: str = "generated"
     rack_tip_radius: float = ISO_53_A_TIP_RADIUS
+    profile_shift: float = 0.0
 
     def __post_init__(self) -> None:
         if self.root not in ROOT_FORMS:
@@ -182,22 +186,26 @@ class ToothProfile(GearCircles):
         if self.root != "generated":
             return None
         rack = BasicRack(self.pressure_angle, self.dedendum_coefficient, self.rack_tip_radius)
-        return GeneratedTooth(self.teeth, self.module, rack)
+        return GeneratedTooth(self.teeth, self.module, rack, self.profile_shift)
 
     @property
     def root_radius(self) -> float:
         """m."""
-        return self.pitch_radius - self.dedendum_coefficient * self.module
+        return self.pitch_radius - (self.dedendum_coefficient - self.profile_shift) * self.module
 
     @property
     def tip_radius(self) -> float:
         """m."""
-        return self.pitch_radius + self.addendum_coefficient * self.module
+        return self.pitch_radius + (self.addendum_coefficient + self.profile_shift) * self.module
 
     @property
     def base_half_angle(self) -> float:
         """psi_b, rad."""
-        return math.pi / (2.0 * self.teeth) + involute(self.pressure_angle)
+        return (
+            math.pi / (2.0 * self.teeth)
+            + involute(self.pressure_angle)
+            + 2.0 * self.profile_shift * math.tan(self.pressure_angle) / self.teeth
+        )
 
     @property
     def form_radius(self) -> float:
@@ -310,6 +318,7 @@ def tooth_profiles(
             params.pinion_bore_radius,
             root,
             rho,
+            params.profile_shift,
         ),
         ToothProfile(
             params.gear_teeth,
@@ -320,6 +329,7 @@ def tooth_profiles(
             params.gear_bore_radius,
             root,
             rho,
+            -params.profile_shift,
         ),
     )
 
@@ -968,6 +978,7 @@ _GEOMETRY_FIELDS = (
     "pinion_bore_radius",
     "gear_bore_radius",
     "rack_tip_radius_coefficient",
+    "profile_shift",
 )
 
 

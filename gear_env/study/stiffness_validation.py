@@ -50,7 +50,8 @@ __all__ = [
 ]
 
 #: The geometries: name -> (what it varies, the fields it changes in Table 1's params).
-#: Pinion teeth 17 to 80, ratios 1 to 4, face widths 16 and 40 mm, and a thin gear rim
+#: Pinion teeth 17 to 80, ratios 1 to 4, face widths 16 and 40 mm, a profile shift
+#: (V-zero, x1 = 0.4) and a thin gear rim
 #: (the thinnest the foundation term accepts: backup ratio 1.31 against 1.2). Bores keep
 #: the foundation fit's r_f / r_bore <= 7.
 GEOMETRIES: dict[str, tuple[str, dict]] = {
@@ -74,6 +75,10 @@ GEOMETRIES: dict[str, tuple[str, dict]] = {
         "80 teeth each",
         {"pinion_teeth": 80, "gear_teeth": 80, "pinion_bore_radius": 0.030,
          "gear_bore_radius": 0.030},
+    ),
+    "seed-x0.4": (
+        "the seed's pair with profile shift x1 = 0.4, x2 = -0.4",
+        {"profile_shift": 0.4},
     ),
     "seed-thin-rim": (
         "the seed's pair, gear rim 9.3 mm under the root (backup ratio 1.31)",
