@@ -247,7 +247,14 @@ def _cmd_stiffness(args: argparse.Namespace) -> int:
         "harmonics_1_5_N_per_m": tuple(mesh.harmonic_amplitudes(5)),
         "iso_6336_c_single_c_gamma": (iso.single, iso.mesh),
         "ratio_to_iso_single_mean": (max(pair_k) / iso.single, mesh.mean / iso.mesh),
+        "iso_line_load_N_per_mm": iso.line_load,
+        "iso_at_load_c_single_c_gamma": (iso.single_at_load, iso.mesh_at_load),
     }
+    if args.root == "generated":
+        from gear_env.stiffness.loaded_mesh import loaded_potential_energy_mesh
+
+        loaded = loaded_potential_energy_mesh(p, fault)
+        lines["wb_k_min_max_mean_N_per_m"] = (loaded.k_min, loaded.k_max, loaded.mean)
     for key, value in lines.items():
         text = " ".join(f"{v:.6g}" for v in value) if isinstance(value, tuple) else f"{value:.6g}"
         print(f"{key:<30}{text}")

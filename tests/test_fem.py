@@ -245,6 +245,33 @@ def test_a_short_block_loaded_on_its_side_is_stiffer_than_timoshenkos_beam():
     assert 1.02 < ratios[0] < 1.09 and 1.12 < ratios[1] < 1.22
 
 
+def test_the_models_centre_line_point_is_the_fes():
+    """Where the potential-energy beams now end (x* = x_c - h_c tan(beta), on the tooth
+    profile's own curves) is where the FE measures the tooth (the line of action through
+    the flank point of the FE's outline, crossed with the centre line): 1e-9 of the
+    radius, along the seed's path on both gears."""
+    from gear_env.stiffness.fem.reference import centre_line_point
+    from gear_env.stiffness.potential_energy import tooth_profiles
+
+    p = GearboxParams.paper()
+    start, pitch, line = path_of_contact(p)
+    for u in (0.1, 0.8, 1.6):
+        d1 = start + u * pitch
+        for body, profile, roll in zip(
+            gear_bodies(p),
+            tooth_profiles(p),
+            (
+                d1 / gear_bodies(p)[0].tooth.base_radius,
+                (line - d1) / gear_bodies(p)[1].tooth.base_radius,
+            ),
+            strict=True,
+        ):
+            x_c, h_c, _ = profile.involute(roll)
+            x_star = x_c - h_c * math.tan(roll - profile.base_half_angle)
+            crossing = centre_line_point(body, body.flank_point(roll))
+            assert float(np.hypot(*crossing)) == pytest.approx(float(x_star), rel=1e-9)
+
+
 def test_lame_parameters_of_the_two_plane_states():
     lam, mu = lame_parameters(E, NU, "strain")
     assert mu == pytest.approx(E / 2.6)
