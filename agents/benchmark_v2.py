@@ -60,7 +60,7 @@ from agents.benchmark import (
 from agents.run_files import write_manifest
 from agents.selection import SetJudge
 from agents.train import load_checkpoint, resolve_task
-from baselines.scores import Score, as_dicts, interquartile_mean, stratified_iqm
+from baselines.scores import Reference, Score, as_dicts, interquartile_mean, stratified_iqm
 from gear_env.envs.evaluation_sets import task_set
 from gear_env.support.atomic import OutputExistsError, read_marker, results_directory
 from gear_env.support.validation import InputError, integer
@@ -233,16 +233,40 @@ def _has_baselines(record: dict[str, Any], env_id: str) -> bool:
 
 
 def _judge(
-    entry: Entry, set_name: str, env_kwargs: dict[str, Any], quick: bool, judges: dict
+    entry: Entry,
+    set_name: str,
+    env_kwargs: dict[str, Any],
+    quick: bool,
+    judges: dict,
+    references: list[Reference] | None = None,
 ) -> SetJudge:
-    """The judge of ``set_name`` (its references computed once), shared by the seeds of
-    a run through ``judges``."""
+    """The judge of ``set_name`` (its references computed once, or the ``references``
+    published before), shared by the seeds of a run through ``judges``."""
     key = (set_name, entry.env, json.dumps(env_kwargs, sort_keys=True, default=str))
     if key not in judges:
         frozen = _quick_set(set_name) if quick else report_set(set_name)
         steps = QUICK_STEPS if quick else None
-        judges[key] = SetJudge(frozen, entry.env, env_kwargs, steps=steps)
+        judges[key] = SetJudge(frozen, entry.env, env_kwargs, steps=steps, references=references)
     return judges[key]
+
+
+def _published_set(
+    previous: dict[str, Any] | None, set_name: str
+) -> tuple[list[Reference] | None, dict[str, list[Score]]]:
+    """The references and the baselines' per-episode scores of ``set_name`` in the entry
+    record published before (none without one): re-deriving an entry for a controller
+    the table now names plays only that controller."""
+    if previous is None or set_name not in previous.get("sets", {}):
+        return None, {}
+    old = previous["sets"][set_name]
+    names = {f.name for f in dataclasses.fields(Reference)}
+    references = [
+        Reference(**{k: v for k, v in r.items() if k in names}) for r in old["references"]
+    ]
+    baselines = {
+        name: [Score(**row) for row in b["scores"]] for name, b in old["baselines"].items()
+    }
+    return references, baselines
 
 
 def _score_seed(
@@ -278,10 +302,13 @@ def _score_entry_v2(
     seeds: list[dict[str, Any]],
     quick: bool,
     judges: dict | None = None,
+    previous: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Every budget's and curve point's statistics of the entry on its report sets from
     its seeds' records (:func:`_score_seed`, in seed order), beside the baselines and the
-    reference on the same episodes."""
+    reference on the same episodes. ``previous``: the entry's record published before,
+    whose references and baseline scores are reused (the seeds were scored against
+    those references)."""
     from baselines.policies import make_policy
 
     judges = {} if judges is None else judges
@@ -289,7 +316,8 @@ def _score_entry_v2(
     env_kwargs = seeds[0]["env_kwargs"]
     sets: dict[str, Any] = {}
     for set_name in entry.report:
-        judge = _judge(entry, set_name, env_kwargs, quick, judges)
+        references, played = _published_set(previous, set_name)
+        judge = _judge(entry, set_name, env_kwargs, quick, judges, references)
 
         def scores(i: int, t: int, set_name: str = set_name) -> list[Score]:
             return [Score(**row) for row in seeds[i]["sets"][set_name][str(t)]["scores"]]
@@ -297,7 +325,10 @@ def _score_entry_v2(
         def chosen(i: int, t: int, set_name: str = set_name) -> int:
             return int(seeds[i]["sets"][set_name][str(t)]["timesteps"])
 
-        others = {name: judge.scores(make_policy(name)) for name in _baselines(entry.env)}
+        others = {
+            name: played[name] if name in played else judge.scores(make_policy(name))
+            for name in _baselines(entry.env)
+        }
         matrices = {k: np.array([[s.score for s in v]]) for k, v in others.items()}
         budgets = {}
         for b in spec.budgets:
@@ -437,10 +468,12 @@ def run_benchmark_v2(
         entry = spec.entries[name]
         digest = spec.digests[name]
         done = published / f"{name}.json"
+        previous = None
         if not force:
             record = _published_record(done, digest, quick, f"entry {name}")
             if record is not None and _has_baselines(record, entry.env):
                 continue  # (else its seeds are published: the entry is scored again)
+            previous = record
         used = _quick(spec, entry) if quick else spec
         seeds = list(range(QUICK_SEEDS if quick else entry.seeds))
         seed_dir = out / "seeds" / name
@@ -487,7 +520,7 @@ def run_benchmark_v2(
         if any(records[s] is None for s in seeds):
             continue  # the rest of its seeds in a later run
         ordered = [records[s] for s in seeds]
-        sets = _score_entry_v2(entry, used, ordered, quick, judges)
+        sets = _score_entry_v2(entry, used, ordered, quick, judges, previous)
         record = {
             "command": _command(spec, name, quick),
             "digest": digest,

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from baselines.scores import (
+    Reference,
     Score,
     aggregate,
     reference_table,
@@ -29,6 +30,7 @@ from baselines.scores import (
     set_for_task,
 )
 from gear_env.envs.evaluation_sets import EvaluationSet
+from gear_env.support.validation import InputError
 
 __all__ = ["SetJudge", "set_for_task", "summary_metrics"]
 
@@ -60,6 +62,10 @@ class SetJudge:
         ``env_kwargs``).
     steps : int, optional
         Episode length (default the id's registered one).
+    references : list of Reference, optional
+        The set's references as published before (the open loop and the optimum on each
+        episode, in the set's order): used instead of computing them again. Refused if
+        they are not of this set (its name, version and episodes).
     """
 
     def __init__(
@@ -68,10 +74,23 @@ class SetJudge:
         env_id: str,
         env_kwargs: dict[str, Any] | None = None,
         steps: int | None = None,
+        references: list[Reference] | None = None,
     ) -> None:
         self.set, self.observation_kwargs = set_for_task(name, env_id, env_kwargs)
         self.steps = steps
-        self.references = reference_table(self.set, steps)
+        if references is None:
+            self.references = reference_table(self.set, steps)
+            return
+        episodes = [(i, seed) for i, _, seed in self.set.episodes()]
+        given = [(r.point, r.seed) for r in references]
+        if given != episodes or any(
+            (r.set, r.set_version) != (self.set.name, self.set.version) for r in references
+        ):
+            raise InputError(
+                f"the references given are not those of set {self.set.name!r} version "
+                f"{self.set.version} (its episodes, in order)"
+            )
+        self.references = list(references)
 
     def scores(self, policy: Any) -> list[Score]:
         """``policy``'s score on every episode of the set."""

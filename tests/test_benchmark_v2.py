@@ -64,7 +64,7 @@ def test_the_version_2_table_is_checked(tmp_path):
     assert load_spec_v2(bad).digests["a"] != first
 
 
-def test_a_quick_version_2_benchmark_publishes_entry_by_entry(tmp_path):
+def test_a_quick_version_2_benchmark_publishes_entry_by_entry(tmp_path, monkeypatch):
     out, work = tmp_path / "results", tmp_path / "work"
     spec = tmp_path / "v2.toml"
     text = (
@@ -135,7 +135,25 @@ def test_a_quick_version_2_benchmark_publishes_entry_by_entry(tmp_path):
     del older["sets"]["benchmark-test"]["baselines"]["nominal-lqr"]
     entry_path.write_text(json.dumps(older))
     seed_stamp = first.stat().st_mtime_ns
+    # It plays only the missing controller: the published references and the other
+    # baselines' episodes are reused.
+    import agents.selection
+    import baselines.policies
+
+    played, make = [], baselines.policies.make_policy
+
+    def recompute(*args, **kwargs):
+        raise AssertionError("the references were computed again")
+
+    def counted(name, *args, **kwargs):
+        played.append(name)
+        return make(name, *args, **kwargs)
+
+    monkeypatch.setattr(agents.selection, "reference_table", recompute)
+    monkeypatch.setattr(baselines.policies, "make_policy", counted)
     run_benchmark_v2(spec, out, tmp_path / "elsewhere", entries=["ppo_full_state"], quick=True)
+    monkeypatch.undo()
+    assert played == ["nominal-lqr"]
     again = json.loads(entry_path.read_text())
     assert (
         again["sets"]["benchmark-test"]["baselines"]
@@ -165,3 +183,12 @@ def test_a_quick_version_2_benchmark_publishes_entry_by_entry(tmp_path):
     with pytest.raises(FileExistsError, match="not made by spurgear benchmark"):
         run_benchmark_v2(spec, foreign, tmp_path / "w2", entries=["ppo_sensors"], quick=True)
     assert not (tmp_path / "w2").exists()
+
+
+def test_a_judge_refuses_references_of_another_set():
+    from agents.selection import SetJudge
+    from baselines.scores import Reference
+
+    wrong = [Reference("benchmark-validation", 2, 0, "x", 12345, -1.0, -0.5, 1.0, 0.5)]
+    with pytest.raises(InputError, match="not those of set 'benchmark-validation'"):
+        SetJudge("benchmark-validation", "SpurGearBenchmark-v0", references=wrong)
