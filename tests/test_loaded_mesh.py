@@ -215,3 +215,59 @@ def test_the_tangent_stiffness_is_the_secant_less_the_contacts_log_term(params):
     s = 2 / (math.pi * params.youngs_modulus * params.face_width)
     np.testing.assert_allclose(slope, own - s, rtol=1e-7)
     assert np.all((1.02 < own / slope) & (own / slope < 1.04))
+
+
+# ------------------------------------------------------- against the published FE
+
+
+def test_the_loaded_model_lies_in_the_fe_band_on_every_geometry_it_accepts():
+    """The issue's criterion on the published FE reference (gear_env/data, written by
+    spurgear fe-validation): on every geometry but the thin rim, at all nine positions
+    and in the mean (pairs in parallel), the model lies between 0.97 x plane-stress FE
+    and 1.03 x plane-strain FE; every FE converged to below 1 % from element sizes /1
+    to /2; the old model does not (it is 9-25 % stiffer than plane-strain FE). The thin
+    rim is refused: the FE's pair is stiffer there than the old model's foundation term
+    makes it, which says the fit, not the body, ends there."""
+    from gear_env.study.stiffness_validation import (
+        GEOMETRIES,
+        load_fe_reference,
+        validation_rows,
+    )
+
+    rows = validation_rows(load_fe_reference())
+    assert [r["name"] for r in rows] == list(GEOMETRIES)
+    for r in rows:
+        assert r["convergence"] < 0.01
+        assert all(s["pe"] > 1.03 * s["fe_strain"] for s in r["single"])
+        if r["name"] == "seed-thin-rim":
+            assert r["refused"] and "r_f / r_bore = 1.148" in r["refused"]
+            continue
+        assert r["in_band"] and r["refused"] is None, r["name"]
+
+
+def test_the_loaded_model_refuses_a_body_that_ends_close_under_the_root(params):
+    from gear_env.stiffness.loaded_mesh import MIN_BORE_RATIO
+
+    gear = tooth_profiles(params)[1]
+    close = params.replace(gear_bore_radius=gear.root_radius / MIN_BORE_RATIO * 1.01)
+    for call in (
+        lambda: loaded_potential_energy_mesh(close),
+        lambda: loaded_pair_compliance(close, [0.5]),
+    ):
+        with pytest.raises(InputError, match=r"gear r_f / r_bore = 1\.98"):
+            call()
+    ok = params.replace(gear_bore_radius=gear.root_radius / MIN_BORE_RATIO * 0.999)
+    assert loaded_potential_energy_mesh(ok).mean > 0
+    assert potential_energy_mesh(close).mean > 0  # the published model keeps its range
+
+
+def test_the_published_fe_reference_is_the_commands_output():
+    """The package's FE numbers are the published run's file, byte for byte."""
+    from pathlib import Path
+
+    from gear_env.study.stiffness_validation import FE_REFERENCE
+
+    root = Path(__file__).resolve().parents[1]
+    published = root / "runs" / "results" / "fe_validation" / "fe_validation.json"
+    packaged = root / "gear_env" / "data" / FE_REFERENCE
+    assert published.read_bytes() == packaged.read_bytes()

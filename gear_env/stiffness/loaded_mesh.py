@@ -61,8 +61,10 @@ from gear_env.support.validation import InputError, real_number
 
 __all__ = [
     "MESH_NAME",
+    "MIN_BORE_RATIO",
     "PLANE_STATE",
     "build_potential_energy_wb",
+    "check_bores",
     "clear_cache",
     "loaded_pair_compliance",
     "loaded_potential_energy_mesh",
@@ -74,6 +76,12 @@ MESH_NAME = "potential_energy_wb"
 #: The plane state of the contact term: the beam terms are E and G = E / (2 (1 + nu)),
 #: and Sainsot's fit agrees with the plane-stress FE (docs/model.md).
 PLANE_STATE = "stress"
+#: Least r_f / r_bore of either gear: the FE (bore clamped, docs/model.md) shows
+#: Sainsot's foundation fit, made on solid bodies, too soft for a body that ends close
+#: under the root: at r_f / r_bore = 2.0 the pair is still 0.976-0.997 of the
+#: plane-stress FE, at 1.66 0.967-0.99, at 1.15 (a rim 1.3 tooth depths thick)
+#: 0.915-0.952 with a foundation 27-55 % too compliant. Below it the model refuses.
+MIN_BORE_RATIO = 2.0
 #: The tooth terms of :class:`PairCompliance`.
 _TERMS = ("bending", "shear", "axial", "foundation")
 #: Relative change of the load shares that ends the fixed point.
@@ -85,6 +93,23 @@ _SHARE_ROUNDS = 50
 def mesh_force(params: GearboxParams) -> float:
     """The nominal mesh force M_1 / r_b1 along the line of action, N."""
     return params.motor_torque / geometry(params).base_radius[0]
+
+
+def check_bores(params: GearboxParams) -> None:
+    """Refuse bodies the loaded model does not describe: besides the potential-energy
+    model's checks, r_f / r_bore below :data:`MIN_BORE_RATIO` for either gear."""
+    check_teeth(params, "generated")
+    for profile, name in zip(tooth_profiles(params), ("pinion", "gear"), strict=True):
+        ratio = profile.root_radius / profile.bore_radius
+        rim = (profile.root_radius - profile.bore_radius) * 1e3
+        if ratio < MIN_BORE_RATIO:
+            raise InputError(
+                f"mesh={MESH_NAME!r}: {name} r_f / r_bore = {ratio:.3f} is below "
+                f"{MIN_BORE_RATIO} (a body that ends {rim:.2f} mm "
+                "under the root): Sainsot's foundation fit is too soft there (the FE "
+                f"reference, docs/model.md); {name}_bore_radius at most "
+                f"{profile.root_radius / MIN_BORE_RATIO * 1e3:.2f} mm"
+            )
 
 
 def _depths(profile: ToothProfile, tau_c: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -149,6 +174,7 @@ def loaded_pair_compliance(
         ``hertz`` holds the local contact term (Weber and Banaschek's); the tooth terms
         reach the centre line.
     """
+    check_bores(params)
     u = np.atleast_1d(np.asarray(position, dtype=float))
     eps = geometry(params).contact_ratio
     if np.any(u < -1e-12) or np.any(u > eps + 1e-12):
@@ -213,7 +239,7 @@ def loaded_potential_energy_mesh(
         raise InputError(f"nodes_per_pitch must be an integer >= 8, got {nodes_per_pitch!r}")
     if not isinstance(params, GearboxParams):
         raise InputError(f"params must be a GearboxParams, got {type(params).__name__}")
-    check_teeth(params, "generated")
+    check_bores(params)
     if not params.motor_torque > 0.0:
         raise InputError(
             f"mesh={MESH_NAME!r} evaluates the stiffness at the operating load: "

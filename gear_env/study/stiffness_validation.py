@@ -51,9 +51,9 @@ __all__ = [
 
 #: The geometries: name -> (what it varies, the fields it changes in Table 1's params).
 #: Pinion teeth 17 to 80, ratios 1 to 4, face widths 16 and 40 mm, a profile shift
-#: (V-zero, x1 = 0.4) and a thin gear rim
-#: (the thinnest the foundation term accepts: backup ratio 1.31 against 1.2). Bores keep
-#: the foundation fit's r_f / r_bore <= 7.
+#: (V-zero, x1 = 0.4), the thinnest rim the new model accepts (r_f / r_bore
+#: 2.0) and a thin gear rim (backup ratio 1.31, which mesh="potential_energy" accepts and
+#: mesh="potential_energy_wb" refuses). Bores keep the foundation fit's r_f / r_bore <= 7.
 GEOMETRIES: dict[str, tuple[str, dict]] = {
     "seed": ("the seed paper's pair (Table 1)", {}),
     "z17-17": (
@@ -80,8 +80,14 @@ GEOMETRIES: dict[str, tuple[str, dict]] = {
         "the seed's pair with profile shift x1 = 0.4, x2 = -0.4",
         {"profile_shift": 0.4},
     ),
+    "seed-rim-2": (
+        "the seed's pair, gear bore 36.1 mm (r_f / r_bore 2.0, the least the new model "
+        "accepts; rim 5.06 tooth depths)",
+        {"gear_bore_radius": 0.0361},
+    ),
     "seed-thin-rim": (
-        "the seed's pair, gear rim 9.3 mm under the root (backup ratio 1.31)",
+        "the seed's pair, gear rim 9.3 mm under the root (backup ratio 1.31, "
+        "r_f / r_bore 1.15)",
         {"gear_bore_radius": 0.0629},
     ),
 }  # fmt: skip
@@ -206,13 +212,18 @@ def validation_rows(data: dict) -> list[dict]:
                 "run spurgear fe-validation again"
             )
         u = np.array([r["position"] for r in fe["single"]])
-        wb = loaded_pair_compliance(p, u).stiffness
+        try:
+            wb = loaded_pair_compliance(p, u).stiffness
+            wb_mean = loaded_potential_energy_mesh(p).mean
+            refused = None
+        except InputError as exc:  # outside the model's range (said, not extrapolated)
+            wb, wb_mean, refused = np.full(u.size, math.nan), math.nan, str(exc)
         pe = pair_compliance(p, u).stiffness
         iso = iso_6336_stiffness(p)
         mean = {
             "fe": fe["mean"]["fe"],
             "fe_parallel": fe["mean"]["fe_parallel"],
-            "wb": loaded_potential_energy_mesh(p).mean,
+            "wb": wb_mean,
             "pe": potential_energy_mesh(p).mean,
             "iso": iso.mesh,
             "iso_at_load": iso.mesh_at_load,
@@ -230,7 +241,7 @@ def validation_rows(data: dict) -> list[dict]:
         ]
         inside = all(lo * s["fe_stress"] <= s["wb"] <= hi * s["fe_strain"] for s in single)
         par = mean["fe_parallel"]
-        inside_mean = lo * par["stress"] <= mean["wb"] <= hi * par["strain"]
+        inside_mean = bool(lo * par["stress"] <= mean["wb"] <= hi * par["strain"])
         change = fe["convergence"]["change"]
         rows.append(
             {
@@ -249,13 +260,24 @@ def validation_rows(data: dict) -> list[dict]:
                 "in_band": inside and inside_mean,
                 "in_band_single": inside,
                 "in_band_mean": inside_mean,
+                "refused": refused,
             }
         )
     return rows
 
 
 def _span(values: list[float]) -> str:
+    if any(math.isnan(v) for v in values):
+        return "refused"
     return f"{min(values):.3f}-{max(values):.3f}"
+
+
+def _cell(value: float, fmt: str) -> str:
+    return "refused" if math.isnan(value) else format(value, fmt)
+
+
+def _band(row: dict, key: str) -> str:
+    return "refused" if row["refused"] else ("yes" if row[key] else "no")
 
 
 def validation_lines(data: dict) -> list[str]:
@@ -283,7 +305,7 @@ def validation_lines(data: dict) -> list[str]:
             f"{_span([x['wb'] / x['fe_strain'] for x in s])} | "
             f"{_span([x['pe'] / x['fe_stress'] for x in s])} | "
             f"{r['iso_single'] / max(x['fe_stress'] for x in s):.3f} | "
-            f"{'yes' if r['in_band_single'] else 'no'} |"
+            f"{_band(r, 'in_band_single')} |"
         )
     out += [
         "",
@@ -302,10 +324,10 @@ def validation_lines(data: dict) -> list[str]:
         par = m["fe_parallel"]
         out.append(
             f"| {r['name']} | {m['fe']['stress'] / 1e8:.3f} | {m['fe']['strain'] / 1e8:.3f} | "
-            f"{par['stress'] / 1e8:.3f} | {par['strain'] / 1e8:.3f} | {m['wb'] / 1e8:.3f} | "
-            f"{m['wb'] / par['stress']:.3f} | {m['pe'] / 1e8:.3f} | "
-            f"{m['pe'] / par['stress']:.3f} | {m['iso'] / 1e8:.3f} | "
-            f"{m['iso_at_load'] / 1e8:.3f} | {'yes' if r['in_band_mean'] else 'no'} |"
+            f"{par['stress'] / 1e8:.3f} | {par['strain'] / 1e8:.3f} | "
+            f"{_cell(m['wb'] / 1e8, '.3f')} | {_cell(m['wb'] / par['stress'], '.3f')} | "
+            f"{m['pe'] / 1e8:.3f} | {m['pe'] / par['stress']:.3f} | {m['iso'] / 1e8:.3f} | "
+            f"{m['iso_at_load'] / 1e8:.3f} | {_band(r, 'in_band_mean')} |"
         )
     for r in rows:
         out += [
@@ -318,20 +340,23 @@ def validation_lines(data: dict) -> list[str]:
         for x in r["single"]:
             out.append(
                 f"| {x['position']:.4f} | {x['fe_stress'] / 1e8:.4f} | "
-                f"{x['fe_strain'] / 1e8:.4f} | {x['wb'] / 1e8:.4f} | {x['pe'] / 1e8:.4f} | "
-                f"{x['wb'] / x['fe_stress']:.3f} | {x['wb'] / x['fe_strain']:.3f} | "
-                f"{x['pe'] / x['fe_stress']:.3f} |"
+                f"{x['fe_strain'] / 1e8:.4f} | {_cell(x['wb'] / 1e8, '.4f')} | "
+                f"{x['pe'] / 1e8:.4f} | {_cell(x['wb'] / x['fe_stress'], '.3f')} | "
+                f"{_cell(x['wb'] / x['fe_strain'], '.3f')} | {x['pe'] / x['fe_stress']:.3f} |"
             )
-    verdict = [r["name"] for r in rows if not r["in_band"]]
+    outside = [r["name"] for r in rows if not r["in_band"] and not r["refused"]]
+    refused = [r for r in rows if r["refused"]]
+    accepted = "every geometry" if not refused else "every geometry it accepts"
     out += [
         "",
         f"Band: {BAND[0]} x FE plane stress to {BAND[1]} x FE plane strain. "
         + (
-            "The new model is inside it on every geometry, at every position and in the mean."
-            if not verdict
-            else f"Outside it: {', '.join(verdict)}."
+            f"The new model is inside it on {accepted}, at every position and in the mean."
+            if not outside
+            else f"Outside it: {', '.join(outside)}."
         ),
     ]
+    out += [f"Refused by the new model: {r['name']}: {r['refused']}." for r in refused]
     if any(not math.isfinite(r["convergence"]) for r in rows):  # pragma: no cover
         raise InputError("FE reference without a convergence check")
     return out
