@@ -26,7 +26,11 @@ from gear_env.model.params import GearboxParams
 from gear_env.stiffness.fem.elasticity import PLANE_STATES
 from gear_env.stiffness.fem.reference import FESettings, PairResult, fe_pair
 from gear_env.stiffness.loaded_mesh import loaded_pair_compliance, loaded_potential_energy_mesh
-from gear_env.stiffness.potential_energy import pair_compliance, potential_energy_mesh
+from gear_env.stiffness.potential_energy import (
+    PairCompliance,
+    pair_compliance,
+    potential_energy_mesh,
+)
 from gear_env.support.validation import InputError, integer
 
 __all__ = [
@@ -89,7 +93,11 @@ def single_pair_table(
     pe = pair_compliance(params, u)
     beam_pe = pe.bending + pe.shear + pe.axial
     teeth_pe = beam_pe + pe.foundation
-    wb = loaded_pair_compliance(params, u)
+    try:
+        wb = loaded_pair_compliance(params, u)
+    except InputError:  # a body the loaded model refuses: its columns are NaN
+        nan = np.full(u.size, math.nan)
+        wb = PairCompliance(nan, *(np.stack([nan, nan]) for _ in range(4)))
     beam_wb = wb.bending + wb.shear + wb.axial
     teeth_wb = beam_wb + wb.foundation
     rows = []
@@ -175,8 +183,11 @@ def mesh_mean(
     results = _map([(params, float(p), "mesh", settings) for p in phases], jobs)
     mesh = potential_energy_mesh(params)
     k_pe = mesh.at_phase(np.array(phases))
-    loaded = loaded_potential_energy_mesh(params)
-    k_wb = loaded.at_phase(np.array(phases))
+    try:
+        loaded = loaded_potential_energy_mesh(params)
+        k_wb, wb_mean = loaded.at_phase(np.array(phases)), loaded.mean
+    except InputError:  # a body the loaded model refuses: NaN
+        k_wb, wb_mean = np.full(len(phases), math.nan), math.nan
     rows = [
         {
             "phase": float(p),
@@ -198,7 +209,7 @@ def mesh_mean(
         pe=mesh.mean,
         rows=rows,
         wb_points=float(wts @ k_wb),
-        wb=loaded.mean,
+        wb=wb_mean,
     )
 
 
