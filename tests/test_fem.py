@@ -491,21 +491,25 @@ def test_stiffness_fe_command_on_a_coarse_mesh(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_fe_validation_command_on_a_coarse_mesh(tmp_path, capsys):
-    """spurgear fe-validation on one geometry at coarse sizes: the data and the tables
-    are written, the FE converged, the loaded model lies in the band; a second run into
-    the same folder is refused."""
+    """spurgear fe-validation on two geometries at coarse sizes: the data and the tables
+    are written, the FE converged, the loaded model lies in the band on the one it
+    accepts and is said to refuse the other; a second run into the same folder is
+    refused."""
     import json
 
     from gear_env.study.stiffness_validation import validation_rows
 
     out = tmp_path / "fev"
-    args = ["fe-validation", "--geometries", "z17-17", "--fe-refine", "0.3", "--out", str(out)]
+    names = "z17-17,seed-thin-rim"
+    args = ["fe-validation", "--geometries", names, "--fe-refine", "0.3", "--out", str(out)]
     assert main(args) == 0
     data = json.loads((out / "fe_validation.json").read_text())
-    assert list(data["geometries"]) == ["z17-17"]
-    assert "| z17-17 | 17/17 |" in (out / "fe_validation.md").read_text()
-    (row,) = validation_rows(data)
+    assert list(data["geometries"]) == ["z17-17", "seed-thin-rim"]
+    text = (out / "fe_validation.md").read_text()
+    assert "| z17-17 | 17/17 |" in text and "Refused by the new model: seed-thin-rim" in text
+    row, thin = validation_rows(data)
     assert row["in_band"] and row["convergence"] < 0.01
+    assert thin["refused"] and thin["convergence"] < 0.01
     capsys.readouterr()
     assert main(args) == 2
     assert "fe-validation" in capsys.readouterr().err
