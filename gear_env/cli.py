@@ -613,7 +613,7 @@ def _build_parser() -> argparse.ArgumentParser:
 
     fev = sub.add_parser(
         "fe-validation",
-        help="the FE reference on six geometries beside the mesh-stiffness models "
+        help="the FE reference on eight geometries beside the mesh-stiffness models "
         "(needs gear_env[fem]; docs/model.md)",
     )
     fev.add_argument("--out", type=Path, required=True, help="directory to write")

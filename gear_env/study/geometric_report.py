@@ -32,6 +32,7 @@ from gear_env.study.paper import CONTACT_RATIOS, MESH_FREQUENCIES
 from gear_env.study.paper_runs import preset, run_parallel
 from gear_env.study.report_io import METRICS, md_table, write_csv
 from gear_env.study.report_summary import template
+from gear_env.study.stiffness_validation import load_fe_reference, validation_lines
 from gear_env.support.plotting import pyplot, save_figure
 
 __all__ = ["GEOMETRIC_SWEEP_POINTS", "geometric_section"]
@@ -99,6 +100,7 @@ def geometric_section(
         tip_clearance=TIP_CLEARANCE,
         iso_table=_iso_table(iso_rows),
         iso_reading=_iso_reading(iso_rows),
+        fe_validation="\n".join(validation_lines(load_fe_reference())),
         findings=_findings(runs, base),
         minima_table=_minima_table(runs),
         minima_reading=_minimum_sentence(runs),

@@ -1,4 +1,4 @@
-"""The mesh-stiffness models against the FE reference on six geometries.
+"""The mesh-stiffness models against the FE reference on eight geometries.
 
 ``spurgear fe-validation --out DIR`` runs the finite-element reference
 (:mod:`gear_env.stiffness.fem`, the ``[fem]`` extra) on the geometries of
