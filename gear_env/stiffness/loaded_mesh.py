@@ -303,7 +303,6 @@ def _build(
         radius[rows] = r[inverse].reshape(shape)
         depths[0][rows] = d[0][inverse].reshape(shape)
         depths[1][rows] = d[1][inverse].reshape(shape)
-    radius = np.where(radius > 0.0, radius, 1.0)  # a pair at the path's ends is off
     force = np.full(on.shape, mesh_force(params))
     scale = 2.0 / (math.pi * params.youngs_modulus * width)
     values = []

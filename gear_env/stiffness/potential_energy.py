@@ -389,20 +389,16 @@ def _loaded_half_thickness(profile: ToothProfile, fault: ToothFault | None) -> f
     return math.inf if fault is None else fault.loaded_half_thickness(h_start)
 
 
-def _root_cuts(profile: ToothProfile, kinks: list[tuple[str, float]], end: float | None) -> list:
-    """Interval ends of the Gauss rule below the involute, from the root to ``end`` (the
-    segment's own end when None) in the segment's parameter."""
+def _root_cuts(profile: ToothProfile, kinks: list[tuple[str, float]]) -> list:
+    """Interval ends of the Gauss rule below the involute, from the root section to the
+    segment's end, in the segment's parameter."""
     kind, lo, hi = profile.root_segment
-    top = hi if end is None else end
     cuts = [lo, *sorted((v for k, v in kinks if k == kind), reverse=hi < lo), hi]
     if kind == "fillet":
         # The fillet turns fast near the root circle: more intervals, graded there.
         inner = lo + (hi - lo) * np.linspace(0.0, 1.0, _FILLET_INTERVALS + 1) ** 2
         cuts = sorted({*cuts, *inner.tolist()}, reverse=hi < lo)
-    if end is None:
-        return cuts
-    inside = [c for c in cuts if (c - lo) * (top - c) > 0.0]
-    return [lo, *inside, top]
+    return cuts
 
 
 def _section_integrals(
@@ -422,7 +418,7 @@ def _section_integrals(
     kinks = _crack_kinks(profile, h_q, float(tau_c.max())) if math.isfinite(h_q) else []
     root = profile.root_segment
     if root is not None:
-        cuts = _root_cuts(profile, kinks, None)
+        cuts = _root_cuts(profile, kinks)
         total_root = _integrate(profile, root[0], np.array(cuts[:-1]), np.array(cuts[1:]), h_q)
         total_root = total_root.sum(1)
     # Involute: intervals between sorted stations, kinks and a floor of _MIN_INTERVALS
@@ -443,7 +439,7 @@ def _root_integrals(
     holds each end, then Gauss on that interval's part."""
     h_q = _loaded_half_thickness(profile, fault)
     kinks = _crack_kinks(profile, h_q, profile.involute_start) if math.isfinite(h_q) else []
-    cuts = np.array(_root_cuts(profile, kinks, None))
+    cuts = np.array(_root_cuts(profile, kinks))
     parts = _integrate(profile, "fillet", cuts[:-1], cuts[1:], h_q)
     cum = np.concatenate([np.zeros((4, 1)), np.cumsum(parts, axis=1)], axis=1)
     # x grows from the root circle (gamma = pi/2) to the form circle along the cuts.
