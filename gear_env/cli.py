@@ -540,6 +540,19 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_fe_run_options(parser: argparse.ArgumentParser) -> None:
+    """``--fe-refine`` and ``--jobs`` of the commands that run the FE reference."""
+    parser.add_argument(
+        "--fe-refine",
+        type=number(low=0.0, low_open=True),
+        default=1.0,
+        help="divide the FE's element sizes by this (default 1; the check runs it and 2x)",
+    )
+    parser.add_argument(
+        "--jobs", type=count(1), default=1, help="FE positions solved at once, one process each"
+    )
+
+
 def _build_parser() -> argparse.ArgumentParser:
     from gear_env.stiffness.registry import mesh_names
 
@@ -596,15 +609,7 @@ def _build_parser() -> argparse.ArgumentParser:
         help="also the finite-element reference (needs gear_env[fem]): nine single-pair "
         "positions, the period's mean, a convergence check (docs/model.md)",
     )
-    stf.add_argument(
-        "--fe-refine",
-        type=number(low=0.0, low_open=True),
-        default=1.0,
-        help="divide the FE's element sizes by this (default 1; the check runs it and 2x)",
-    )
-    stf.add_argument(
-        "--jobs", type=count(1), default=1, help="FE positions solved at once, one process each"
-    )
+    _add_fe_run_options(stf)
     stf.add_argument("--out", type=Path, help="write CSV tables, params and a figure here")
     stf.add_argument(
         "--force", "--overwrite", action="store_true", help="replace a completed run in --out"
@@ -618,15 +623,7 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     fev.add_argument("--out", type=Path, required=True, help="directory to write")
     fev.add_argument("--geometries", help="comma-separated names (default all; see docs/model.md)")
-    fev.add_argument(
-        "--fe-refine",
-        type=number(low=0.0, low_open=True),
-        default=1.0,
-        help="divide the FE's element sizes by this (default 1; the check runs it and 2x)",
-    )
-    fev.add_argument(
-        "--jobs", type=count(1), default=1, help="FE positions solved at once, one process each"
-    )
+    _add_fe_run_options(fev)
     fev.add_argument(
         "--force", "--overwrite", action="store_true", help="replace a completed run in --out"
     )

@@ -38,10 +38,8 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from gear_env.model.geometry import CONTACT_RATIO_TOLERANCE, equal_addenda, geometry
-from gear_env.model.geometry import contact_ratio as geometric_contact_ratio
+from gear_env.model.geometry import geometry
 from gear_env.model.params import GearboxParams
-from gear_env.stiffness.base import PHASE_TOLERANCE
 from gear_env.stiffness.faults import ToothFault
 from gear_env.stiffness.local_contact import contact_half_width, weber_banaschek
 from gear_env.stiffness.potential_energy import (
@@ -49,10 +47,13 @@ from gear_env.stiffness.potential_energy import (
     PairCompliance,
     PotentialEnergyMeshStiffness,
     ToothProfile,
+    assemble_curve,
     check_teeth,
     contact_path,
+    curve_breaks,
     geometry_key,
     path_of_contact,
+    teeth_for_contact_ratio,
     tooth_compliance,
     tooth_profiles,
 )
@@ -275,10 +276,7 @@ def _build(
     nodes = np.unique(np.concatenate([nodes, [eps], [] if edges is None else edges]))
     first = -math.ceil(eps)  # earliest mesh period whose pair may still be in contact
     starts = np.arange(first, period)
-    breaks = np.concatenate([[0.0, float(period)], *(c + nodes for c in starts)])
-    breaks = np.unique(breaks[(breaks >= 0.0) & (breaks <= period)])
-    breaks = breaks[np.concatenate([[True], np.diff(breaks) > PHASE_TOLERANCE])]
-    breaks[-1] = float(period)
+    breaks = curve_breaks(period, [c + nodes for c in starts])
     mids = 0.5 * (breaks[:-1] + breaks[1:])
     # Pair c (rows) on segment j (columns), evaluated at both ends of the segment.
     u_mid = mids[None, :] - starts[:, None]
@@ -310,17 +308,6 @@ def _build(
         part = (radius[:, cols], (depths[0][:, cols], depths[1][:, cols]))
         full = teeth[:, cols] + _contact(params, force, part[0], part[1], width)
         values.append(_shared(full, scale, on).sum(axis=0))
-    k0, k1 = values
-    frac = eps - math.floor(eps)
-    jumps = [np.arange(period, dtype=float)]
-    if frac > PHASE_TOLERANCE:
-        jumps.append(np.arange(period) + frac)
-    if edges is not None:
-        jumps.append(np.mod(np.array(edges), period))
-    jumps = np.unique(np.mod(np.concatenate(jumps), period))
-    both = np.concatenate([k0, k1])
-    for arr in (breaks, k0, k1, jumps):
-        arr.setflags(write=False)
     description = {
         "method": (
             "potential energy at the operating load (Weber-Banaschek contact, bending, "
@@ -333,17 +320,7 @@ def _build(
         "plane_state": PLANE_STATE,
         "fault": None if fault is None else {"kind": type(fault).__name__, **vars(fault)},
     }
-    return PotentialEnergyMeshStiffness(
-        k_min=float(both.min()),
-        k_max=float(both.max()),
-        contact_ratio=float(eps),
-        breaks=breaks,
-        start_values=k0,
-        end_values=k1,
-        tooth_period=period,
-        jumps=jumps,
-        description=description,
-    )
+    return assemble_curve(eps, period, breaks, values[0], values[1], edges, description)
 
 
 def clear_cache() -> None:
@@ -362,8 +339,4 @@ def build_potential_energy_wb(
     """Registry builder of ``mesh="potential_energy_wb"``: the teeth that have
     ``contact_ratio`` (as :func:`gear_env.stiffness.potential_energy.build_potential_energy`
     reads it), at the params' operating load."""
-    if contact_ratio is not None:
-        own = geometric_contact_ratio(params)
-        if abs(real_number("contact_ratio", contact_ratio) - own) > CONTACT_RATIO_TOLERANCE:
-            params = equal_addenda(params, contact_ratio)
-    return loaded_potential_energy_mesh(params, fault)
+    return loaded_potential_energy_mesh(teeth_for_contact_ratio(params, contact_ratio), fault)

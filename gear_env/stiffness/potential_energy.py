@@ -60,12 +60,14 @@ __all__ = [
     "PairCompliance",
     "PotentialEnergyMeshStiffness",
     "ToothProfile",
+    "assemble_curve",
     "build_potential_energy",
     "build_potential_energy_radial",
     "centre_line_roll",
     "check_teeth",
     "clear_cache",
     "contact_path",
+    "curve_breaks",
     "geometry_key",
     "hertz_stiffness",
     "pair_compliance",
@@ -73,6 +75,7 @@ __all__ = [
     "potential_energy_mesh",
     "reachable_contact_ratio",
     "spall_positions",
+    "teeth_for_contact_ratio",
     "tooth_compliance",
     "tooth_profiles",
 ]
@@ -1023,16 +1026,10 @@ def _build(
     period = params.pinion_teeth if fault is not None else 1
     healthy = _healthy_pair_curve(params, nodes_per_pitch, root)
     faulty = _pair_curve(params, nodes_per_pitch, fault, root) if fault is not None else healthy
-    frac = eps - math.floor(eps)
     first = -math.ceil(eps)  # earliest mesh period whose pair may still be in contact
     starts = np.arange(first, period)
     curves = [faulty if c % period == 0 and fault is not None else healthy for c in starts]
-    breaks = np.concatenate(
-        [[0.0, float(period)]] + [c + curve[0] for c, curve in zip(starts, curves, strict=True)]
-    )
-    breaks = np.unique(breaks[(breaks >= 0.0) & (breaks <= period)])
-    breaks = breaks[np.concatenate([[True], np.diff(breaks) > PHASE_TOLERANCE])]
-    breaks[-1] = float(period)
+    breaks = curve_breaks(period, [c + curve[0] for c, curve in zip(starts, curves, strict=True)])
     mids = 0.5 * (breaks[:-1] + breaks[1:])
     k0 = np.zeros(mids.size)
     k1 = np.zeros(mids.size)
@@ -1044,16 +1041,7 @@ def _build(
         for out, end in ((k0, breaks[:-1]), (k1, breaks[1:])):
             w = (end[on] - c - nodes[j]) / span
             out[on] += v0[j] * (1.0 - w) + v1[j] * w
-    jumps = [np.arange(period, dtype=float)]
-    if frac > PHASE_TOLERANCE:
-        jumps.append(np.arange(period) + frac)
     edges = None if fault is None else fault.contact_edges(contact_path(params))
-    if edges is not None:
-        jumps.append(np.mod(np.array(edges), period))
-    jumps = np.unique(np.mod(np.concatenate(jumps), period))
-    both = np.concatenate([k0, k1])
-    for arr in (breaks, k0, k1, jumps):
-        arr.setflags(write=False)
     description = {
         "method": "potential energy (Hertz, bending, shear, axial, Sainsot foundation)",
         "contact_ratio": eps,
@@ -1061,6 +1049,42 @@ def _build(
         "root": root,
         "fault": None if fault is None else {"kind": type(fault).__name__, **vars(fault)},
     }
+    return assemble_curve(eps, period, breaks, k0, k1, edges, description)
+
+
+def curve_breaks(period: int, shifted: list[NDArray[np.float64]]) -> NDArray[np.float64]:
+    """The breaks of a mesh curve over ``period`` mesh periods: 0, the period and every
+    pair's nodes shifted to its mesh period (``shifted``) that fall inside, sorted, with
+    those closer than :data:`PHASE_TOLERANCE` merged."""
+    breaks = np.concatenate([[0.0, float(period)], *shifted])
+    breaks = np.unique(breaks[(breaks >= 0.0) & (breaks <= period)])
+    breaks = breaks[np.concatenate([[True], np.diff(breaks) > PHASE_TOLERANCE])]
+    breaks[-1] = float(period)
+    return breaks
+
+
+def assemble_curve(
+    eps: float,
+    period: int,
+    breaks: NDArray[np.float64],
+    k0: NDArray[np.float64],
+    k1: NDArray[np.float64],
+    edges: tuple[float, float] | None,
+    description: dict,
+) -> PotentialEnergyMeshStiffness:
+    """The read-only curve of the segments' start and end values ``k0``, ``k1`` between
+    ``breaks``, with its jumps: where a pair enters (each period's start), where one
+    leaves (eps's fraction later) and a spall's ``edges``."""
+    frac = eps - math.floor(eps)
+    jumps = [np.arange(period, dtype=float)]
+    if frac > PHASE_TOLERANCE:
+        jumps.append(np.arange(period) + frac)
+    if edges is not None:
+        jumps.append(np.mod(np.array(edges), period))
+    jumps = np.unique(np.mod(np.concatenate(jumps), period))
+    both = np.concatenate([k0, k1])
+    for arr in (breaks, k0, k1, jumps):
+        arr.setflags(write=False)
     return PotentialEnergyMeshStiffness(
         k_min=float(both.min()),
         k_max=float(both.max()),
@@ -1087,11 +1111,18 @@ def build_potential_energy(
     theirs, else equal addenda that give it with dedendum h_a + 0.25
     (:func:`gear_env.model.geometry.equal_addenda`).
     """
+    return potential_energy_mesh(teeth_for_contact_ratio(params, contact_ratio), fault, root=root)
+
+
+def teeth_for_contact_ratio(params: GearboxParams, contact_ratio: float | None) -> GearboxParams:
+    """The teeth a geometric model reads ``contact_ratio`` as: ``params``' own when it is
+    None or within :data:`CONTACT_RATIO_TOLERANCE` of theirs, else equal addenda that
+    give it (:func:`gear_env.model.geometry.equal_addenda`)."""
     if contact_ratio is not None:
         own = geometric_contact_ratio(params)
         if abs(real_number("contact_ratio", contact_ratio) - own) > CONTACT_RATIO_TOLERANCE:
-            params = equal_addenda(params, contact_ratio)
-    return potential_energy_mesh(params, fault, root=root)
+            return equal_addenda(params, contact_ratio)
+    return params
 
 
 #: The tooth root of each registered geometric mesh model.
