@@ -366,6 +366,68 @@ def _cmd_fe_validation(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_fe_rim(args: argparse.Namespace) -> int:
+    """``spurgear fe-rim``: the FE calibration of the thin-rim foundation factor."""
+    from dataclasses import replace
+
+    from gear_env.study.rim_calibration import (
+        BORE_RATIOS,
+        CALIBRATION_TEETH,
+        HELD_OUT_TEETH,
+        run_rim_calibration,
+    )
+
+    teeth = CALIBRATION_TEETH if args.teeth is None else _teeth_list("--teeth", args.teeth)
+    held = HELD_OUT_TEETH if args.held_out is None else _teeth_list("--held-out", args.held_out)
+    ratios = BORE_RATIOS if args.bore_ratios is None else _number_list(args.bore_ratios)
+    import gmsh  # noqa: F401  (the [fem] extra, before any work)
+    import skfem  # noqa: F401
+
+    from gear_env.model.params import GearboxParams
+    from gear_env.stiffness.fem.reference import FESettings, fe_bytes, gear_bodies
+    from gear_env.stiffness.potential_energy import tooth_profiles
+    from gear_env.support.memory import check_memory
+
+    coarse = replace(FESettings(), body_size=1.0, refine=args.fe_refine)
+    finer = replace(coarse, refine=2.0 * args.fe_refine)
+    largest = 0.0
+    for z in (*teeth, *held):
+        p = GearboxParams.paper().replace(pinion_teeth=z)
+        root = tooth_profiles(p)[0].root_radius
+        for ratio, s in ((max(ratios), coarse), (min(ratios), finer)):
+            body = gear_bodies(p.replace(pinion_bore_radius=root / ratio))[0]
+            largest = max(largest, fe_bytes(body, s, 1))
+    check_memory(
+        args.jobs * largest,
+        f"spurgear fe-rim --fe-refine {args.fe_refine:g} --jobs {args.jobs}",
+        "a smaller --fe-refine or fewer --jobs",
+    )
+    out = run_rim_calibration(
+        args.out, teeth, held, ratios, refine=args.fe_refine, jobs=args.jobs, force=args.force
+    )
+    print(f"wrote {out}")
+    return 0
+
+
+def _number_list(text: str) -> tuple[float, ...]:
+    """Comma-separated r_f / r_bore of ``--bore-ratios``."""
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise InputError(f"--bore-ratios takes comma-separated numbers, got {text!r}") from None
+
+
+def _teeth_list(flag: str, text: str) -> tuple[int, ...]:
+    """Comma-separated tooth counts of ``flag``."""
+    try:
+        values = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise InputError(f"{flag} takes comma-separated tooth counts, got {text!r}") from None
+    if any(v < 12 for v in values):
+        raise InputError(f"{flag}: tooth counts below 12 are not generated, got {text!r}")
+    return values
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     import time
 
@@ -628,6 +690,24 @@ def _build_parser() -> argparse.ArgumentParser:
         "--force", "--overwrite", action="store_true", help="replace a completed run in --out"
     )
     fev.set_defaults(func=_cmd_fe_validation)
+
+    fer = sub.add_parser(
+        "fe-rim",
+        help="the FE calibration of the thin-rim factor on Sainsot's foundation term "
+        "(needs gear_env[fem]; docs/model.md)",
+    )
+    fer.add_argument("--out", type=Path, required=True, help="directory to write")
+    fer.add_argument("--teeth", help="comma-separated tooth counts to fit (default the six)")
+    fer.add_argument("--held-out", help="comma-separated tooth counts to measure (default 50)")
+    fer.add_argument(
+        "--bore-ratios",
+        help="comma-separated r_f / r_bore, 2 first (default 2 down to 1.1, eleven)",
+    )
+    _add_fe_run_options(fer)
+    fer.add_argument(
+        "--force", "--overwrite", action="store_true", help="replace a completed run in --out"
+    )
+    fer.set_defaults(func=_cmd_fe_rim)
 
     rep = sub.add_parser(
         "reproduce", help="the paper's contact-ratio study: figures, tables and report.md"

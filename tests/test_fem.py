@@ -492,8 +492,8 @@ def test_stiffness_fe_command_on_a_coarse_mesh(tmp_path, capsys):
 @pytest.mark.slow
 def test_fe_validation_command_on_a_coarse_mesh(tmp_path, capsys):
     """spurgear fe-validation on two geometries at coarse sizes: the data and the tables
-    are written, the FE converged, the loaded model lies in the band on the one it
-    accepts and is said to refuse the other; a second run into the same folder is
+    are written, the FE converged, the loaded model lies in the band on the solid pair
+    and is computed (not refused) on the thin rim; a second run into the same folder is
     refused."""
     import json
 
@@ -506,10 +506,10 @@ def test_fe_validation_command_on_a_coarse_mesh(tmp_path, capsys):
     data = json.loads((out / "fe_validation.json").read_text())
     assert list(data["geometries"]) == ["z17-17", "seed-thin-rim"]
     text = (out / "fe_validation.md").read_text()
-    assert "| z17-17 | 17/17 |" in text and "Refused by the new model: seed-thin-rim" in text
+    assert "| z17-17 | 17/17 |" in text and "| seed-thin-rim | 19/48 |" in text
     row, thin = validation_rows(data)
     assert row["in_band"] and row["convergence"] < 0.01
-    assert thin["refused"] and thin["convergence"] < 0.01
+    assert thin["refused"] is None and thin["convergence"] < 0.01
     capsys.readouterr()
     assert main(args) == 2
     assert "fe-validation" in capsys.readouterr().err

@@ -220,14 +220,13 @@ def test_the_tangent_stiffness_is_the_secant_less_the_contacts_log_term(params):
 # ------------------------------------------------------- against the published FE
 
 
-def test_the_loaded_model_lies_in_the_fe_band_on_every_geometry_it_accepts():
+def test_the_loaded_model_lies_in_the_fe_band_on_every_geometry():
     """The issue's criterion on the published FE reference (gear_env/data, written by
-    spurgear fe-validation): on every geometry but the thin rim, at all nine positions
-    and in the mean (pairs in parallel), the model lies between 0.97 x plane-stress FE
-    and 1.03 x plane-strain FE; every FE converged to below 1 % from element sizes /1
-    to /2; the old model does not (it is 9-25 % stiffer than plane-strain FE). The thin
-    rim is refused: the FE's pair is stiffer there than the old model's foundation term
-    makes it, which says the fit, not the body, ends there."""
+    spurgear fe-validation): on every geometry, the thin rim (r_f / r_bore 1.15, with
+    the FE-calibrated factor on its foundation) too, at all nine positions and in the
+    mean (pairs in parallel), the model lies between 0.97 x plane-stress FE and 1.03 x
+    plane-strain FE; every FE converged to below 1 % from element sizes /1 to /2; the
+    old model does not (it is 9-25 % stiffer than plane-strain FE)."""
     from gear_env.study.stiffness_validation import (
         GEOMETRIES,
         load_fe_reference,
@@ -239,24 +238,25 @@ def test_the_loaded_model_lies_in_the_fe_band_on_every_geometry_it_accepts():
     for r in rows:
         assert r["convergence"] < 0.01
         assert all(s["pe"] > 1.03 * s["fe_strain"] for s in r["single"])
-        if r["name"] == "seed-thin-rim":
-            assert r["refused"] and "r_f / r_bore = 1.148" in r["refused"]
-            continue
         assert r["in_band"] and r["refused"] is None, r["name"]
 
 
-def test_the_loaded_model_refuses_a_body_that_ends_close_under_the_root(params):
+def test_the_loaded_model_refuses_a_body_thinner_than_its_calibration(params):
+    """Below the FE calibration's thinnest body (r_f / r_bore = 1.1) the loaded model
+    refuses, naming the bore; a 100-tooth gear keeps a rim of 1.8 tooth depths there, so
+    the backup-ratio check of both models does not decide it."""
     from gear_env.stiffness.loaded_mesh import MIN_BORE_RATIO
 
-    gear = tooth_profiles(params)[1]
-    close = params.replace(gear_bore_radius=gear.root_radius / MIN_BORE_RATIO * 1.01)
+    big = params.replace(gear_teeth=100)
+    gear = tooth_profiles(big)[1]
+    close = big.replace(gear_bore_radius=gear.root_radius / MIN_BORE_RATIO * 1.01)
     for call in (
         lambda: loaded_potential_energy_mesh(close),
         lambda: loaded_pair_compliance(close, [0.5]),
     ):
-        with pytest.raises(InputError, match=r"gear r_f / r_bore = 1\.98"):
+        with pytest.raises(InputError, match=r"gear r_f / r_bore = 1\.089 is below 1\.1"):
             call()
-    ok = params.replace(gear_bore_radius=gear.root_radius / MIN_BORE_RATIO * 0.999)
+    ok = big.replace(gear_bore_radius=gear.root_radius / MIN_BORE_RATIO * 0.999)
     assert loaded_potential_energy_mesh(ok).mean > 0
     assert potential_energy_mesh(close).mean > 0  # the published model keeps its range
 

@@ -20,8 +20,9 @@ docs/model.md, "A potential-energy model checked by the FE"):
   (once as beam, once as contact), which made the tooth 17-90 % too soft.
 
 Both teeth's terms are otherwise the same (bending, shear, axial compression and
-Sainsot, Velex and Duverger's fillet-foundation fit), and the pairs in contact act in
-parallel. The curve is evaluated at the operating load: the mesh force
+Sainsot, Velex and Duverger's fillet-foundation fit, times the FE-calibrated factor of
+:mod:`gear_env.stiffness.thin_rim` on a body with r_f / r_bore below 2), and the pairs in
+contact act in parallel. The curve is evaluated at the operating load: the mesh force
 F = M_1 / r_b1 (:func:`mesh_force`) shared by the pairs in contact in proportion to their
 stiffness (a fixed point, solved per instant). It is the secant stiffness there (force
 over approach at that load, as the FE measures it); the tangent stiffness of small
@@ -51,6 +52,7 @@ from gear_env.stiffness.potential_energy import (
     check_teeth,
     contact_path,
     curve_breaks,
+    foundation_lever,
     geometry_key,
     path_of_contact,
     teeth_for_contact_ratio,
@@ -58,6 +60,7 @@ from gear_env.stiffness.potential_energy import (
     tooth_profiles,
 )
 from gear_env.stiffness.potential_energy import clear_cache as clear_pe_cache
+from gear_env.stiffness.thin_rim import MIN_RIM_RATIO, RIM_REFERENCE_RATIO, rim_factor
 from gear_env.support.validation import InputError, real_number
 
 __all__ = [
@@ -77,12 +80,12 @@ MESH_NAME = "potential_energy_wb"
 #: The plane state of the contact term: the beam terms are E and G = E / (2 (1 + nu)),
 #: and Sainsot's fit agrees with the plane-stress FE (docs/model.md).
 PLANE_STATE = "stress"
-#: Least r_f / r_bore of either gear: the FE (bore clamped, docs/model.md) shows
-#: Sainsot's foundation fit, made on solid bodies, too soft for a body that ends close
-#: under the root: at r_f / r_bore = 2.0 the pair is still 0.976-0.997 of the
-#: plane-stress FE, at 1.66 0.967-0.99, at 1.15 (a rim 1.3 tooth depths thick)
-#: 0.915-0.952 with a foundation 27-55 % too compliant. Below it the model refuses.
-MIN_BORE_RATIO = 2.0
+#: Least r_f / r_bore of either gear: the thinnest body of the FE calibration of the
+#: thin-rim factor (:mod:`gear_env.stiffness.thin_rim`). Below
+#: :data:`~gear_env.stiffness.thin_rim.RIM_REFERENCE_RATIO` (2) the FE finds Sainsot's
+#: fit, made on solid bodies, too compliant (the foundation at r_f / r_bore = 1.15 is
+#: 0.45-0.80 of the fit's), and the model multiplies it by the calibrated factor.
+MIN_BORE_RATIO = MIN_RIM_RATIO
 #: The tooth terms of :class:`PairCompliance`.
 _TERMS = ("bending", "shear", "axial", "foundation")
 #: Relative change of the load shares that ends the fixed point.
@@ -107,8 +110,8 @@ def check_bores(params: GearboxParams) -> None:
             raise InputError(
                 f"mesh={MESH_NAME!r}: {name} r_f / r_bore = {ratio:.3f} is below "
                 f"{MIN_BORE_RATIO} (a body that ends {rim:.2f} mm "
-                "under the root): Sainsot's foundation fit is too soft there (the FE "
-                f"reference, docs/model.md); {name}_bore_radius at most "
+                "under the root): below the thinnest body of the FE calibration of the "
+                f"thin-rim foundation (docs/model.md); {name}_bore_radius at most "
                 f"{profile.root_radius / MIN_BORE_RATIO * 1e3:.2f} mm"
             )
 
@@ -133,6 +136,13 @@ def _teeth(
         tooth_compliance(pinion, taus[0], e, nu, width, fault, reach="centre_line"),
         tooth_compliance(gear, taus[1], e, nu, width, None, reach="centre_line"),
     ]
+    for term, profile, tau in zip(terms, (pinion, gear), taus, strict=True):
+        ratio = profile.root_radius / profile.bore_radius
+        if ratio < RIM_REFERENCE_RATIO:  # a thin body: the FE-calibrated factor
+            lever = foundation_lever(profile, tau)
+            term["foundation"] = term["foundation"] * rim_factor(
+                ratio, profile.root_half_angle, lever
+            )
     rho1, rho2 = d1, line - d1
     radius = rho1 * rho2 / (rho1 + rho2)
     return terms, radius, (_depths(pinion, taus[0]), _depths(gear, taus[1]))

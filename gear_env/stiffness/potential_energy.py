@@ -68,6 +68,7 @@ __all__ = [
     "clear_cache",
     "contact_path",
     "curve_breaks",
+    "foundation_lever",
     "geometry_key",
     "hertz_stiffness",
     "pair_compliance",
@@ -518,6 +519,27 @@ class PairCompliance:
         return 1.0 / self.total
 
 
+def _foundation_lever(
+    profile: ToothProfile,
+    x_c: NDArray[np.float64],
+    h_c: NDArray[np.float64],
+    beta: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Sainsot's u_f / s_f: the height above the root circle where the line of action
+    crosses the centre line, over the root chord 2 r_f theta_f."""
+    rf = profile.root_radius
+    return (x_c - h_c * np.tan(beta) - rf) / (2.0 * rf * profile.root_half_angle)
+
+
+def foundation_lever(profile: ToothProfile, tau_c: ArrayLike) -> NDArray[np.float64]:
+    """Sainsot's u_f / s_f at contact roll parameters ``tau_c`` (dimensionless): where
+    the line of action crosses the tooth's centre line, above the root circle, over the
+    root chord 2 r_f theta_f."""
+    tau_c = np.atleast_1d(np.asarray(tau_c, dtype=float))
+    x_c, h_c, _ = profile.involute(tau_c)
+    return _foundation_lever(profile, x_c, h_c, tau_c - profile.base_half_angle)
+
+
 def tooth_compliance(
     profile: ToothProfile,
     tau_c: ArrayLike,
@@ -588,9 +610,7 @@ def tooth_compliance(
     hr = rf / profile.bore_radius
     basis = np.array([1.0 / theta**2, hr**2, hr / theta, 1.0 / theta, hr, 1.0])
     l_s, m_s, p_s, q_s = SAINSOT_COEFFICIENTS @ basis
-    u_f = x_c - h_c * np.tan(beta) - rf
-    s_f = 2.0 * rf * theta
-    ratio = u_f / s_f
+    ratio = _foundation_lever(profile, x_c, h_c, beta)
     shape = l_s * ratio**2 + m_s * ratio + p_s * (1.0 + q_s * np.tan(beta) ** 2)
     foundation = cb**2 / (e * width) * shape
     return {

@@ -51,9 +51,10 @@ __all__ = [
 
 #: The geometries: name -> (what it varies, the fields it changes in Table 1's params).
 #: Pinion teeth 17 to 80, ratios 1 to 4, face widths 16 and 40 mm, a profile shift
-#: (V-zero, x1 = 0.4), the thinnest rim the new model accepts (r_f / r_bore
-#: 2.0) and a thin gear rim (backup ratio 1.31, which mesh="potential_energy" accepts and
-#: mesh="potential_energy_wb" refuses). Bores keep the foundation fit's r_f / r_bore <= 7.
+#: (V-zero, x1 = 0.4), the thinnest body where the new model uses Sainsot's foundation
+#: fit as it is (r_f / r_bore 2.0) and a thin gear rim (backup ratio 1.31, r_f / r_bore
+#: 1.15: the new model's thin-rim factor, calibrated by ``spurgear fe-rim`` on other
+#: bodies). Bores keep the foundation fit's r_f / r_bore <= 7.
 GEOMETRIES: dict[str, tuple[str, dict]] = {
     "seed": ("the seed paper's pair (Table 1)", {}),
     "z17-17": (
@@ -81,8 +82,8 @@ GEOMETRIES: dict[str, tuple[str, dict]] = {
         {"profile_shift": 0.4},
     ),
     "seed-rim-2": (
-        "the seed's pair, gear bore 36.1 mm (r_f / r_bore 2.0, the least the new model "
-        "accepts; rim 5.06 tooth depths)",
+        "the seed's pair, gear bore 36.1 mm (r_f / r_bore 2.0, the least where the new "
+        "model keeps Sainsot's foundation fit as it is; rim 5.06 tooth depths)",
         {"gear_bore_radius": 0.0361},
     ),
     "seed-thin-rim": (
