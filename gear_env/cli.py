@@ -462,8 +462,9 @@ def _cmd_speed_sweep(args: argparse.Namespace) -> int:
     p = params_from_args(args)
     if args.load is not None:
         p = p.at_load(args.load)
-    if args.mesh_damping_factor is not None:
-        p = p.replace(mesh_damping_factor=args.mesh_damping_factor)
+    for name in ("mesh_damping_factor", "bearing_damping", "coupling_damping"):
+        if getattr(args, name) is not None:
+            p = p.replace(**{name: getattr(args, name)})
     if not 0 < args.low < args.high:
         raise InputError(f"--low {args.low} must be below --high {args.high}")
     # Measured: 2.3 ms a point and mesh period (both sweeps, both directions).
@@ -491,6 +492,8 @@ def _cmd_speed_sweep(args: argparse.Namespace) -> int:
         f"eps {args.contact_ratio:g}, load {p.load_torque:g} N m, backlash {args.backlash:g} um, "
         f"tip relief {args.tip_relief:g} um over {args.relief_length:g} p_b, "
         f"mu {p.mesh_damping_factor:.3g} s"
+        + ("" if args.bearing_damping is None else f",\nc_y {p.bearing_damping:g} N s/m")
+        + ("" if args.coupling_damping is None else f", c_c {p.coupling_damping:g} N m s/rad")
     )
     with atomic_directory(args.out, replace=args.force, command="speed-sweep") as tmp:
         write_csv(tmp / "speed_sweep.csv", rows)
@@ -799,6 +802,12 @@ def _add_speed_sweep_parser(sub: Any) -> None:
         "--relief-length", type=number(0.0, True), default=0.8, help="base pitches (0.8)"
     )
     ss.add_argument("--mesh-damping-factor", type=number(0.0), help="mu of c = mu k, s")
+    ss.add_argument(
+        "--bearing-damping", type=number(0.0), help="c_y of both bearings, N s/m (Table 1's)"
+    )
+    ss.add_argument(
+        "--coupling-damping", type=number(0.0), help="both couplings', N m s/rad (Table 1's)"
+    )
     ss.add_argument("--low", type=number(0.0, True), default=2000.0, help="Hz")
     ss.add_argument("--high", type=number(0.0, True), default=5000.0, help="Hz")
     ss.add_argument("--points", type=count(2), default=61)

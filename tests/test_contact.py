@@ -527,3 +527,24 @@ def test_a_sinusoidal_error_on_constant_stiffness_gives_the_transfer_function(ba
     grid = (np.sin(np.pi / kinks) / (np.pi / kinks)) ** 2
     assert n < kinks
     assert measured == pytest.approx(dte_per_e * amp * grid, rel=1e-7)
+
+
+def test_kahraman_and_singhs_jump_and_hysteresis():
+    """The classic case (docs/paper-study.md): light relief, a lightly damped mesh mode
+    (bearings and couplings damped 100 and 10^6 times less than Table 1). Swept up, the
+    teeth stay in contact at 8.4 kHz and impact once a mesh at 8.6 kHz (the jump near
+    the mesh mode's 9.3 kHz); swept down from 8.6 kHz they keep impacting at 8.4 kHz
+    (the softening branch), with a dynamic factor well above the up-sweep's."""
+    from gear_env.study.frequency_response import speed_sweep
+
+    p = GearboxParams.paper().balanced().at_load(5.0)
+    p = p.replace(mesh_damping_factor=1e-6, bearing_damping=1800.0, coupling_damping=0.5)
+    pb = math.pi * p.module * math.cos(math.radians(p.pressure_angle_deg))
+    te = TipRelief.for_params(p, 0.1e-6, 0.8 * pb, 1.6)
+    rows = speed_sweep(p, [8400.0, 8600.0], 1.6, 50e-6, te, settle=300, measure=50)
+    up = {r["mesh_frequency"]: r for r in rows if r["direction"] == "up"}
+    down = {r["mesh_frequency"]: r for r in rows if r["direction"] == "down"}
+    assert up[8400.0]["impacts_per_mesh"] == 0.0 and up[8400.0]["gap_fraction"] == 0.0
+    assert up[8600.0]["impacts_per_mesh"] == pytest.approx(1.0, abs=0.05)
+    assert down[8400.0]["impacts_per_mesh"] == pytest.approx(1.0, abs=0.05)
+    assert down[8400.0]["dynamic_factor"] > 1.5 * up[8400.0]["dynamic_factor"]

@@ -128,10 +128,17 @@ def speed_sweep(
     return rows
 
 
+#: Largest ratio of the plotted values on linear axes.
+_LOG_SPAN = 100.0
+
+
 def plot_speed_sweep(
     rows: Sequence[dict[str, Any]], linear: Sequence[dict[str, Any]], path: Any, title: str
 ) -> None:
-    """y1 RMS and the dynamic factor against mesh frequency: up, down and linear."""
+    """y1 RMS and the dynamic factor against mesh frequency: up, down and linear.
+
+    The axes are logarithmic when the values span more than :data:`_LOG_SPAN` (a linear
+    mesh near a parametric resonance grows without bound, by orders of magnitude)."""
     from gear_env.support.plotting import pyplot, save_figure
 
     plt = pyplot()
@@ -160,6 +167,10 @@ def plot_speed_sweep(
             lw=1.0,
             label="linear mesh (no backlash)",
         )
+    for key, ax in (("y1_rms", ax1), ("dynamic_factor", ax2)):
+        values = [r[key] for r in (*rows, *linear) if r[key] > 0]
+        if values and max(values) > _LOG_SPAN * min(values):
+            ax.set_yscale("log")
     ax1.set_ylabel("y1 RMS [nm]")
     ax2.set_ylabel("dynamic factor [-]")
     ax2.set_xlabel("mesh frequency [Hz]")
