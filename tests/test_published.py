@@ -106,3 +106,20 @@ def test_a_published_protocol_two_model_scores_its_committed_test_numbers(
         # of score), so SENSOR_ABS of the score is 0.01 dB; 0.02 dB leaves a factor 2
         tol_db = dict(rel=FLOAT32_REL, abs=0.02 if counts else 1e-9)
         assert s.reduction_db == pytest.approx(r["reduction_db"], **tol_db)
+
+
+def test_the_reference_bounds_every_published_test_episode():
+    """Protocol 2's reference (the constrained MPC where a bound binds, the periodic LQR
+    elsewhere) scores at least as high as every published agent on every test episode,
+    at every budget and point of the curve: no recorded score exceeds 1 by more than the
+    benchmark's slack (its own reference_check), on the backlash task's active torque
+    bound too."""
+    slack = 1e-3  # agents.benchmark_v2's reference_check slack
+    records = sorted((RESULTS / "v2" / "seeds").glob("*/seed_*.json"))
+    assert any("ppo_backlash" in str(r) for r in records)
+    for path in records:
+        data = json.loads(path.read_text())
+        for name, budgets in data["sets"].items():
+            for budget, at in budgets.items():
+                worst = max(e["score"] for e in at["scores"])
+                assert worst <= 1.0 + slack, (path.parent.name, name, budget, worst)
