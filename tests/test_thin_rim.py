@@ -130,3 +130,21 @@ def test_fe_rim_command_on_a_small_grid(tmp_path, capsys):
     capsys.readouterr()
     assert main(args) == 2
     assert "fe-rim" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--teeth", "17,x"], "comma-separated tooth counts"),
+        (["--teeth", "10"], "below 12"),
+        (["--bore-ratios", "1.5,1.2"], "start at 2.0"),
+        (["--bore-ratios", "2,1.05"], "at or above 1.1"),
+        (["--teeth", "28", "--held-out", "28"], "both fitted and held out"),
+    ],
+)
+def test_fe_rim_refuses_bad_requests_before_any_work(tmp_path, capsys, extra, message):
+    pytest.importorskip("skfem")
+    out = tmp_path / "rim"
+    assert main(["fe-rim", *extra, "--out", str(out)]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
