@@ -84,7 +84,7 @@ PLANE_STATE = "stress"
 #: thin-rim factor (:mod:`gear_env.stiffness.thin_rim`). Below
 #: :data:`~gear_env.stiffness.thin_rim.RIM_REFERENCE_RATIO` (2) the FE finds Sainsot's
 #: fit, made on solid bodies, too compliant (the foundation at r_f / r_bore = 1.15 is
-#: 0.45-0.80 of the fit's), and the model multiplies it by the calibrated factor.
+#: 0.46-0.84 of the fit's), and the model multiplies it by the calibrated factor.
 MIN_BORE_RATIO = MIN_RIM_RATIO
 #: The tooth terms of :class:`PairCompliance`.
 _TERMS = ("bending", "shear", "axial", "foundation")

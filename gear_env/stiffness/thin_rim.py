@@ -4,9 +4,10 @@ Sainsot, Velex and Duverger's fit of the fillet-foundation deflection (2004; in
 :func:`gear_env.stiffness.potential_energy.tooth_compliance`) was made on solid bodies.
 The package's finite-element reference (bore clamped, plane stress; docs/model.md,
 "Thin bodies") finds the foundation of a body whose bore comes close to the root
-circle far stiffer than the fit: at r_f / r_bore = 1.15 the FE's foundation is 0.45-0.80
-of Sainsot's. Down to r_f / r_bore = 2 the fit holds (the pair within 0.975-1.011 of the
-FE on seven geometries), so ``mesh="potential_energy_wb"`` multiplies it below 2 by
+circle far stiffer than the fit: at r_f / r_bore = 1.15 the FE's foundation is
+0.46-0.84 of Sainsot's (17 to 100 teeth). Down to r_f / r_bore = 2 the fit holds (the
+pair within 0.975-1.011 of the FE on seven geometries), so
+``mesh="potential_energy_wb"`` multiplies it below 2 by
 
     phi(s) = (1 + c) s / (s + c),    s = (h_f - 1) / (h_ref - 1),  h_f = r_f / r_bore,
     c = c_0 + c_1 x + c_2 theta_f + c_3 x theta_f,
@@ -14,9 +15,9 @@ FE on seven geometries), so ``mesh="potential_energy_wb"`` multiplies it below 2
 with h_ref = :data:`RIM_REFERENCE_RATIO`, x = u_f / s_f Sainsot's lever of the load
 (:func:`~gear_env.stiffness.potential_energy.foundation_lever`) and theta_f the root half
 angle (rad). phi is 1 at h_ref and falls to 0 as the rim vanishes (a body clamped right
-under the root has no foundation); c, the rim thickness (in s) where the foundation is
-half its solid value, is smaller for slender teeth (small theta_f) and for loads high on
-the tooth (large x), whose foundation is loaded more by the moment than by the force.
+under the root has no foundation); at s = c it is (1 + c) / 2. c is smaller for slender
+teeth (small theta_f) and for loads high on the tooth (large x): there the foundation
+keeps more of its solid value in a thin body.
 The coefficients :data:`RIM_COEFFICIENTS` are a least-squares fit
 (:func:`fit_rim_coefficients`) to the FE's foundation (the tooth on its body less the
 same tooth clamped across its root) relative to its value at h_ref, on six tooth
