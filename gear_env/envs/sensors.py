@@ -406,6 +406,28 @@ class SensorState:
         self._line[:, self._head] = meas
         return self._line[:, (self._head + 1) % size].copy()  # the oldest
 
+    def kernel_buffers(self) -> tuple[Any, ...]:
+        """The arrays the compiled vector step reads and writes in place, in its order:
+        noise, bank, sigma, used, speed, h, t, last, the quantum, scales, line, head."""
+        return (
+            self._noise,
+            self._bank,
+            self._sigma,
+            self._used,
+            self._speed,
+            self._h,
+            self._t,
+            self._last,
+            self.sensors.quantum,
+            self.scales,
+            self._line,
+            self._head,
+        )
+
+    def used(self, i: int) -> int:
+        """Steps of env ``i``'s noise block already used."""
+        return int(self._used[i])
+
     def load(self, i: int, other: SensorState) -> None:
         """Copy the state of a one-env instance into env ``i`` (after that env's reset)."""
         self._noise[self._bank[i], :, i] = other._noise[other._bank[0], :, 0]

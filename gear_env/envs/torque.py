@@ -285,6 +285,21 @@ class TorqueTask(SpurGearTask):
         """The phase entries of the observation for each control phase, (n_phases, m)."""
         return self._trig
 
+    @property
+    def context_observation(self) -> NDArray[np.float64]:
+        """This episode's observed context entries (empty without observed contexts)."""
+        return self._context_obs
+
+    @property
+    def max_torque_change(self) -> float:
+        """The rate limit's largest change of the torque in one step, N m (inf: none)."""
+        return self._max_change
+
+    @property
+    def sensor_state(self) -> SensorState | None:
+        """The sensors' state of this episode (None on a full-state task)."""
+        return self._sensor_state
+
     # ------------------------------------------------------------------ the task
     def _reset(
         self, seed: int | None, options: Mapping[str, Any] | None

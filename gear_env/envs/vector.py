@@ -202,16 +202,16 @@ class SpurGearVectorEnv(VectorEnv):
             self._x[i, self.layout.z_state] = env.augmented_state
             self._phases[i] = env.phase
             self._aligned = None  # a reset env may start in another phase
-            self._contexts[i] = env._context_obs
+            self._contexts[i] = env.context_observation
             self._floor[i] = env.force_floor
             self._last[i] = 0.0
-            self._max_change[i] = env._max_change
+            self._max_change[i] = env.max_torque_change
             self._rate_limited[i] = 0
             if self._sensors is not None:
-                self._sensors.load(i, env._sensor_state)
+                self._sensors.load(i, env.sensor_state)
                 self._sensors.queue([i], self._rng)
                 if self.kernel == "numba":
-                    self._used_max = max(self._used_max, int(self._sensors._used[i]))
+                    self._used_max = max(self._used_max, self._sensors.used(i))
         return obs
 
     # ------------------------------------------------------------------ API
@@ -289,7 +289,7 @@ class SpurGearVectorEnv(VectorEnv):
             a = np.clip(a, -1.0, 1.0)
             self._n_clipped += clipped
         env0 = self.envs[0]
-        limited = env0._max_change != np.inf
+        limited = env0.max_torque_change != np.inf
         rate_limited = None
         if limited:
             lo, hi = self._last - self._max_change, self._last + self._max_change
@@ -391,18 +391,7 @@ class SpurGearVectorEnv(VectorEnv):
             force,
             cost,
             sensing,
-            s._noise,
-            s._bank,
-            s._sigma,
-            s._used,
-            s._speed,
-            s._h,
-            s._t,
-            s._last,
-            s.sensors.quantum,
-            s.scales,
-            s._line,
-            s._head,
+            *s.kernel_buffers(),
         )
         limits = rate_limited if limited else None
         infos = self._infos(vibration, action_cost, force, clipped, cost, limits)
