@@ -60,6 +60,7 @@ from agents.run_files import (
 from agents.selection import SetJudge
 from agents.train import (
     HYPERPARAMS,
+    ON_POLICY,
     finished_run,
     load_agent,
     load_hyperparams,
@@ -217,7 +218,7 @@ def report_set(name: str) -> Any:
 
 def quick_timesteps(entry: Entry) -> int:
     hp = load_hyperparams(entry.algo, entry.env, entry.config)
-    if entry.algo == "ppo":
+    if entry.algo in ON_POLICY:
         return int(hp.get("n_steps", 2048)) * int(hp.get("n_envs", 1))
     return 1000
 

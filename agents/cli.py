@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from agents.config import ALGO_NAMES
 from baselines.cli import RUN_EVALUATORS, RUN_LOADERS
 from gear_env.cli import count
 from gear_env.support.validation import InputError
@@ -140,7 +141,7 @@ def add_commands(sub: Any) -> None:
     RUN_EVALUATORS.append(_evaluate_run)
     RUN_LOADERS.append(_load_run)
     tr = sub.add_parser("train", help="train a Stable-Baselines3 agent (agents)")
-    tr.add_argument("--algo", choices=("ppo", "sac", "td3"), default="ppo")
+    tr.add_argument("--algo", choices=ALGO_NAMES, default="ppo")
     tr.add_argument(
         "--action-mode",
         choices=("torque", "contact_ratio"),

@@ -37,6 +37,7 @@ import yaml
 from gear_env.support.validation import InputError
 
 __all__ = [
+    "ALGO_NAMES",
     "NAMES",
     "SCHEDULE_KEYS",
     "env_wrapper",
@@ -44,6 +45,10 @@ __all__ = [
     "read_config",
     "resolve_entry",
 ]
+
+#: The algorithms the agents train with, by rl-zoo3's names (agents.train.ALGOS maps
+#: them to SB3's and sb3-contrib's classes; here without importing torch, for the CLI).
+ALGO_NAMES = ("ppo", "sac", "td3", "ppo_lstm")
 
 #: Names an expression may use, and what they stand for (module, attribute).
 NAMES: dict[str, tuple[str, str]] = {

@@ -39,6 +39,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import yaml
+from sb3_contrib import RecurrentPPO
 from stable_baselines3 import PPO, SAC, TD3
 from stable_baselines3.common.callbacks import (
     BaseCallback,
@@ -54,7 +55,14 @@ from stable_baselines3.common.vec_env import (
     unwrap_vec_normalize,
 )
 
-from agents.config import NOISE_KEYS, action_noise, parse_expression, read_config, resolve_entry
+from agents.config import (
+    ALGO_NAMES,
+    NOISE_KEYS,
+    action_noise,
+    parse_expression,
+    read_config,
+    resolve_entry,
+)
 from agents.run_files import (
     NORMALIZATION,
     UntrustedFileError,
@@ -98,7 +106,12 @@ __all__ = [
     "train",
 ]
 
-ALGOS = {"ppo": PPO, "sac": SAC, "td3": TD3}
+#: The algorithms by rl-zoo3's names: SB3's PPO, SAC and TD3, and sb3-contrib's
+#: RecurrentPPO ("ppo_lstm": an LSTM in the actor and the critic, its state carried
+#: through each episode).
+ALGOS = dict(zip(ALGO_NAMES, (PPO, SAC, TD3, RecurrentPPO), strict=True))
+#: The on-policy algorithms: their rollout is ``n_steps`` x ``n_envs``.
+ON_POLICY = ("ppo", "ppo_lstm")
 #: The off-policy algorithms: a continuous action only.
 OFF_POLICY = ("sac", "td3")
 #: Environment id per action mode (the keys of the hyperparameter files), when no
@@ -386,6 +399,9 @@ class AgentPolicy:
 
     With ``frame_stack`` n it keeps the last n normalised observations as
     ``VecFrameStack`` does in training (zeros before the episode's first; oldest first).
+    A recurrent model (sb3-contrib's RecurrentPPO) carries its LSTM state through the
+    episode, from zeros at its first step, as in training; each episode of a batch keeps
+    its own.
     """
 
     def __init__(
@@ -401,6 +417,10 @@ class AgentPolicy:
         self._frames: np.ndarray | None = None
         self._batch_frames: np.ndarray | None = None
         self._batch = 0
+        #: Whether the model keeps a recurrent state (an LSTM policy).
+        self.recurrent = isinstance(model, RecurrentPPO)
+        self._state: Any = None
+        self._batch_state: Any = None
         self.model = model
         self.vecnormalize = vecnormalize
         self.name = name
@@ -412,6 +432,16 @@ class AgentPolicy:
 
     def reset(self, env: Any) -> None:
         self._frames = None
+        self._state = None
+
+    def _predict(self, x: np.ndarray, state: Any) -> tuple[np.ndarray, Any]:
+        """The deterministic actions of inputs ``x`` and, for a recurrent model, its next
+        state (``state`` None: the episodes' first step)."""
+        if not self.recurrent:
+            action, _ = self.model.predict(x, deterministic=True)
+            return action, None
+        starts = np.full(x.shape[0], state is None)
+        return self.model.predict(x, state=state, episode_start=starts, deterministic=True)
 
     def _inputs(
         self, x: np.ndarray, frames: np.ndarray | None
@@ -430,12 +460,13 @@ class AgentPolicy:
 
     def act(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
         x, self._frames = self._inputs(np.asarray(obs, dtype=np.float32)[None], self._frames)
-        action, _ = self.model.predict(x, deterministic=True)
+        action, self._state = self._predict(x, self._state)
         return np.asarray(action)[0]
 
     def reset_batch(self, n: int) -> None:
         """Start ``n`` episodes side by side (:func:`baselines.scores.run_episodes`)."""
         self._batch_frames = None
+        self._batch_state = None
         self._batch = integer("episodes", n, low=1)
 
     def act_batch(self, obs: np.ndarray) -> np.ndarray:
@@ -447,7 +478,7 @@ class AgentPolicy:
                 f"act_batch takes ({self._batch}, n) observations, got shape {x.shape}"
             )
         x, self._batch_frames = self._inputs(x, self._batch_frames)
-        action, _ = self.model.predict(x, deterministic=True)
+        action, self._batch_state = self._predict(x, self._batch_state)
         return np.asarray(action)
 
 
@@ -702,7 +733,8 @@ def _eval_interval(
     """
     if given is not None:
         return max(integer("eval_freq", given, low=1) // n_envs, 1)
-    floor = int(hp.get("n_steps", 2048)) * n_envs if algo == "ppo" else max(1000, n_envs)
+    rollout = int(hp.get("n_steps", 2048)) * n_envs
+    floor = rollout if algo in ON_POLICY else max(1000, n_envs)
     return max(max(total // 10, floor) // n_envs, 1)
 
 
@@ -748,7 +780,7 @@ def train(
 
     Parameters
     ----------
-    algo : {"ppo", "sac", "td3"}
+    algo : {"ppo", "sac", "td3", "ppo_lstm"}
     action_mode : {"torque", "contact_ratio"}, optional
         Without ``env_id``: its id (``SpurGear-v0``, ``SpurGearContactRatio-v0``; torque
         by default). With it: must be the id's mode if given.

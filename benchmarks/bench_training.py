@@ -26,7 +26,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 import gear_env  # noqa: F401  (registers the environments)
 from agents.config import action_noise
-from agents.train import ALGOS, HYPERPARAMS, NOT_ALGO_KEYS, load_hyperparams, train
+from agents.train import ALGOS, HYPERPARAMS, NOT_ALGO_KEYS, ON_POLICY, load_hyperparams, train
 
 #: (label, algorithm, registered id, hyperparameter file, steps as a multiple of --steps,
 #: beyond an off-policy run's learning_starts)
@@ -37,6 +37,7 @@ ENTRIES = (
     ("ppo_residual_sensors", "ppo", "SpurGearSensors-v0", "ppo_residual.yml", 1.0),
     ("sac_full_state", "sac", "SpurGearBenchmark-v0", "sac.yml", 0.5),
     ("td3_full_state", "td3", "SpurGearBenchmark-v0", "td3.yml", 0.5),
+    ("ppo_lstm_sensors", "ppo_lstm", "SpurGearSensors-v0", "ppo_lstm.yml", 0.25),
 )
 
 
@@ -66,7 +67,7 @@ def cartpole_rate(algo: str, env_id: str, config: Path, steps: int, threads: int
     torch.set_num_threads(threads)
     hp = load_hyperparams(algo, env_id, config)
     n_envs = int(hp.get("n_envs", 1))
-    reference = "CartPole-v1" if algo == "ppo" else "Pendulum-v1"
+    reference = "CartPole-v1" if algo in ON_POLICY else "Pendulum-v1"
     venv = DummyVecEnv([lambda: gym.make(reference)] * n_envs)
     normalize = hp.get("normalize")
     if normalize:
@@ -78,9 +79,8 @@ def cartpole_rate(algo: str, env_id: str, config: Path, steps: int, threads: int
     policy_kwargs = dict(kwargs.pop("policy_kwargs", {}) or {})
     if reference == "CartPole-v1":
         policy_kwargs.pop("log_std_init", None)  # (a continuous action's setting)
-    model = ALGOS[algo](
-        "MlpPolicy", venv, seed=0, device="cpu", policy_kwargs=policy_kwargs, **kwargs
-    )
+    policy = hp.get("policy", "MlpPolicy")
+    model = ALGOS[algo](policy, venv, seed=0, device="cpu", policy_kwargs=policy_kwargs, **kwargs)
     t0 = time.perf_counter()
     model.learn(total_timesteps=steps)
     wall = time.perf_counter() - t0
@@ -103,10 +103,10 @@ def main() -> None:
         config = HYPERPARAMS / file
         # (an off-policy run first fills its buffer for learning_starts steps: past them)
         starts = int(load_hyperparams(algo, env_id, config).get("learning_starts", 0))
-        steps = max(int(args.steps * share), 1024) + (starts if algo != "ppo" else 0)
+        steps = max(int(args.steps * share), 1024) + (starts if algo not in ON_POLICY else 0)
         ours = gear_rate(algo, env_id, config, steps, args.threads)
         ref = cartpole_rate(algo, env_id, config, steps, args.threads)
-        name = "CartPole-v1" if algo == "ppo" else "Pendulum-v1"
+        name = "CartPole-v1" if algo in ON_POLICY else "Pendulum-v1"
         print(
             f"{label:26s} {env_id:22s} {ours:8,.0f} steps/s; {name} with its settings "
             f"{ref:8,.0f} steps/s; ratio {ours / ref:.2f} ({steps} steps, "

@@ -451,3 +451,74 @@ def test_a_run_scored_on_validation_reports_it_and_selects_on_train(tmp_path):
     assert rows and all(np.isfinite(r["validation_score"]) for r in rows)
     chosen = json.loads((out / "best" / "selection.json").read_text())
     assert chosen["set"] == "benchmark-train"
+
+
+def test_a_recurrent_agent_carries_its_state_through_the_episode_and_the_batch():
+    """AgentPolicy with sb3-contrib's RecurrentPPO: the first step of an episode starts
+    the LSTM from zeros (RecurrentPPO's episode_start), later steps carry the state, so
+    the same observation after another history gives another action; reset starts over;
+    row k of a batch acts as episode k alone."""
+    from sb3_contrib import RecurrentPPO
+
+    from agents.train import AgentPolicy
+
+    env = gym.make("SpurGearSensors-v0")
+    kwargs = dict(lstm_hidden_size=16, net_arch=dict(pi=[8], vf=[8]))
+    model = RecurrentPPO("MlpLstmPolicy", env, n_steps=16, batch_size=16, seed=0,
+                         policy_kwargs=kwargs, device="cpu")  # fmt: skip
+    policy = AgentPolicy(model, None, env_id="SpurGearSensors-v0")
+    assert policy.recurrent
+    obs, info = env.reset(seed=3)
+    policy.reset(env)
+    first = policy.act(obs, info)
+    expected, _ = model.predict(obs[None], state=None, episode_start=np.ones(1, bool),
+                                deterministic=True)  # fmt: skip
+    np.testing.assert_array_equal(first, expected[0])
+    again = policy.act(obs, info)  # the same observation, one step of history later
+    assert not np.array_equal(first, again)
+    policy.reset(env)
+    np.testing.assert_array_equal(policy.act(obs, info), first)
+    # A batch of three episodes: each row as its episode alone.
+    envs = [gym.make("SpurGearSensors-v0") for _ in range(3)]
+    alone = []
+    for k, e in enumerate(envs):
+        o, i = e.reset(seed=k)
+        policy.reset(e)
+        acts = []
+        for _ in range(4):
+            acts.append(policy.act(o, i))
+            o, *_, i = e.step(acts[-1])
+        alone.append(np.stack(acts))
+    obs = np.stack([e.reset(seed=k)[0] for k, e in enumerate(envs)])
+    policy.reset_batch(3)
+    batched = []
+    for _ in range(4):
+        actions = policy.act_batch(obs)
+        batched.append(actions)
+        obs = np.stack([e.step(a)[0] for e, a in zip(envs, actions, strict=True)])
+    batched = np.stack(batched)  # (steps, episodes, m)
+    for k in range(3):
+        np.testing.assert_allclose(batched[:, k], alone[k], rtol=0, atol=1e-6)
+
+
+@pytest.mark.slow
+def test_a_recurrent_run_trains_and_loads(tmp_path):
+    """spurgear train --algo ppo_lstm: a short normalised run on the sensor task selects
+    its checkpoint on the train set and loads as a recurrent agent."""
+    config = tmp_path / "ppo_lstm.yml"
+    config.write_text(
+        "SpurGearSensors-v0:\n  n_envs: 2\n  policy: 'MlpLstmPolicy'\n"
+        "  normalize: \"{'norm_obs': True, 'norm_reward': True}\"\n  n_steps: 128\n"
+        "  batch_size: 128\n  n_epochs: 1\n"
+        '  policy_kwargs: "dict(lstm_hidden_size=16, net_arch=dict(pi=[8], vf=[8]))"\n'
+    )
+    out = tmp_path / "run"
+    train("ppo_lstm", env_id="SpurGearSensors-v0", timesteps=256, seed=0, out=out,
+          config=config)  # fmt: skip
+    assert (out / "best" / "selection.json").exists()
+    agent = load_agent(out, "best")
+    assert agent.recurrent and agent.env_id == "SpurGearSensors-v0"
+    env = gym.make("SpurGearSensors-v0", max_episode_steps=8)
+    obs, info = env.reset(seed=0)
+    agent.reset(env)
+    assert agent.act(obs, info).shape == (1,)
