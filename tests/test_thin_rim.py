@@ -46,6 +46,9 @@ def test_the_factor_is_one_on_solid_bodies_and_falls_to_zero_with_the_rim():
     assert at[0] == pytest.approx((1.0 + c) / 2.0, rel=1e-12)
     with pytest.raises(InputError, match=r"below 1\.1"):
         rim_factor(1.05, theta, x)
+    with pytest.raises(InputError, match="calibration spans"):
+        rim_factor(1.5, 0.02, x)  # a slender tooth (about 150 teeth) on a thin body
+    assert np.array_equal(rim_factor(2.5, 0.02, x), np.ones(7))  # a solid one is fine
 
 
 def test_the_fit_recovers_known_coefficients():
@@ -148,3 +151,11 @@ def test_fe_rim_refuses_bad_requests_before_any_work(tmp_path, capsys, extra, me
     assert main(["fe-rim", *extra, "--out", str(out)]) == 2
     assert message in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_the_published_table_is_the_published_datas(published):
+    """runs/results/fe_rim/fe_rim.md is rim_lines of its fe_rim.json, line for line."""
+    from gear_env.study.rim_calibration import rim_lines
+
+    text = (PUBLISHED.parent / "fe_rim.md").read_text()
+    assert text == "\n".join(rim_lines(published)) + "\n"

@@ -23,7 +23,8 @@ The coefficients :data:`RIM_COEFFICIENTS` are a least-squares fit
 same tooth clamped across its root) relative to its value at h_ref, on six tooth
 counts, eleven bore ratios and six load heights each: ``spurgear fe-rim``
 (:mod:`gear_env.study.rim_calibration`; published in runs/results/fe_rim). Below
-:data:`MIN_RIM_RATIO`, the fit's lower edge, the model refuses the body.
+:data:`MIN_RIM_RATIO`, the fit's lower edge, or outside its root half angles
+(:data:`RIM_ROOT_ANGLES`), the model refuses a thin body.
 """
 
 from __future__ import annotations
@@ -38,7 +39,9 @@ __all__ = [
     "MIN_RIM_RATIO",
     "RIM_COEFFICIENTS",
     "RIM_REFERENCE_RATIO",
+    "RIM_ROOT_ANGLES",
     "fit_rim_coefficients",
+    "fitted_factor",
     "rim_factor",
 ]
 
@@ -47,6 +50,9 @@ __all__ = [
 RIM_REFERENCE_RATIO = 2.0
 #: The least r_f / r_bore of the FE calibration, and of ``mesh="potential_energy_wb"``.
 MIN_RIM_RATIO = 1.1
+#: The root half angles theta_f (rad) the calibration spans: its 100- and 17-tooth
+#: bodies (0.0301 and 0.1772 rad with Table 1's rack). A thin body outside is refused.
+RIM_ROOT_ANGLES = (0.030, 0.178)
 #: (c_0, c_1, c_2, c_3) of c = c_0 + c_1 x + c_2 theta_f + c_3 x theta_f: the fit of
 #: runs/results/fe_rim/fe_rim.json (``spurgear fe-rim --out runs/results/fe_rim``).
 RIM_COEFFICIENTS = (
@@ -69,6 +75,19 @@ def _half_point(
 
 def _shape(s: NDArray[np.float64], c: NDArray[np.float64]) -> NDArray[np.float64]:
     return (1.0 + c) * s / (s + c)
+
+
+def fitted_factor(
+    bore_ratio: ArrayLike,
+    root_half_angle: ArrayLike,
+    lever: ArrayLike,
+    coefficients: ArrayLike = RIM_COEFFICIENTS,
+) -> NDArray[np.float64]:
+    """The fit's phi at any points below :data:`RIM_REFERENCE_RATIO`, without the range
+    checks of :func:`rim_factor` (to measure a fit on its own points, in or out of its
+    range)."""
+    s = (np.asarray(bore_ratio, dtype=float) - 1.0) / (RIM_REFERENCE_RATIO - 1.0)
+    return _shape(s, _half_point(coefficients, root_half_angle, lever))
 
 
 def rim_factor(
@@ -104,14 +123,21 @@ def rim_factor(
         )
     if bore_ratio >= RIM_REFERENCE_RATIO:
         return np.ones_like(x)
-    s = (bore_ratio - 1.0) / (RIM_REFERENCE_RATIO - 1.0)
+    lo, hi = RIM_ROOT_ANGLES
+    if not lo <= root_half_angle <= hi:
+        raise InputError(
+            f"a thin body (r_f / r_bore = {bore_ratio:.3f} < {RIM_REFERENCE_RATIO}) with a "
+            f"root half angle of {root_half_angle:.4f} rad: the foundation's FE calibration "
+            f"spans {lo}-{hi} rad (17 to 100 teeth with Table 1's rack); a larger bore "
+            "(r_f / r_bore >= 2) keeps Sainsot's fit as it is"
+        )
     c = _half_point(coefficients, root_half_angle, x)
     if np.any(c <= 0.0):
         raise InputError(
             f"the thin-rim fit's half point c = {c.min():.4g} is not positive at theta_f "
             f"= {root_half_angle:.4f} rad: outside the calibration"
         )
-    return _shape(np.full_like(x, s), c)
+    return fitted_factor(np.full_like(x, bore_ratio), root_half_angle, x, coefficients)
 
 
 def fit_rim_coefficients(
@@ -141,9 +167,8 @@ def fit_rim_coefficients(
         raise InputError(
             f"fit points need {MIN_RIM_RATIO} <= r_f / r_bore < {RIM_REFERENCE_RATIO}"
         )
-    s = (h - 1.0) / (RIM_REFERENCE_RATIO - 1.0)
     fit = least_squares(
-        lambda p: _shape(s, _half_point(p, theta, x)) / phi - 1.0,
+        lambda p: fitted_factor(h, theta, x, p) / phi - 1.0,
         _START,
         method="trf",
         x_scale=1.0,

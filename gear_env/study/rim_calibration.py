@@ -37,7 +37,7 @@ from gear_env.stiffness.thin_rim import (
     MIN_RIM_RATIO,
     RIM_REFERENCE_RATIO,
     fit_rim_coefficients,
-    rim_factor,
+    fitted_factor,
 )
 from gear_env.support.validation import InputError, integer
 
@@ -241,7 +241,8 @@ def rim_lines(data: dict) -> list[str]:
             sel = [p for p in pts if p["teeth"] == z and p["bore_ratio"] == ratio]
             theta = sel[0]["root_half_angle"]
             phi = np.array([p["factor"] for p in sel])
-            model = rim_factor(ratio, theta, [p["lever"] for p in sel], data["coefficients"])
+            levers = [p["lever"] for p in sel]
+            model = fitted_factor(ratio, theta, levers, data["coefficients"])
             err = model / phi - 1.0
             rho = [p["foundation_fe"] / p["sainsot"] for p in sel]
             role = "held out" if not fitted else "fit"
