@@ -1,9 +1,11 @@
 # Recurrent PPO (sb3-contrib's RecurrentPPO, rl-zoo3's "ppo_lstm") on the sensor task:
 # an LSTM of 128 units in the actor and another in the critic, their state carried
 # through each episode (agents.train.AgentPolicy does so when scoring), instead of the
-# four stacked frames of ppo.yml's entry. The rest is that entry's: 8 environments,
-# rollouts of 512 steps, VecNormalize, the one-hot phase, a narrow initial exploration.
-# Carried over, not tuned. docs/agents.md, "Recurrent PPO on the sensor task".
+# four stacked frames of ppo.yml's entry. The rest is that entry's (8 environments,
+# rollouts of 512 steps, VecNormalize, the one-hot phase, a narrow initial exploration),
+# carried over, not tuned, except one setting chosen for speed alone: the whole rollout
+# as one minibatch (batch_size 4096 instead of 1024), 2.8 times the steps per second
+# (benchmarks/bench_training.py). docs/agents.md, "Recurrent PPO on the sensor task".
 #   spurgear train --algo ppo_lstm --env SpurGearSensors-v0
 
 SpurGearSensors-v0:
@@ -14,7 +16,7 @@ SpurGearSensors-v0:
   env_kwargs:
     phase_encoding: one_hot
   n_steps: 512
-  batch_size: 1024
+  batch_size: 4096
   n_epochs: 5
   gamma: 0.99
   gae_lambda: 0.95
