@@ -369,7 +369,7 @@ def test_sensor_noise_quantisation_and_delay():
     # the encoder error: noise plus quantisation (q / sqrt(12), negligible here)
     assert np.std(err[:, 0]) == pytest.approx(s.encoder_noise, rel=0.1)
     # the measured absolute angle is a whole number of counts
-    st = noisy._sensor_state
+    st = noisy.sensor_state
     absolute = st._last[0, 0] + st._speed[0, 0] * st._t[0] * st._h[0]
     assert absolute / s.quantum == pytest.approx(round(absolute / s.quantum), abs=1e-6)
 
