@@ -38,7 +38,9 @@ from gear_env.support.validation import InputError
 
 __all__ = [
     "ALGO_NAMES",
+    "ASYMMETRIC_POLICY",
     "NAMES",
+    "PRIVILEGED_WRAPPER",
     "SCHEDULE_KEYS",
     "env_wrapper",
     "parse_expression",
@@ -75,6 +77,11 @@ NAMES: dict[str, tuple[str, str]] = {
     # the package's own policy parts (agents/policies.py)
     "PhaseLinearExtractor": ("agents.policies", "PhaseLinearExtractor"),
 }
+#: The privileged observation's wrapper (:mod:`agents.privileged`) and the one policy
+#: that may be trained on it, whose actor does not read it
+#: (:class:`agents.policies.AsymmetricActorCriticPolicy`).
+PRIVILEGED_WRAPPER = "agents.privileged.Privileged"
+ASYMMETRIC_POLICY = "AsymmetricMlpPolicy"
 #: Keys whose value may be a schedule ``lin_<value>``.
 SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
 #: Keys whose value may be an expression string.
@@ -287,6 +294,13 @@ def resolve_entry(entry: Any, where: str, algo_parameters: set[str]) -> dict[str
         )
     if "policy" in hp and not isinstance(hp["policy"], str):
         raise InputError(f"{where}: policy must be a policy name, got {hp['policy']!r}")
+    privileged = (hp.get("env_wrapper") or ("",))[0] == PRIVILEGED_WRAPPER
+    if privileged != (hp.get("policy") == ASYMMETRIC_POLICY):
+        raise InputError(
+            f"{where}: the env_wrapper {PRIVILEGED_WRAPPER} and the policy "
+            f"{ASYMMETRIC_POLICY} go together (a critic's privileged input that the "
+            "actor must not read)"
+        )
     _check_noise(hp, where)
     return hp
 
@@ -296,10 +310,10 @@ def env_wrapper(value: Any, where: str) -> tuple[str, dict[str, Any]] | None:
 
     rl-zoo3 writes a wrapper as its import path, alone (``agents.residual.Residual``) or
     with arguments (``{agents.residual.Residual: {base: lqg}}``), either possibly in a
-    list. Only the names of :data:`agents.residual.WRAPPERS` are accepted (nothing is
+    list. Only the names of :data:`agents.wrappers.WRAPPERS` are accepted (nothing is
     imported by name), one wrapper at most; ``None`` or an empty list is none.
     """
-    from agents.residual import WRAPPERS, ResidualController
+    from agents.wrappers import WRAPPERS, check_arguments
 
     if value is None or value == []:
         return None
@@ -321,7 +335,7 @@ def env_wrapper(value: Any, where: str) -> tuple[str, dict[str, Any]] | None:
     if not isinstance(kwargs, Mapping) or not all(isinstance(k, str) for k in kwargs):
         raise InputError(f"{where}: the arguments of {name} must be a mapping, got {kwargs!r}")
     try:  # the wrapper's own checks, before any environment is built
-        ResidualController(**kwargs)
+        check_arguments(name, kwargs)
     except TypeError as exc:
         raise InputError(f"{where}: {name}: {exc}") from None
     except InputError as exc:

@@ -46,7 +46,7 @@ from baselines.controllers import NominalPeriodicLQRPolicy
 from baselines.output_feedback import PeriodicLQGPolicy
 from gear_env.support.validation import InputError, real_number
 
-__all__ = ["BASES", "DEFAULT_AUTHORITY", "WRAPPERS", "Residual", "ResidualController"]
+__all__ = ["BASES", "DEFAULT_AUTHORITY", "Residual", "ResidualController"]
 
 #: The correction's range, in action units (half the torque bound either way).
 DEFAULT_AUTHORITY = 0.5
@@ -198,8 +198,3 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         aug = c.features(obs, info)
         info = dict(info, base_action=base, commanded_action=commanded, residual_clipped=c.clipped)
         return aug, reward, terminated, truncated, info
-
-
-#: The wrappers a hyperparameter file's ``env_wrapper`` may name (rl-zoo3's key), by the
-#: import path rl-zoo3 would use: a file is data, so nothing else is imported.
-WRAPPERS: dict[str, type[gym.Wrapper]] = {"agents.residual.Residual": Residual}

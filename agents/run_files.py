@@ -151,15 +151,15 @@ def _default(cls: type, name: str, fallback: Any) -> Any:
 def _stand_ins(cls: type, hyperparams: dict[str, Any], spaces: tuple[Any, Any]) -> dict[str, Any]:
     """What each cloudpickled entry of an SB3 ``data`` member is, built from the run's
     settings: the same objects training made, or None where SB3 rebuilds them."""
+    from agents.policies import policy_argument
+
     policy = hyperparams.get("policy", "MlpPolicy")
-    aliases = getattr(cls, "policy_aliases", {})
-    if not isinstance(policy, str) or policy not in aliases:
-        raise InputError(
-            f"policy {policy!r} is not one of {cls.__name__}'s ({', '.join(aliases)})"
-        )
+    if not isinstance(policy, str):
+        raise InputError(f"policy must be a policy name, got {policy!r}")
+    chosen = policy_argument(cls, policy)
     learning_rate = hyperparams.get("learning_rate", _default(cls, "learning_rate", 3e-4))
     return {
-        "policy_class": aliases[policy],
+        "policy_class": cls.policy_aliases[chosen] if isinstance(chosen, str) else chosen,
         "observation_space": spaces[0],
         "action_space": spaces[1],
         "policy_kwargs": dict(hyperparams.get("policy_kwargs") or {}),

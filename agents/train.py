@@ -58,11 +58,13 @@ from stable_baselines3.common.vec_env import (
 from agents.config import (
     ALGO_NAMES,
     NOISE_KEYS,
+    PRIVILEGED_WRAPPER,
     action_noise,
     parse_expression,
     read_config,
     resolve_entry,
 )
+from agents.policies import policy_argument
 from agents.run_files import (
     NORMALIZATION,
     UntrustedFileError,
@@ -267,7 +269,7 @@ def make_env(
     kwargs: dict[str, Any] = {**task.kwargs, **(env_kwargs or {})}
     inner: SpurGearVecEnv | SeededDummyVecEnv
     if env_wrapper is not None:
-        from agents.residual import WRAPPERS
+        from agents.wrappers import WRAPPERS
 
         name, wrapper_kwargs = env_wrapper
         steps = task.episode_steps
@@ -523,9 +525,18 @@ def agent_policy(
 ) -> AgentPolicy | ResidualAgentPolicy:
     """The policy of a trained model on its raw task: :class:`AgentPolicy` (``kwargs``
     its arguments), under :class:`ResidualAgentPolicy` when it was trained with a
-    residual ``env_wrapper``."""
+    residual ``env_wrapper``, under :class:`agents.privileged.PrivilegedAgentPolicy`
+    with the privileged observation."""
     agent = AgentPolicy(model, vecnormalize, **kwargs)
-    return agent if env_wrapper is None else ResidualAgentPolicy(agent, env_wrapper)
+    if env_wrapper is None:
+        return agent
+    if env_wrapper[0] == PRIVILEGED_WRAPPER:
+        from agents.privileged import PrivilegedAgentPolicy
+
+        policy = model.policy  # an AsymmetricActorCriticPolicy (resolve_entry checks)
+        frame = policy.frame_entries or int(np.prod(model.observation_space.shape))
+        return PrivilegedAgentPolicy(agent, frame - policy.actor_entries)
+    return ResidualAgentPolicy(agent, env_wrapper)
 
 
 def load_agent(
@@ -1016,6 +1027,25 @@ def _make_envs(settings: TrainingSettings) -> tuple[VecEnv, VecEnv]:
     return env, eval_env
 
 
+def _check_actor_entries(settings: TrainingSettings, env: VecEnv) -> None:
+    """Refuse an asymmetric actor-critic whose actor would read privileged entries, or
+    not all of the task's: ``actor_entries`` must be the task's observation size."""
+    kwargs = settings.hp.get("policy_kwargs") or {}
+    stack = settings.frame_stack if (settings.frame_stack or 1) > 1 else None
+    frame = int(np.prod(env.observation_space.shape)) // (stack or 1)
+    task_entries = frame - int(env.get_attr("privileged_size")[0])
+    if kwargs.get("actor_entries") != task_entries or kwargs.get("frame_entries") != (
+        frame if stack else None
+    ):
+        stacked = f", frame_entries={frame}" if stack else ""
+        raise InputError(
+            f"{settings.where}: policy_kwargs must give actor_entries={task_entries}"
+            f"{stacked} (the task's observation, followed by the privileged entries in "
+            f"each frame), got actor_entries={kwargs.get('actor_entries')!r}, "
+            f"frame_entries={kwargs.get('frame_entries')!r}"
+        )
+
+
 def _new_model(run: Path, settings: TrainingSettings, env: VecEnv, verbose: int) -> Any:
     """The algorithm's model for a new run, and the run's ``config.yml``."""
     cls = ALGOS[settings.algo]
@@ -1024,9 +1054,12 @@ def _new_model(run: Path, settings: TrainingSettings, env: VecEnv, verbose: int)
     noise = action_noise(hp, int(np.prod(env.action_space.shape or (1,))))
     if noise is not None:
         kwargs["action_noise"] = noise
+    policy = policy_argument(cls, hp.get("policy", "MlpPolicy"))
+    if settings.env_wrapper is not None and settings.env_wrapper[0] == PRIVILEGED_WRAPPER:
+        _check_actor_entries(settings, env)
     try:
         model = cls(
-            hp.get("policy", "MlpPolicy"),
+            policy,
             env,
             seed=settings.seed,
             device="cpu",

@@ -26,6 +26,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 import gear_env  # noqa: F401  (registers the environments)
 from agents.config import action_noise
+from agents.policies import POLICIES
 from agents.train import ALGOS, HYPERPARAMS, NOT_ALGO_KEYS, ON_POLICY, load_hyperparams, train
 
 #: (label, algorithm, registered id, hyperparameter file, steps as a multiple of --steps,
@@ -38,6 +39,7 @@ ENTRIES = (
     ("sac_full_state", "sac", "SpurGearBenchmark-v0", "sac.yml", 0.5),
     ("td3_full_state", "td3", "SpurGearBenchmark-v0", "td3.yml", 0.5),
     ("ppo_lstm_sensors", "ppo_lstm", "SpurGearSensors-v0", "ppo_lstm.yml", 0.25),
+    ("ppo_asymmetric_sensors", "ppo", "SpurGearSensors-v0", "ppo_asymmetric.yml", 1.0),
 )
 
 
@@ -80,6 +82,10 @@ def cartpole_rate(algo: str, env_id: str, config: Path, steps: int, threads: int
     if reference == "CartPole-v1":
         policy_kwargs.pop("log_std_init", None)  # (a continuous action's setting)
     policy = hp.get("policy", "MlpPolicy")
+    if policy in POLICIES:  # the package's own (an asymmetric actor-critic): SB3's MLP
+        policy = "MlpPolicy"
+        for key in ("actor_entries", "frame_entries"):
+            policy_kwargs.pop(key, None)
     model = ALGOS[algo](policy, venv, seed=0, device="cpu", policy_kwargs=policy_kwargs, **kwargs)
     t0 = time.perf_counter()
     model.learn(total_timesteps=steps)

@@ -27,7 +27,7 @@ from gear_env.dynamics.contact import (
     period_map,
 )
 from gear_env.envs.actuator import augment
-from gear_env.envs.config import TorqueConfig
+from gear_env.envs.config import CONTEXTS, TorqueConfig
 from gear_env.envs.core import FUSED_CACHE_SIZE, OBSERVATION_BOUND, SpurGearTask
 from gear_env.envs.plant import N_LINEAR, Layout, OperatingPoint, Plant, fused_maps
 from gear_env.envs.sensors import (
@@ -299,6 +299,54 @@ class TorqueTask(SpurGearTask):
     def sensor_state(self) -> SensorState | None:
         """The sensors' state of this episode (None on a full-state task)."""
         return self._sensor_state
+
+    @property
+    def privileged_contexts(self) -> tuple[str, ...]:
+        """The hidden contexts :meth:`privileged_observation` shows: every context drawn
+        from a range that the task does not observe, in :data:`CONTEXTS` order."""
+        return tuple(
+            name
+            for name in CONTEXTS
+            if name not in self.observed_contexts
+            and (rng := self.ranges.get(name)) is not None
+            and rng[1] > rng[0]
+        )
+
+    @property
+    def privileged_size(self) -> int:
+        """The entries of :meth:`privileged_observation`."""
+        return N_LINEAR + self.actuator.n_states + len(self.privileged_contexts)
+
+    def privileged_observation(self) -> NDArray[np.float32]:
+        """What the simulator knows of the current step beyond the task's observation:
+        the input of an asymmetric actor-critic's critic (:mod:`agents.privileged`).
+
+        The full-state task's linear observation of the current state, whatever this
+        task observes: the scaled deviations of the 12 states from the static preload
+        (11 entries: the rigid rotation is dropped, as in ``observation="state"``) and the
+        actuator's states as that task shows them (the lag's torque over ``max_torque``,
+        the pending commands in action units); then the hidden contexts of
+        :attr:`privileged_contexts`, each mapped from its range to [-1, 1] as an observed
+        context is. Shape (:attr:`privileged_size`,), float32.
+        """
+        point = self._point
+        cached = getattr(self, "_privileged_point", None)
+        if cached is None or cached[0] is not point:  # once an episode
+            hidden = [
+                self._context_feature(name, float(getattr(point, name)))
+                for name in self.privileged_contexts
+            ]
+            cached = (point, np.array(hidden), 1.0 / self.plant.max_torque)
+            self._privileged_point = cached
+        z = self._z
+        out = np.empty(N_LINEAR + self.actuator.n_states + cached[1].size, np.float32)
+        out[:N_LINEAR] = self._rows @ z[:N_STATE] - self._offset
+        n = N_LINEAR + self.actuator.n_states
+        out[N_LINEAR:n] = z[N_STATE : self.layout.n_state]
+        if self.actuator.n_lag:
+            out[N_LINEAR] = z[N_STATE] * cached[2]
+        out[n:] = cached[1]
+        return out
 
     # ------------------------------------------------------------------ the task
     def _reset(
