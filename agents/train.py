@@ -34,7 +34,7 @@ import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
@@ -87,6 +87,9 @@ from gear_env.support.atomic import (
 )
 from gear_env.support.budget import check_time
 from gear_env.support.validation import InputError, integer
+
+if TYPE_CHECKING:
+    from agents.privileged import PrivilegedAgentPolicy
 
 __all__ = [
     "ALGOS",
@@ -522,7 +525,7 @@ def agent_policy(
     *,
     env_wrapper: tuple[str, dict[str, Any]] | None = None,
     **kwargs: Any,
-) -> AgentPolicy | ResidualAgentPolicy:
+) -> AgentPolicy | ResidualAgentPolicy | PrivilegedAgentPolicy:
     """The policy of a trained model on its raw task: :class:`AgentPolicy` (``kwargs``
     its arguments), under :class:`ResidualAgentPolicy` when it was trained with a
     residual ``env_wrapper``, under :class:`agents.privileged.PrivilegedAgentPolicy`
@@ -541,7 +544,7 @@ def agent_policy(
 
 def load_agent(
     run: str | Path, which: str = "model", trust: bool = False
-) -> AgentPolicy | ResidualAgentPolicy:
+) -> AgentPolicy | ResidualAgentPolicy | PrivilegedAgentPolicy:
     """The agent of a run directory: ``which`` = ``"model"`` (final) or ``"best"`` (in
     torque mode the checkpoint with the best score on the ``train`` set).
 
@@ -561,7 +564,7 @@ def load_agent(
 
 def load_checkpoint(
     run: str | Path, steps: int, trust: bool = False
-) -> AgentPolicy | ResidualAgentPolicy:
+) -> AgentPolicy | ResidualAgentPolicy | PrivilegedAgentPolicy:
     """The agent of a run's checkpoint after ``steps`` environment steps
     (``RUN/checkpoints/model_STEPS_steps.zip`` with its statistics), read as
     :func:`load_agent` reads a run: nothing unpickled."""
@@ -574,7 +577,7 @@ def load_checkpoint(
 
 def _load_policy(
     run: Path, model_path: Path, stats: Path, trust: bool
-) -> AgentPolicy | ResidualAgentPolicy:
+) -> AgentPolicy | ResidualAgentPolicy | PrivilegedAgentPolicy:
     """A run's model file with its statistics file (if the run normalises)."""
     verify_manifest(run)
     config = read_run_config(run)
