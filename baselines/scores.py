@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 from dataclasses import asdict, dataclass
 from typing import Any, Protocol
 
@@ -55,6 +55,7 @@ __all__ = [
     "Score",
     "aggregate",
     "as_dicts",
+    "episode_key",
     "interquartile_mean",
     "iqm_confidence_interval",
     "reference_table",
@@ -176,12 +177,24 @@ class BatchPolicy(Protocol):
     def act_batch(self, obs: NDArray[np.float32]) -> NDArray[np.float32]: ...
 
 
+def episode_key(env: gym.Env, options: dict[str, Any] | None, seed: int | None) -> Hashable:
+    """What decides the episode ``env.reset(seed=seed, options=options)`` starts
+    (:meth:`gear_env.envs.core.SpurGearTask.episode_key`; an environment without one:
+    every (options, seed) is its own)."""
+    key = getattr(env.unwrapped, "episode_key", None)
+    return object() if key is None else key(seed, options)
+
+
 def run_episodes(
     make_env: Callable[[], gym.Env],
     policy: Policy,
     episodes: list[tuple[dict[str, float], int]],
 ) -> list[EpisodeResult]:
     """:func:`run_episode` of ``policy`` on each (options, seed), in order.
+
+    Episodes that are the same episode (equal :func:`episode_key`: on a task with no
+    noise and every context set, the seed changes nothing) run once and share the
+    result: the policies are deterministic and start each episode afresh (``reset``).
 
     A policy with ``act_batch`` (:class:`BatchPolicy`) runs up to
     :data:`BATCH_EPISODES` episodes side by side, one environment each (``make_env``
@@ -193,16 +206,23 @@ def run_episodes(
     where quantised encoders turn such differences into other counts, as a change of CPU
     does). Any other policy runs the episodes one after the other in one environment.
     """
-    if not hasattr(policy, "act_batch"):
-        env = make_env()
-        try:
-            return [run_episode(env, policy, options, seed) for options, seed in episodes]
-        finally:
-            env.close()
-    out: list[EpisodeResult] = []
-    for start in range(0, len(episodes), BATCH_EPISODES):
-        out += _run_batch(make_env, policy, episodes[start : start + BATCH_EPISODES])
-    return out
+    env = make_env()
+    try:
+        keys = [episode_key(env, options, seed) for options, seed in episodes]
+        first: dict[Hashable, int] = {}
+        for n, key in enumerate(keys):
+            first.setdefault(key, n)
+        todo = [episodes[n] for n in first.values()]
+        if not hasattr(policy, "act_batch"):
+            done = [run_episode(env, policy, options, seed) for options, seed in todo]
+        else:
+            done = []
+            for start in range(0, len(todo), BATCH_EPISODES):
+                done += _run_batch(make_env, policy, todo[start : start + BATCH_EPISODES])
+    finally:
+        env.close()
+    result = dict(zip(first, done, strict=True))
+    return [result[key] for key in keys]
 
 
 def _run_batch(
@@ -301,9 +321,15 @@ def reference_table(
     env = _make(evaluation_set, steps)
     name = optimum or OPTIMUM[min(evaluation_set.version, max(OPTIMUM))]
     out = []
+    played: dict[Hashable, tuple[EpisodeResult, EpisodeResult]] = {}
     for i, options, seed in evaluation_set.episodes():
-        zero = run_episode(env, ZeroPolicy(), options, seed)
-        best = run_episode(env, _optimum(name), options, seed)
+        key = episode_key(env, options, seed)  # (the same episode played once)
+        if key not in played:
+            played[key] = (
+                run_episode(env, ZeroPolicy(), options, seed),
+                run_episode(env, _optimum(name), options, seed),
+            )
+        zero, best = played[key]
         out.append(
             Reference(
                 evaluation_set.name,

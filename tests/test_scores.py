@@ -237,3 +237,55 @@ def test_batched_episodes_equal_one_at_a_time_ended_ones_included():
     assert together == alone
     assert {r.terminated for r in alone} == {True, False}
     assert all(r.steps < 512 for r in alone if r.terminated)
+
+
+def test_the_same_episode_is_played_once():
+    """A version-2 set plays each context with several seeds (2 on validation, 3 on
+    test). On a task with no noise
+    whose contexts the options all set, the seed changes nothing: run_episodes and the
+    references play such an episode once and give every copy its result, which is what
+    playing each copy gives. With sensor noise each seed is its own episode."""
+    import dataclasses
+
+    import gymnasium as gym
+
+    from baselines.scores import _make, run_episode, run_episodes
+
+    def subset(name):
+        s = evaluation_set(name)
+        return dataclasses.replace(
+            s, points=s.points[:2], seeds=s.seeds[:3], distributions=s.distributions[:2]
+        )
+
+    class Counted:
+        def __init__(self, policy):
+            self.policy, self.name, self.resets = policy, policy.name, 0
+
+        def reset(self, env):
+            self.resets += 1
+            self.policy.reset(env)
+
+        def act(self, obs, info):
+            return self.policy.act(obs, info)
+
+    full = subset("benchmark-validation")
+    episodes = [(options, seed) for _, options, seed in full.episodes()]
+    assert len(episodes) == 4 and len({s for _, s in episodes}) == 2
+    policy = Counted(make_policy("nominal-lqr"))
+    played = run_episodes(lambda: _make(full, 128), policy, episodes)
+    assert policy.resets == 2
+    env = gym.make(full.env_id, max_episode_steps=128, **full.env_kwargs)
+    each = [run_episode(env, make_policy("nominal-lqr"), o, s) for o, s in episodes]
+    assert played == each
+    refs = reference_table(full, steps=128)
+    assert [r.optimum_return for r in refs[:2]] == [refs[0].optimum_return] * 2
+    assert refs[0].optimum_return == run_episode(env, make_policy("mpc"), *episodes[0]).ret
+    sensors = subset("sensors-validation")
+    policy = Counted(make_policy("zero"))
+    run_episodes(lambda: _make(sensors, 64), policy, [(o, s) for _, o, s in sensors.episodes()])
+    assert policy.resets == 4
+    # a context left to the seed: each seed its own episode too
+    task = env.unwrapped
+    assert task.episode_key(0, {}) != task.episode_key(1, {})
+    assert task.episode_key(0, episodes[0][0]) == task.episode_key(1, episodes[0][0])
+    assert task.episode_key(None, {}) != task.episode_key(None, {})

@@ -11,7 +11,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 from collections import OrderedDict, deque
-from collections.abc import Mapping
+from collections.abc import Hashable, Mapping
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -334,6 +334,34 @@ class SpurGearTask(gym.Env):
     def _y1_reference(self, p: Plant) -> float:
         """The y1 the vibration is measured from: the static preload's."""
         return float(p.static[Y1])
+
+    def episode_key(self, seed: int | None, options: Mapping[str, Any] | None) -> Hashable:
+        """What decides the episode that ``reset(seed=seed, options=options)`` starts.
+
+        Two resets with equal keys start the same episode, which the same actions then
+        repeat step for step: the options always count, the seed only where the task
+        draws from it (a context with a range that the options do not set, the fault's
+        kind among several, a step's noise: :meth:`_steps_draw`). An evaluation runs
+        each key once (:func:`baselines.scores.run_episodes`).
+        """
+        opts = dict(options or {})
+        drawn = (
+            self._steps_draw()
+            or any(self.ranges.get(k) is not None and k not in opts for k in CONTEXTS)
+            or (len(self.faults) > 1 and FAULT_KIND not in opts)
+        )
+        try:
+            settled = tuple(sorted(opts.items()))
+            hash(settled)
+        except TypeError:  # (an option reset would refuse: no two such alike)
+            return object()
+        if not drawn:
+            return (None, settled)
+        return object() if seed is None else (int(seed), settled)
+
+    def _steps_draw(self) -> bool:
+        """Whether a step draws from the episode's generator (none here)."""
+        return False
 
     def _draw_point(self, options: dict[str, Any]) -> OperatingPoint:
         """The operating point: the (checked) options, else drawn from the ranges, else nominal."""

@@ -405,6 +405,9 @@ class TorqueTask(SpurGearTask):
                 "gives 1): choose a point nearer the nominal one or another nominal point"
             )
 
+    def _steps_draw(self) -> bool:
+        return self.observation == "sensors"  # the sensors' noise
+
     def _rng(self, _: int) -> np.random.Generator:
         return self.np_random
 
