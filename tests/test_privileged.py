@@ -176,3 +176,17 @@ def test_an_asymmetric_run_trains_loads_and_scores_on_the_raw_task(tmp_path):
     model = PPO.load(out / "model.zip", device="cpu")
     assert isinstance(model.policy, AsymmetricActorCriticPolicy)
     assert model.policy.actor_entries == 10 and model.policy.frame_entries == 26
+
+
+def test_the_shipped_file_fits_its_task(tmp_path):
+    """agents/hyperparams/ppo_asymmetric.yml's actor_entries and frame_entries are the
+    sensor task's (spurgear train refuses them otherwise): one rollout trains."""
+    from pathlib import Path
+
+    from agents.train import load_agent, train
+
+    config = Path(__file__).resolve().parents[1] / "agents" / "hyperparams" / "ppo_asymmetric.yml"
+    out = tmp_path / "run"
+    train("ppo", env_id=SENSORS, timesteps=1024, n_envs=2, out=out, config=config, eval_freq=10**6)
+    agent = load_agent(out)
+    assert agent.n_privileged == 16 and agent.model.policy.frame_entries == 56
