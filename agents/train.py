@@ -258,7 +258,8 @@ def make_env(
 
     ``env_wrapper`` (name, arguments), as :func:`agents.config.env_wrapper` reads it:
     each environment wrapped in it (a residual policy's task, :mod:`agents.residual`),
-    under SB3's ``DummyVecEnv``.
+    under SB3's ``DummyVecEnv``; the privileged observation (:mod:`agents.privileged`)
+    is the native batch's own (``privileged=True``), but with backlash.
 
     ``task``: a :class:`Task`, a registered id or an action mode. ``env_kwargs`` (the
     ``env_kwargs`` entry of the hyperparameter file, as rl-zoo3 reads it) are passed to
@@ -271,7 +272,12 @@ def make_env(
     task = _task(task)
     kwargs: dict[str, Any] = {**task.kwargs, **(env_kwargs or {})}
     inner: SpurGearVecEnv | SeededDummyVecEnv
-    if env_wrapper is not None:
+    backlash = float(kwargs.get("backlash", 0.0)) > 0.0
+    # The native batch appends the privileged observation itself (the same numbers).
+    native_privileged = (
+        env_wrapper is not None and env_wrapper[0] == PRIVILEGED_WRAPPER and not backlash
+    )
+    if env_wrapper is not None and not native_privileged:
         from agents.wrappers import WRAPPERS
 
         name, wrapper_kwargs = env_wrapper
@@ -282,14 +288,18 @@ def make_env(
             return WRAPPERS[name](env, **wrapper_kwargs)
 
         inner = SeededDummyVecEnv([wrapped] * n_envs)
-    elif float(kwargs.get("backlash", 0.0)) > 0.0:
+    elif backlash:
         steps = task.episode_steps
         inner = SeededDummyVecEnv(
             [lambda: gym.make(task.env_id, max_episode_steps=steps, **(env_kwargs or {}))] * n_envs
         )
     else:
         inner = SpurGearVecEnv(
-            n_envs, max_episode_steps=task.episode_steps, action_mode=task.action_mode, **kwargs
+            n_envs,
+            max_episode_steps=task.episode_steps,
+            action_mode=task.action_mode,
+            privileged=native_privileged,
+            **kwargs,
         )
     inner.stream = "train" if training else "evaluation"
     venv: VecEnv = VecMonitor(inner)

@@ -190,3 +190,48 @@ def test_the_shipped_file_fits_its_task(tmp_path):
     train("ppo", env_id=SENSORS, timesteps=1024, n_envs=2, out=out, config=config, eval_freq=10**6)
     agent = load_agent(out)
     assert agent.n_privileged == 16 and agent.model.policy.frame_entries == 56
+
+
+def test_the_native_batch_gives_the_privileged_tasks():
+    """spurgear train steps the privileged task as the native batch
+    (``SpurGearVecEnv(..., privileged=True)``) in place of SB3's DummyVecEnv of wrapped
+    tasks: the same observations, terminal ones included, and rewards. The batch's
+    one-step product differs from the single task's by rounding: the sensor entries as
+    tests/test_benchmark_env.py bounds them, the privileged ones to float32 rounding of
+    their O(1-10) size."""
+    from agents.train import resolve_task
+    from agents.vec_env import SeededDummyVecEnv, SpurGearVecEnv
+
+    n, steps = 3, 40
+    kwargs = resolve_task(env_id=SENSORS).kwargs
+    native = SpurGearVecEnv(n, max_episode_steps=steps, privileged=True, **kwargs)
+    dummy = SeededDummyVecEnv([lambda: Privileged(gym.make(SENSORS, max_episode_steps=steps))] * n)
+    assert native.observation_space == dummy.observation_space
+    native.seed(7)
+    dummy.seed(7)
+    obs_n, obs_d = native.reset(), dummy.reset()
+    np.testing.assert_allclose(obs_n, obs_d, rtol=1e-5, atol=1e-5)
+    rng = np.random.default_rng(0)
+    ends = 0
+    for _ in range(2 * steps + 5):
+        actions = rng.uniform(-0.3, 0.3, (n, 1)).astype(np.float32)
+        native.step_async(actions)
+        dummy.step_async(actions)
+        (obs_n, r_n, done_n, info_n), (obs_d, r_d, done_d, info_d) = (
+            native.step_wait(),
+            dummy.step_wait(),
+        )
+        np.testing.assert_array_equal(done_n, done_d)
+        np.testing.assert_allclose(obs_n, obs_d, rtol=1e-5, atol=1e-5)
+        np.testing.assert_allclose(r_n, r_d, rtol=1e-6, atol=1e-9)
+        for i in np.flatnonzero(done_n):
+            ends += 1
+            np.testing.assert_allclose(
+                info_n[i]["terminal_observation"],
+                info_d[i]["terminal_observation"],
+                rtol=1e-5,
+                atol=1e-5,
+            )
+    assert ends == 2 * n
+    with pytest.raises(InputError, match="torque task"):
+        SpurGearVecEnv(1, action_mode="contact_ratio", privileged=True)

@@ -317,7 +317,7 @@ class TorqueTask(SpurGearTask):
         """The entries of :meth:`privileged_observation`."""
         return N_LINEAR + self.actuator.n_states + len(self.privileged_contexts)
 
-    def privileged_observation(self) -> NDArray[np.float32]:
+    def privileged_observation(self, z: NDArray[np.float64] | None = None) -> NDArray[np.float32]:
         """What the simulator knows of the current step beyond the task's observation:
         the input of an asymmetric actor-critic's critic (:mod:`agents.privileged`).
 
@@ -328,6 +328,9 @@ class TorqueTask(SpurGearTask):
         the pending commands in action units); then the hidden contexts of
         :attr:`privileged_contexts`, each mapped from its range to [-1, 1] as an observed
         context is. Shape (:attr:`privileged_size`,), float32.
+
+        ``z``: the augmented state to read instead of the episode's own (the vector env
+        passes its row of an environment reset to this episode).
         """
         point = self._point
         cached = getattr(self, "_privileged_point", None)
@@ -338,7 +341,7 @@ class TorqueTask(SpurGearTask):
             ]
             cached = (point, np.array(hidden), 1.0 / self.plant.max_torque)
             self._privileged_point = cached
-        z = self._z
+        z = self._z if z is None else z
         out = np.empty(N_LINEAR + self.actuator.n_states + cached[1].size, np.float32)
         out[:N_LINEAR] = self._rows @ z[:N_STATE] - self._offset
         n = N_LINEAR + self.actuator.n_states

@@ -7,6 +7,7 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -63,6 +64,11 @@ class SpurGearVectorEnv(VectorEnv):
         generator is drawn by one thread at a time, in its order, and a block drawn ahead
         of an episode's end is undone (:meth:`SensorState.draw_ahead
         <gear_env.envs.sensors.SensorState.draw_ahead>`).
+    privileged : bool
+        Append each environment's privileged observation to its observation
+        (``TorqueTask.privileged_observation``: what :class:`agents.privileged.Privileged`
+        gives a single task), the final observations included; a torque task only.
+        Default False.
     kernel : {"auto", "numba", "numpy"}
         How the torque step's elementwise work around its matrix product runs:
         ``"numba"`` compiled (:mod:`gear_env.envs.compiled_step`, the ``fast`` extra),
@@ -88,6 +94,7 @@ class SpurGearVectorEnv(VectorEnv):
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         kernel: str = "auto",
         threads: int = 1,
+        privileged: bool = False,
         **kwargs: Any,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
@@ -130,6 +137,19 @@ class SpurGearVectorEnv(VectorEnv):
         self.action_mode = first.action_mode
         self.single_action_space = first.action_space
         self.single_observation_space = first.observation_space
+        if not isinstance(privileged, bool):
+            raise InputError(f"privileged must be True or False, got {privileged!r}")
+        self.privileged = privileged
+        if privileged:
+            if first.action_mode != "torque":
+                raise InputError("a privileged observation needs a torque task")
+            inner = first.observation_space
+            extra = np.full(first.privileged_size, np.inf, dtype=np.float32)
+            self.single_observation_space = spaces.Box(
+                np.concatenate([inner.low, -extra]),
+                np.concatenate([inner.high, extra]),
+                dtype=np.float32,
+            )
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.spm = first.n_phases  # the phase cycle (one period of the mesh model)
@@ -189,6 +209,12 @@ class SpurGearVectorEnv(VectorEnv):
             self._w = np.stack([env.fused for env in self.envs], axis=1)
         self._shared = shared
 
+    def _privileged(self) -> NDArray[np.float32]:
+        """Every environment's privileged observation of its current state (each task's
+        own arithmetic on its row: what the single task gives)."""
+        x = self._x
+        return np.stack([env.privileged_observation(x[i]) for i, env in enumerate(self.envs)])
+
     def _reset_env(
         self, i: int, seed: int | None, options: dict[str, Any] | None
     ) -> NDArray[np.float32]:
@@ -212,6 +238,8 @@ class SpurGearVectorEnv(VectorEnv):
                 self._sensors.queue([i], self._rng)
                 if self.kernel == "numba":
                     self._used_max = max(self._used_max, self._sensors.used(i))
+        if self.privileged:
+            obs = np.concatenate([obs, env.privileged_observation()])
         return obs
 
     # ------------------------------------------------------------------ API
@@ -275,7 +303,10 @@ class SpurGearVectorEnv(VectorEnv):
         if a.shape != (self.num_envs, 1):
             raise InputError(f"actions must have shape ({self.num_envs}, 1), got {a.shape}")
         step = self._step_compiled if self.kernel == "numba" else self._step_numpy
-        out = self._autoreset(*step(a[:, 0]))
+        obs, *rest = step(a[:, 0])
+        if self.privileged:
+            obs = np.concatenate([obs, self._privileged()], axis=1)
+        out = self._autoreset(obs, *rest)
         if self._sensors is not None:
             self._sensors.flush()  # start drawing the blocks queued by refills and resets
         return out
