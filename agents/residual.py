@@ -198,3 +198,19 @@ class Residual(gym.Wrapper, gym.utils.RecordConstructorArgs):
         aug = c.features(obs, info)
         info = dict(info, base_action=base, commanded_action=commanded, residual_clipped=c.clipped)
         return aug, reward, terminated, truncated, info
+
+
+def __getattr__(name: str) -> Any:
+    """``WRAPPERS`` moved to :mod:`agents.wrappers`, which holds the other wrappers too;
+    the old name gives what it held, the residual wrapper (it goes away in 0.3.0)."""
+    if name == "WRAPPERS":
+        import warnings
+
+        warnings.warn(
+            "agents.residual.WRAPPERS is deprecated and goes away in release 0.3.0: use "
+            "agents.wrappers.WRAPPERS",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return {"agents.residual.Residual": Residual}
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -113,6 +113,11 @@ def test_asymmetric_refusals():
     from agents.wrappers import WRAPPERS
 
     assert WRAPPERS[PRIVILEGED_WRAPPER] is Privileged and PRIVILEGED_WRAPPER == WRAPPER
+    import agents.residual
+
+    with pytest.warns(DeprecationWarning, match="agents.wrappers.WRAPPERS"):
+        old = agents.residual.WRAPPERS  # the old name, for one release
+    assert old == {k: v for k, v in WRAPPERS.items() if v is not Privileged}
     assert env_wrapper(WRAPPER, "f") == (WRAPPER, {})
     with pytest.raises(InputError, match="takes no arguments"):
         env_wrapper({WRAPPER: {"base": "lqg"}}, "f")
