@@ -53,22 +53,27 @@ def test_the_published_models_match_their_manifest_and_hold_no_pickle():
 
 
 def _published_v2() -> list[tuple[str, str, int, list[dict]]]:
-    """(entry, report set, selected timesteps, committed scores of its first two test
-    episodes) of seed 0 at the 5 M budget, for every protocol-2 entry with a published
-    seed: from its seed record, or from the entry's table (entries published before the
-    seed records)."""
+    """(entry, report set, selected timesteps, committed scores of its first episode on
+    each of the first two test contexts) of seed 0 at the 5 M budget, for every
+    protocol-2 entry with a published seed: from its seed record, or from the entry's
+    table (entries published before the seed records)."""
     v2 = RESULTS / "v2"
     out = {}
+
+    def first_two(rows: list[dict]) -> list[dict]:
+        return [next(r for r in rows if r["point"] == p) for p in (0, 1)]
+
     for path in sorted((v2 / "entries").glob("[!.]*.json")):  # (not the run marker)
         ((set_name, at),) = json.loads(path.read_text())["sets"].items()
         budget = at["budgets"]["5000000"]
         chosen = budget["selected_timesteps"]["seed_000"]
-        out[path.stem] = (path.stem, set_name, chosen, budget["agents"]["seed_000"][:2])
+        rows = first_two(budget["agents"]["seed_000"])
+        out[path.stem] = (path.stem, set_name, chosen, rows)
     for path in sorted((v2 / "seeds").glob("*/seed_000.json")):
         ((set_name, at),) = json.loads(path.read_text())["sets"].items()
         point = at["5000000"]
         entry = path.parent.name
-        out.setdefault(entry, (entry, set_name, point["timesteps"], point["scores"][:2]))
+        out.setdefault(entry, (entry, set_name, point["timesteps"], first_two(point["scores"])))
     return [out[k] for k in sorted(out)]
 
 
@@ -77,8 +82,9 @@ def test_a_published_protocol_two_model_scores_its_committed_test_numbers(
     entry, set_name, chosen, committed
 ):
     """runs/results/v2: seed 0's 5 M-step model of every published entry loads with
-    plain SB3 and through the package, and scores the first two episodes of its sealed
-    test set to the committed numbers (the report's own reading)."""
+    plain SB3 and through the package, and scores the first two contexts of its sealed
+    test set (the first episode seed each) to the committed numbers (the report's own
+    reading)."""
     import dataclasses
 
     from agents.run_files import read_run_config
@@ -94,7 +100,7 @@ def test_a_published_protocol_two_model_scores_its_committed_test_numbers(
     assert plain.observation_space.shape is not None
     full = evaluation_set(set_name, unseal=True)
     two = dataclasses.replace(
-        full, points=full.points[:1], seeds=full.seeds[:2], distributions=full.distributions[:1]
+        full, points=full.points[:2], seeds=full.seeds[:1], distributions=full.distributions[:2]
     )
     scores = evaluate_published(model, two)
     counts = set_name.startswith("sensors")  # (quantised encoders: see SENSOR_ABS)
