@@ -37,6 +37,11 @@ rliable_library = pytest.importorskip("rliable.library", reason="the dev extra h
 from rliable import metrics  # noqa: E402
 
 RUNS, TASKS = 10, 24
+#: rliable's side of the probability-of-improvement and profile checks: its P(X > Y) loops
+#: over tasks in Python, and this side's distribution of the same statistic is drawn as
+#: many times. `_window` widens the tolerance for the smaller sample (by sqrt(11/6) = 1.35
+#: from 2000 resamples), so the check stays one of the quantiles' resampling error.
+RLIABLE_RESAMPLES = 1000
 # arch (rliable's bootstrap) warns about its RandomState argument, which rliable passes
 pytestmark = pytest.mark.filterwarnings("ignore:random_state is deprecated:FutureWarning")
 
@@ -130,7 +135,7 @@ def _rliable_improvement_interval(x: np.ndarray, y: np.ndarray, reps: int) -> np
 
 def test_improvement_and_profile_intervals_agree_with_rliables():
     x, y = _scores(4), _scores(5, shift=-0.03)
-    b, b_rliable = STRATIFIED_RESAMPLES, 2000  # rliable's P(X > Y) loops over tasks in Python
+    b, b_rliable = STRATIFIED_RESAMPLES, RLIABLE_RESAMPLES
     point, ci = improvement_estimate(x, y, seed=0)
     low, high = _rliable_improvement_interval(x, y, b_rliable)
     rng = np.random.default_rng(8)
@@ -155,7 +160,7 @@ def test_improvement_over_one_deterministic_run_agrees_with_rliable():
     """A classical controller is one run: rliable resamples it trivially, this side holds
     it fixed; the intervals agree to the resampling error."""
     x, y = _scores(9), _scores(10, runs=1, shift=-0.02)
-    b, b_rliable = STRATIFIED_RESAMPLES, 2000
+    b, b_rliable = STRATIFIED_RESAMPLES, RLIABLE_RESAMPLES
     point, ci = improvement_estimate(x, y, seed=0)
     assert point == pytest.approx(metrics.probability_of_improvement(x, y), abs=1e-14)
     low, high = _rliable_improvement_interval(x, y, b_rliable)

@@ -1,5 +1,6 @@
 """rl-zoo3 runs SpurGear-v0 from the shipped hyperparameter file: train, enjoy, optimize,
-record_video (a few hundred steps each, as the README's "Use with other tools" shows)."""
+record_video (a few hundred steps each, as the README's "Use with other tools" shows).
+Optimize and record_video retrain a run first and take a minute: `make test-all`."""
 
 import re
 import subprocess
@@ -24,23 +25,36 @@ def _run(args, cwd):
     return out.stdout + out.stderr
 
 
-def test_rl_zoo3_train_enjoy_optimize_and_record_video(tmp_path):
-    common = ["--algo", "ppo", "--env", "SpurGear-v0", "--gym-packages", "gear_env"]
-    # 512 steps of rl-zoo3's train with the shipped file, into a log folder of its own
-    train = ["-m", "rl_zoo3.train", *common, "-n", "512", "--conf-file", str(HYPERPARAMS)]
+COMMON = ["--algo", "ppo", "--env", "SpurGear-v0", "--gym-packages", "gear_env"]
+#: 512 steps of rl-zoo3's train with the shipped file
+TRAIN = ["-m", "rl_zoo3.train", *COMMON, "-n", "512", "--conf-file", str(HYPERPARAMS)]
+
+
+def _train(tmp_path):
+    """rl-zoo3's train into a log folder of its own; returns the folder."""
     logs = str(tmp_path / "logs")
     small = ["-params", "n_envs:2", "n_steps:256", "batch_size:256"]
-    _run([*train, "-f", logs, "--seed", "0", "--eval-freq", "-1", *small], tmp_path)
+    _run([*TRAIN, "-f", logs, "--seed", "0", "--eval-freq", "-1", *small], tmp_path)
     run = tmp_path / "logs" / "ppo" / "SpurGear-v0_1"
     assert (run / "SpurGear-v0.zip").exists() and (
         run / "SpurGear-v0" / "vecnormalize.pkl"
     ).exists()
-    enjoy = ["-m", "rl_zoo3.enjoy", *common, "-f", logs, "--exp-id", "1", "-n", "200"]
+    return logs
+
+
+def test_rl_zoo3_trains_and_enjoys(tmp_path):
+    logs = _train(tmp_path)
+    enjoy = ["-m", "rl_zoo3.enjoy", *COMMON, "-f", logs, "--exp-id", "1", "-n", "200"]
     _run([*enjoy, "--no-render", "--deterministic"], tmp_path)
+
+
+@pytest.mark.slow
+def test_rl_zoo3_optimizes_and_records_video(tmp_path):
+    logs = _train(tmp_path)
     search = ["-optimize", "--n-trials", "2", "--n-jobs", "1", "--sampler", "random"]
     search += ["--pruner", "none", "--n-evaluations", "1", "--eval-episodes", "1"]
     opt = str(tmp_path / "opt")
-    text = _run([*train, "-f", opt, "--seed", "0", *search, "-params", "n_envs:2"], tmp_path)
+    text = _run([*TRAIN, "-f", opt, "--seed", "0", *search, "-params", "n_envs:2"], tmp_path)
     assert re.search(r"Number of finished trials:\s+2\b", text)
     (report,) = (tmp_path / "opt" / "ppo").glob("report_SpurGear-v0_2-trials-*.csv")
     assert len(report.read_text().strip().splitlines()) == 3  # a header and 2 trials
