@@ -59,7 +59,7 @@ from agents.benchmark import (
 )
 from agents.run_files import write_manifest
 from agents.selection import SetJudge
-from agents.train import load_checkpoint, resolve_task
+from agents.train import load_agent, load_checkpoint, resolve_task
 from baselines.scores import Reference, Score, as_dicts, interquartile_mean, stratified_iqm
 from gear_env.envs.evaluation_sets import task_set
 from gear_env.support.atomic import OutputExistsError, read_marker, results_directory
@@ -269,6 +269,39 @@ def _published_set(
     return references, baselines
 
 
+def _records_from_entry(
+    previous: dict[str, Any], seeds: list[int], spec: Spec, models: Path
+) -> dict[int, dict[str, Any]]:
+    """Seed records rebuilt from an entry record published before seeds had records of
+    their own (``OUT/seeds``): each seed's per-episode scores and chosen checkpoint at
+    every budget, and its published model's ``env_kwargs``. Their curve points between
+    the budgets are the entry's (its per-seed IQMs: the per-episode scores there were
+    not kept). Re-deriving such an entry for a new controller then scores only the
+    controller; nothing is retrained or published again."""
+    records = {}
+    for s in seeds:
+        name = f"seed_{s:03d}"
+        model = models / f"budget_{spec.budgets[-1]}" / name
+        sets: dict[str, Any] = {}
+        for set_name, old in previous["sets"].items():
+            sets[set_name] = {
+                b: {
+                    "timesteps": int(old["budgets"][b]["selected_timesteps"][name]),
+                    "scores": old["budgets"][b]["agents"][name],
+                }
+                for b in map(str, spec.budgets)
+            }
+        records[s] = {
+            "digest": previous["digest"],
+            "quick": previous["quick"],
+            "seed": s,
+            "wall_time_s": previous["wall_time_s"][s],
+            "env_kwargs": load_agent(model).env_kwargs,
+            "sets": sets,
+        }
+    return records
+
+
 def _score_seed(
     entry: Entry,
     spec: Spec,
@@ -354,10 +387,16 @@ def _score_entry_v2(
                 },
                 "agents": {n: as_dicts(p) for n, p in zip(names, per_seed, strict=True)},
             }
-        curve = [
-            [interquartile_mean([s.score for s in scores(i, t)]) for i in range(len(seeds))]
-            for t in spec.curve
-        ]
+
+        def curve_point(i: int, k: int, set_name: str = set_name) -> float:
+            t = spec.curve[k]
+            if str(t) in seeds[i]["sets"][set_name]:
+                return interquartile_mean([s.score for s in scores(i, t)])
+            # (a record rebuilt from the entry's: its curve was published, not its scores)
+            assert previous is not None
+            return float(previous["sets"][set_name]["curve"]["per_seed"][k][i])
+
+        curve = [[curve_point(i, k) for i in range(len(seeds))] for k in range(len(spec.curve))]
         sets[set_name] = {
             "set_version": judge.set.version,
             "episodes": len(judge.references),
@@ -482,6 +521,10 @@ def run_benchmark_v2(
             s: None if force else _published_record(seed_dir / f"seed_{s:03d}.json", digest, quick)
             for s in seeds
         }
+        if previous is not None and any(records[s] is None for s in seeds):
+            # published before its seeds had records: never retrained for a new controller
+            missing = [s for s in seeds if records[s] is None]
+            records.update(_records_from_entry(previous, missing, used, models))
         todo = [s for s in seeds if records[s] is None][:max_seeds]
         root = work / name
         judges: dict = {}

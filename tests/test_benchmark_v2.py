@@ -1,7 +1,9 @@
 """Protocol 2's benchmark: common budgets, selection up to each budget on `train`, the
 sealed test sets read by the report, entries published one by one."""
 
+import dataclasses
 import json
+import shutil
 
 import pytest
 
@@ -163,6 +165,40 @@ def test_a_quick_version_2_benchmark_publishes_entry_by_entry(tmp_path, monkeypa
         again["sets"]["benchmark-test"]["budgets"] == record["sets"]["benchmark-test"]["budgets"]
     )
     assert first.stat().st_mtime_ns == seed_stamp and not (tmp_path / "elsewhere").exists()
+    # An entry published before its seeds had records of their own (protocol 2's first
+    # entry) is re-derived from its own record: nothing trains, no model is published
+    # again, and its curve between the budgets stays the published one (a budget past a
+    # curve point here, so that the curve has a point the rebuilt records do not hold).
+    import agents.benchmark_v2 as v2
+
+    shutil.move(out / "seeds" / "ppo_full_state", tmp_path / "kept_seeds")
+    entry_path.write_text(json.dumps(older))  # (again without nominal-lqr)
+    models = sorted((out / "models" / "ppo_full_state").rglob("model.zip"))
+    stamps = [m.stat().st_mtime_ns for m in models]
+    quick = v2._quick
+
+    def budget_past_the_curve(spec, entry):
+        q = quick(spec, entry)
+        return dataclasses.replace(q, budgets=q.budgets[1:])
+
+    monkeypatch.setattr(v2, "_quick", budget_past_the_curve)
+    monkeypatch.setattr(baselines.policies, "make_policy", counted)
+    played.clear()
+    run_benchmark_v2(spec, out, tmp_path / "elsewhere", entries=["ppo_full_state"], quick=True)
+    monkeypatch.undo()
+    assert played == ["nominal-lqr"] and not (tmp_path / "elsewhere").exists()
+    assert [m.stat().st_mtime_ns for m in models] == stamps
+    assert not (out / "seeds" / "ppo_full_state").exists()
+    rebuilt, published = (
+        json.loads(entry_path.read_text())["sets"]["benchmark-test"],
+        record["sets"]["benchmark-test"],
+    )
+    assert rebuilt["curve"] == published["curve"]
+    last = max(published["budgets"], key=int)
+    assert list(rebuilt["budgets"]) == [last]
+    assert rebuilt["budgets"][last] == published["budgets"][last]
+    assert rebuilt["baselines"] == published["baselines"]
+    shutil.move(tmp_path / "kept_seeds", out / "seeds" / "ppo_full_state")
     # Another version of the entry is refused without --force, and the table says it is
     # not run.
     spec.write_text(text.replace("seeds = 10", "seeds = 9"))
