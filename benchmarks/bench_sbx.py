@@ -25,11 +25,10 @@ os.environ.setdefault(
 )
 
 import gymnasium as gym
-from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+from bench_training import algorithm_kwargs, vector_env  # (this folder: the same env, kwargs)
 
 import gear_env  # noqa: F401  (registers the environments)
-from agents.config import action_noise
-from agents.train import ALGOS, HYPERPARAMS, NOT_ALGO_KEYS, load_hyperparams
+from agents.train import ALGOS, HYPERPARAMS, load_hyperparams
 
 #: (label, algorithm, registered id, hyperparameter file, steps as a multiple of --steps)
 ENTRIES = (
@@ -39,23 +38,9 @@ ENTRIES = (
 )
 
 
-def _venv(env_id: str, hp: dict) -> VecNormalize | DummyVecEnv:
-    kwargs = dict(hp.get("env_kwargs") or {})
-    venv = DummyVecEnv([lambda: gym.make(env_id, **kwargs)] * int(hp.get("n_envs", 1)))
-    normalize = hp.get("normalize")
-    if normalize:
-        venv = VecNormalize(venv, **(normalize if isinstance(normalize, dict) else {}))
-    venv.seed(0)
-    return venv
-
-
 def rate(library: str, algo: str, env_id: str, hp: dict, steps: int) -> float:
     """Environment steps per second of ``library``'s ``algo`` past its warm-up."""
-    kwargs = {k: v for k, v in hp.items() if k not in NOT_ALGO_KEYS}
-    noise = action_noise(hp, 1)
-    if noise is not None:
-        kwargs["action_noise"] = noise
-    policy_kwargs = dict(kwargs.pop("policy_kwargs", {}) or {})
+    kwargs, policy_kwargs = algorithm_kwargs(hp)
     if library == "sb3":
         cls = ALGOS[algo]
     else:
@@ -65,7 +50,9 @@ def rate(library: str, algo: str, env_id: str, hp: dict, steps: int) -> float:
         cls = getattr(sbx, algo.upper())
         if algo == "ppo":  # (SB3's PPO MLP is tanh; SBX's default is too, said here)
             policy_kwargs["activation_fn"] = flax.linen.tanh
-    venv = _venv(env_id, hp)
+    env_kwargs = dict(hp.get("env_kwargs") or {})
+    venv = vector_env(lambda: gym.make(env_id, **env_kwargs), hp)
+    venv.seed(0)
     model = cls("MlpPolicy", venv, seed=0, policy_kwargs=policy_kwargs, verbose=0, **kwargs)
     warm = int(hp.get("learning_starts", 0)) or int(hp["n_steps"]) * int(hp["n_envs"])
     model.learn(warm)

@@ -19,10 +19,12 @@ import argparse
 import json
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
-from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
 import gear_env  # noqa: F401  (registers the environments)
 from agents.config import action_noise
@@ -61,6 +63,26 @@ def gear_rate(algo: str, env_id: str, config: Path, steps: int, threads: int) ->
     return steps / wall
 
 
+def vector_env(make: Callable[[], gym.Env], hp: dict[str, Any]) -> VecEnv:
+    """The entry's ``n_envs`` copies of ``make()`` under ``DummyVecEnv``, and
+    ``VecNormalize`` with its settings where the entry normalises."""
+    venv: VecEnv = DummyVecEnv([make] * int(hp.get("n_envs", 1)))
+    normalize = hp.get("normalize")
+    if normalize:
+        venv = VecNormalize(venv, **(normalize if isinstance(normalize, dict) else {}))
+    return venv
+
+
+def algorithm_kwargs(hp: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The entry's arguments of the algorithm's constructor (its exploration noise for a
+    one-dimensional action included) and, apart, its ``policy_kwargs``."""
+    kwargs = {k: v for k, v in hp.items() if k not in NOT_ALGO_KEYS}
+    noise = action_noise(hp, 1)
+    if noise is not None:
+        kwargs["action_noise"] = noise
+    return kwargs, dict(kwargs.pop("policy_kwargs", {}) or {})
+
+
 def cartpole_rate(algo: str, env_id: str, config: Path, steps: int, threads: int) -> float:
     """Training steps per second of the same algorithm and settings on CartPole-v1 (SAC
     and TD3 on Pendulum-v1: they need a continuous action)."""
@@ -68,17 +90,9 @@ def cartpole_rate(algo: str, env_id: str, config: Path, steps: int, threads: int
 
     torch.set_num_threads(threads)
     hp = load_hyperparams(algo, env_id, config)
-    n_envs = int(hp.get("n_envs", 1))
     reference = "CartPole-v1" if algo in ON_POLICY else "Pendulum-v1"
-    venv = DummyVecEnv([lambda: gym.make(reference)] * n_envs)
-    normalize = hp.get("normalize")
-    if normalize:
-        venv = VecNormalize(venv, **(normalize if isinstance(normalize, dict) else {}))
-    kwargs = {k: v for k, v in hp.items() if k not in NOT_ALGO_KEYS}
-    noise = action_noise(hp, 1)
-    if noise is not None:
-        kwargs["action_noise"] = noise
-    policy_kwargs = dict(kwargs.pop("policy_kwargs", {}) or {})
+    venv = vector_env(lambda: gym.make(reference), hp)
+    kwargs, policy_kwargs = algorithm_kwargs(hp)
     if reference == "CartPole-v1":
         policy_kwargs.pop("log_std_init", None)  # (a continuous action's setting)
     policy = hp.get("policy", "MlpPolicy")
