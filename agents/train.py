@@ -101,6 +101,7 @@ __all__ = [
     "agent_policy",
     "finished_run",
     "has_checkpoint",
+    "is_train_run",
     "load_agent",
     "load_checkpoint",
     "load_hyperparams",
@@ -776,7 +777,9 @@ def _load_evaluations(callback: EvalCallback, path: Path) -> None:
         callback.best_mean_reward = float(max(np.mean(r) for r in callback.evaluations_results))
 
 
-def _is_train_run(run: Path) -> bool:
+def is_train_run(run: Path) -> bool:
+    """Whether ``run`` is a run directory of :func:`train` (its ``config.yml``; a marker,
+    where there is one, of ``spurgear train``)."""
     marker = read_marker(run)
     return (run / "config.yml").exists() and (marker is None or marker.get("command") == "train")
 
@@ -973,7 +976,7 @@ def _settings(
     if seed is not None:
         seed = integer("seed", seed, low=0)
     if resume:
-        if not _is_train_run(run):
+        if not is_train_run(run):
             raise InputError(f"{run} is not a spurgear train run: nothing to resume")
         recorded = read_run_config(run)
         if (recorded.get("algo"), run_task(recorded).env_id) != (algo, task.env_id):
@@ -997,7 +1000,7 @@ def _settings(
         if run.exists() and (not run.is_dir() or any(run.iterdir())):
             what = (
                 "holds a run; pass --resume to continue it"
-                if _is_train_run(run)
+                if is_train_run(run)
                 else ("exists and is not empty; choose another --out")
             )
             raise OutputExistsError(f"{run} {what}")

@@ -25,8 +25,12 @@ Where it runs: a Ray instance started in this process (all cores, or ``jobs``), 
 cluster of ``address`` / ``RAY_ADDRESS`` (then ``OUT`` must be on storage every node
 sees; see docs/scale-out.md). Resume: the same command on the same ``OUT`` restores the
 experiment (``Tuner.restore``): finished trials are kept, unfinished and errored ones
-rerun, and a rerun trial continues its own run directory from its last checkpoint.
-``OUT/trials.json`` and ``OUT/summary.md`` list every trial's settings and last metrics.
+rerun, and a rerun trial continues its own run directory from its last checkpoint. A seed
+grid's state is its run directories: a later call with other seeds (and the same other
+settings) adds them to the same ``OUT``, and a folder of ``spurgear train`` runs only
+(``OUT/runs/seed_NNN``, serial sittings of ``spurgear benchmark``) is adopted as one.
+``OUT/trials.json`` and ``OUT/summary.md`` list the call's trials' settings and last
+metrics; ``OUT/experiment.json`` the experiment's settings (a grid: every seed it holds).
 """
 
 from __future__ import annotations
@@ -43,6 +47,7 @@ import yaml
 from agents.train import (
     finished_run,
     has_checkpoint,
+    is_train_run,
     load_hyperparams,
     load_raw_hyperparams,
     resolve_task,
@@ -198,8 +203,9 @@ def run_trials(
     kind : {"seeds", "search"}
     out : path
         The experiment directory (Tune's state in ``out/tune``, the runs in
-        ``out/runs``). Resumed if it holds this experiment; refused if it holds
-        anything else.
+        ``out/runs``). Resumed if it holds this experiment (a seed grid: with any
+        seeds, the new ones join it; or only ``spurgear train`` runs ``runs/seed_NNN``);
+        refused if it holds anything else.
     algo, action_mode, env_id, timesteps, n_envs, config, eval_freq
         As :func:`agents.train.train`, for every trial.
     seeds : sequence of int
@@ -252,18 +258,11 @@ def run_trials(
         "eval_freq": eval_freq,
         "search_seed": search_seed,
     }
-    if out.exists():
-        try:
-            old = json.loads(marker.read_text())
-        except (OSError, ValueError):
-            raise InputError(f"{out} exists and is not a spurgear tune experiment") from None
-        if old != settings:
-            changed = sorted(k for k in settings if old.get(k) != settings[k])
-            raise InputError(f"{out} holds another experiment (differs in {', '.join(changed)})")
-    else:
-        out.mkdir(parents=True)
+    recorded = _recorded_settings(out, marker, kind, settings)
+    if recorded != settings or not marker.exists():
+        out.mkdir(parents=True, exist_ok=True)
         tmp = marker.with_suffix(".tmp")
-        tmp.write_text(json.dumps(settings, indent=2) + "\n")
+        tmp.write_text(json.dumps(recorded, indent=2) + "\n")
         os.replace(tmp, marker)
 
     # The sweeps' Ray executor starts (and stops) an in-process instance or joins the
@@ -272,6 +271,51 @@ def run_trials(
         rows = _fit(kind, out, state, settings, grace_period)
     _write_summary(out, kind, settings, rows)
     return rows
+
+
+def _recorded_settings(
+    out: Path, marker: Path, kind: str, settings: dict[str, Any]
+) -> dict[str, Any]:
+    """What ``out/experiment.json`` is to hold after this call's settings are accepted.
+
+    A new ``out``: these settings. An experiment with the same settings: resumed. A seed
+    grid whose settings differ only in its seeds: the new seeds join it (its state is its
+    run directories, one a seed; the record lists every seed it holds). A folder holding
+    only the ``runs/`` of ``spurgear train`` (serial sittings of ``spurgear benchmark``):
+    adopted as a seed grid, its runs resumed or kept. Anything else is refused.
+    """
+    if not out.exists():
+        return settings
+    if not marker.exists():
+        runs = out / "runs"
+        adoptable = (
+            kind == "seeds"
+            and [p.name for p in out.iterdir()] == ["runs"]
+            and runs.is_dir()
+            and all(_seed_run_name(p.name) is not None and is_train_run(p) for p in runs.iterdir())
+        )
+        if not adoptable:
+            raise InputError(f"{out} exists and is not a spurgear tune experiment")
+        held = [_seed_run_name(p.name) for p in runs.iterdir()]
+        return {**settings, "seeds": sorted(set(settings["seeds"]) | set(held))}
+    try:
+        old = json.loads(marker.read_text())
+    except (OSError, ValueError):
+        raise InputError(f"{out}: cannot read {marker.name}") from None
+    ignored = {"seeds"} if kind == "seeds" else set()
+    changed = sorted(k for k in settings if k not in ignored and old.get(k) != settings[k])
+    if changed or set(old) != set(settings):
+        changed = changed or sorted(set(old) ^ set(settings))
+        raise InputError(f"{out} holds another experiment (differs in {', '.join(changed)})")
+    if kind == "seeds":
+        return {**settings, "seeds": sorted(set(old["seeds"]) | set(settings["seeds"]))}
+    return old
+
+
+def _seed_run_name(name: str) -> int | None:
+    """The seed of a seed grid's run directory name ``seed_NNN``; None for any other."""
+    digits = name.removeprefix("seed_")
+    return int(digits) if name.startswith("seed_") and digits.isdigit() else None
 
 
 def _fit(

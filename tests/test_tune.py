@@ -43,8 +43,18 @@ def test_seeds_run_as_trials_and_a_rerun_resumes(ray_instance, tmp_path):
         out / "runs" / "seed_000" / "model.zip"
     ]
     assert "IQM" in (out / "summary.md").read_text()
-    with pytest.raises(InputError, match="another experiment"):
-        run_trials("seeds", out, seeds=[0, 1, 2], **SHORT)
+    with pytest.raises(InputError, match=r"another experiment \(differs in timesteps\)"):
+        run_trials("seeds", out, seeds=[0, 1], **{**SHORT, "timesteps": 4096})
+    # a later sitting with other seeds joins the grid (seed 1 is finished: reported, kept)
+    assert run_trials("seeds", out, seeds=[1], **SHORT) == rows[1:]
+    assert json.loads((out / "experiment.json").read_text())["seeds"] == [0, 1]
+    # serial sittings' runs (spurgear train's folders, no experiment record) are adopted
+    serial = tmp_path / "serial"
+    shutil.copytree(out / "runs", serial / "runs")
+    copied = {p: p.stat().st_mtime_ns for p in (serial / "runs").glob("*/model.zip")}
+    assert run_trials("seeds", serial, seeds=[0], **SHORT) == rows[:1]
+    assert json.loads((serial / "experiment.json").read_text())["seeds"] == [0, 1]
+    assert {p: p.stat().st_mtime_ns for p in copied} == copied  # nothing retrained
     stranger = tmp_path / "stranger"
     stranger.mkdir()
     with pytest.raises(InputError, match="not a spurgear tune experiment"):
