@@ -16,6 +16,7 @@ alone (tests/test_privileged.py checks that its actions do not depend on them).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -96,8 +97,10 @@ class PrivilegedAgentPolicy:
     def act(self, obs: NDArray[np.float32], info: dict[str, Any]) -> NDArray[np.float32]:
         return self.agent.act(self._padded(obs), info)
 
-    def reset_batch(self, n: int) -> None:
-        self.agent.reset_batch(n)
+    def reset_batch(self, n: int, envs: Sequence[Any] | None = None) -> None:
+        self.agent.reset_batch(n, envs)
 
-    def act_batch(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
-        return self.agent.act_batch(self._padded(obs))
+    def act_batch(
+        self, obs: NDArray[np.float32], infos: Sequence[dict[str, Any]] | None = None
+    ) -> NDArray[np.float32]:
+        return self.agent.act_batch(self._padded(obs), infos)

@@ -31,7 +31,7 @@ import sys
 import time
 import warnings
 import zipfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -479,15 +479,19 @@ class AgentPolicy:
         action, self._state = self._predict(x, self._state)
         return np.asarray(action)[0]
 
-    def reset_batch(self, n: int) -> None:
-        """Start ``n`` episodes side by side (:func:`baselines.scores.run_episodes`)."""
+    def reset_batch(self, n: int, envs: Sequence[Any] | None = None) -> None:
+        """Start ``n`` episodes side by side (:func:`baselines.scores.run_episodes`;
+        ``envs``, their environments, are not needed)."""
         self._batch_frames = None
         self._batch_state = None
         self._batch = integer("episodes", n, low=1)
 
-    def act_batch(self, obs: np.ndarray) -> np.ndarray:
+    def act_batch(
+        self, obs: np.ndarray, infos: Sequence[dict[str, Any]] | None = None
+    ) -> np.ndarray:
         """The actions of a batch of observations, (episodes, n) -> (episodes, m), as
-        :meth:`act` gives each (one forward pass; each episode keeps its own frames)."""
+        :meth:`act` gives each (one forward pass; each episode keeps its own frames;
+        ``infos`` are not needed)."""
         x = np.asarray(obs, dtype=np.float32)
         if x.ndim != 2 or x.shape[0] != self._batch:
             raise InputError(
@@ -504,8 +508,9 @@ class ResidualAgentPolicy:
     it, and the policy returns the command, so that the baselines and the references
     play the same episodes as it does.
 
-    Episodes run one at a time (the base is designed per episode at its reset): the
-    policy has no ``act_batch``.
+    A batch of episodes (:meth:`reset_batch`, :meth:`act_batch`) has one base controller
+    per episode, designed at its environment's reset, and the model's one forward pass
+    for all of them.
     """
 
     def __init__(self, agent: AgentPolicy, env_wrapper: tuple[str, dict[str, Any]]):
@@ -513,7 +518,9 @@ class ResidualAgentPolicy:
 
         _, kwargs = env_wrapper  # (the one wrapper of agents.residual.WRAPPERS)
         self.agent = agent
+        self._kwargs = dict(kwargs)
         self.controller = ResidualController(**kwargs)
+        self._batch: list[Any] = []
         self.name = agent.name
         self.model = agent.model
         self.vecnormalize = agent.vecnormalize
@@ -528,6 +535,41 @@ class ResidualAgentPolicy:
         features = self.controller.features(np.asarray(obs, dtype=np.float32), info)
         correction = self.agent.act(features, info)
         return np.array([self.controller.command(correction)], dtype=np.float32)
+
+    def reset_batch(self, n: int, envs: Sequence[Any] | None = None) -> None:
+        """Start ``n`` episodes side by side, one in each of ``envs``, just reset (the
+        bases are designed for them: :func:`baselines.scores.run_episodes` passes them)."""
+        from agents.residual import ResidualController
+
+        if envs is None or len(envs) != n:
+            got = "none" if envs is None else len(envs)
+            raise InputError(
+                f"a residual policy's batch of {n} needs its {n} environments, got {got}"
+            )
+        self._batch = [ResidualController(**self._kwargs) for _ in envs]
+        for controller, env in zip(self._batch, envs, strict=True):
+            controller.reset(env)
+        self.agent.reset_batch(n)
+
+    def act_batch(
+        self, obs: np.ndarray, infos: Sequence[dict[str, Any]] | None = None
+    ) -> np.ndarray:
+        """The commands of a batch of observations with their step's ``infos``, (episodes,
+        n) -> (episodes, 1), as :meth:`act` gives each."""
+        x = np.asarray(obs, dtype=np.float32)
+        if infos is None or x.ndim != 2 or len(infos) != len(self._batch) or len(x) != len(infos):
+            raise InputError(
+                f"act_batch takes ({len(self._batch)}, n) observations and as many infos, "
+                f"got shape {x.shape} and {'no' if infos is None else len(infos)} infos"
+            )
+        features = np.stack(
+            [c.features(o, i) for c, o, i in zip(self._batch, x, infos, strict=True)]
+        )
+        corrections = self.agent.act_batch(features)
+        return np.array(
+            [[c.command(a)] for c, a in zip(self._batch, corrections, strict=True)],
+            dtype=np.float32,
+        )
 
 
 def agent_policy(

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Hashable
+from collections.abc import Callable, Hashable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any, Protocol
 
@@ -168,13 +168,21 @@ BATCH_EPISODES = 256
 
 class BatchPolicy(Protocol):
     """A policy that acts on many episodes at once (a trained network: one forward pass
-    for a batch instead of one per episode). ``act`` and ``reset`` as :class:`Policy`."""
+    for a batch instead of one per episode). ``act`` and ``reset`` as :class:`Policy`.
+
+    :func:`run_episodes` calls ``reset_batch(n, envs)`` with the ``n`` environments just
+    reset (as :meth:`Policy.reset` gets its one), then ``act_batch(obs, infos)`` with the
+    (n, ...) observations and each environment's last ``info``; a policy that needs
+    neither may ignore them.
+    """
 
     name: str
 
-    def reset_batch(self, n: int) -> None: ...
+    def reset_batch(self, n: int, envs: Sequence[gym.Env] | None = None) -> None: ...
 
-    def act_batch(self, obs: NDArray[np.float32]) -> NDArray[np.float32]: ...
+    def act_batch(
+        self, obs: NDArray[np.float32], infos: Sequence[dict[str, Any]] | None = None
+    ) -> NDArray[np.float32]: ...
 
 
 def episode_key(env: gym.Env, options: dict[str, Any] | None, seed: int | None) -> Hashable:
@@ -235,7 +243,8 @@ def _run_batch(
             for env, (options, seed) in zip(envs, episodes, strict=True)
         ]
         obs = np.stack([o for o, _ in first])
-        policy.reset_batch(len(envs))
+        infos = [i for _, i in first]
+        policy.reset_batch(len(envs), envs)
         static = [env.unwrapped.plant.static[Y1] for env in envs]
         n = len(envs)
         ret, cost, sq = np.zeros(n), np.zeros(n), np.zeros(n)
@@ -243,10 +252,11 @@ def _run_batch(
         ended = np.zeros(n, dtype=bool)
         terminated = np.zeros(n, dtype=bool)
         while not ended.all():
-            actions = policy.act_batch(obs)
+            actions = policy.act_batch(obs, infos)
             for k in np.flatnonzero(~ended):
                 o, reward, term, trunc, info = envs[k].step(actions[k])
                 obs[k] = o
+                infos[k] = info
                 ret[k] += float(reward)
                 cost[k] += float(info["cost"])
                 clipped[k] += bool(info["clipped"])

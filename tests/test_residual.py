@@ -172,7 +172,7 @@ def test_a_residual_run_trains_loads_and_scores_on_the_raw_task(tmp_path):
     train("ppo", env_id=FULL, timesteps=128, seed=0, out=out, config=config, eval_freq=10**6)
     agent = load_agent(out)
     assert isinstance(agent, ResidualAgentPolicy)
-    assert agent.controller.authority == 0.25 and not hasattr(agent, "act_batch")
+    assert agent.controller.authority == 0.25
     raw = gym.make(FULL, max_episode_steps=64)
     wrapped = Residual(gym.make(FULL, max_episode_steps=64), base="nominal-lqr", authority=0.25)
     obs, info = raw.reset(seed=5)
@@ -186,3 +186,75 @@ def test_a_residual_run_trains_loads_and_scores_on_the_raw_task(tmp_path):
         assert float(u[0]) == winfo["commanded_action"]
         obs, _, _, _, info = raw.step(u)
         np.testing.assert_array_equal(obs, aug[: obs.size])
+
+
+class _RowWise:
+    """A deterministic stand-in for a trained model: a fixed map of each row (float64,
+    row by row, so that a batch gives what one episode at a time gives bit for bit)."""
+
+    name = "row-wise"
+    model = None
+    vecnormalize = None
+    env_kwargs: dict = {}
+    env_id = ID
+
+    def __init__(self, n_in):
+        self.w = np.random.default_rng(3).normal(scale=0.5, size=n_in)
+
+    def reset(self, env):
+        pass
+
+    def act(self, x, info):
+        return np.array([np.tanh(np.asarray(x, dtype=np.float64) @ self.w)], dtype=np.float32)
+
+    def reset_batch(self, n, envs=None):
+        pass
+
+    def act_batch(self, x, infos=None):
+        return np.stack([self.act(row, None) for row in x])
+
+
+def test_a_residual_policy_scores_a_batch_as_it_scores_one_episode_at_a_time():
+    """ResidualAgentPolicy.act_batch: one base controller per episode, designed at its
+    environment's reset and fed its own infos; with a row-wise correction the batch's
+    results equal the one-at-a-time ones exactly (noisy sensors: every seed its own
+    episode; the command saturates on some steps, which the LQG's filter records, and
+    two episodes end early while the others go on)."""
+    from agents.train import ResidualAgentPolicy
+    from baselines.scores import run_episodes
+
+    wrapper = ("agents.residual.Residual", {"base": "lqg", "authority": 1.0})
+    probe = ResidualController(base="lqg")
+    env = gym.make(ID)
+    env.reset(seed=0)
+    probe.reset(env)
+    n_in = env.observation_space.shape[0] + probe.n_extra
+    batched = ResidualAgentPolicy(_RowWise(n_in), wrapper)
+
+    class OneAtATime:
+        name = "one"
+
+        def __init__(self):
+            self.inner = ResidualAgentPolicy(_RowWise(n_in), wrapper)
+
+        def reset(self, env):
+            self.inner.reset(env)
+
+        def act(self, obs, info):
+            return self.inner.act(obs, info)
+
+    def make():
+        return gym.make(ID, max_episode_steps=200)
+
+    episodes = [({}, seed) for seed in range(4)]
+    together = run_episodes(make, batched, episodes)
+    alone = run_episodes(make, OneAtATime(), episodes)
+    assert together == alone
+    assert len({r.ret for r in alone}) == 4 and len(batched._batch) == 4  # (the batch path)
+    assert all(r.saturated > 0 for r in alone)
+    assert [r.terminated for r in alone] == [True, False, True, False]
+    with pytest.raises(InputError, match="needs its 2 environments"):
+        batched.reset_batch(2)
+    batched.reset_batch(1, [make()])
+    with pytest.raises(InputError, match="as many infos"):
+        batched.act_batch(np.zeros((1, n_in - probe.n_extra), dtype=np.float32))

@@ -220,11 +220,13 @@ def test_batched_episodes_equal_one_at_a_time_ended_ones_included():
     class Batched:
         name = "noise"
 
-        def reset_batch(self, n):
+        def reset_batch(self, n, envs):
+            assert len(envs) == n and all(e.unwrapped.plant is not None for e in envs)
             self.rngs = [np.random.default_rng(k) for k in range(n)]
 
-        def act_batch(self, obs):
+        def act_batch(self, obs, infos):
             assert obs.shape == (len(self.rngs), 17)  # the benchmark observation
+            assert len(infos) == len(self.rngs) and all("state" in i for i in infos)
             return np.stack([r.uniform(-1, 1, size=1).astype(np.float32) for r in self.rngs])
 
     episodes = [({}, seed) for seed in range(6)]
