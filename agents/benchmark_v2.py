@@ -30,6 +30,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -66,10 +67,13 @@ from gear_env.support.atomic import OutputExistsError, read_marker, results_dire
 from gear_env.support.validation import InputError, integer
 
 __all__ = [
+    "ERROR_STRATA",
+    "MODEL_SCALES",
     "REFERENCE_SLACK",
     "Spec",
     "learning_verdict",
     "load_spec_v2",
+    "model_error",
     "run_benchmark_v2",
     "select_at",
 ]
@@ -94,6 +98,13 @@ BASELINES_V2 = (*BASELINES, "periodic-lqr")
 #: the observed contexts, the sensors it is given): the ones "Where learning wins"
 #: measures an agent against. Feedforward and the periodic LQR read the true plant.
 NOMINAL_MODEL = ("fxlms", "lqg", "nominal-lqr")
+
+#: The nominal model's parameters a context may scale (1: the nominal model). The error
+#: of the nominal-model controllers' model on a context: the largest |ln s| of them
+#: (:func:`model_error`).
+MODEL_SCALES = ("mesh_stiffness_scale", "bearing_stiffness_scale", "damping_scale")
+#: "By the nominal model's error": a set's contexts in this many groups of equal size.
+ERROR_STRATA = 4
 
 _KEYS = {"version", "budgets", "selection_interval", "curve", "entries"}
 _ENTRY_KEYS = {"title", "algo", "env", "config", "seeds", "report"}
@@ -597,12 +608,20 @@ def _assemble(spec: Spec, out: Path, quick: bool) -> Path:
             missing.append(name)
         else:
             entries[name] = record
+    by_error = {
+        name: {
+            set_name: _by_model_error(s, _quick_set(set_name) if quick else report_set(set_name))
+            for set_name, s in e["sets"].items()
+        }
+        for name, e in entries.items()
+    }
     summary = {
         "command": _command(spec, None, quick),
         "protocol": 2,
         "quick": quick,
         "budgets": list(spec.budgets),
         "entries": entries,
+        "by_model_error": by_error,
         "missing": missing,
     }
     with results_directory(out, "benchmark", accept=("benchmark",), replace=True) as write:
@@ -703,6 +722,7 @@ def _markdown_v2(summary: dict[str, Any]) -> str:
                     f"{v['cost_rate_mean']:.4f} |"
                 )
     lines += _where_learning_wins(summary["entries"], est)
+    lines += _model_error_lines(summary, est)
     lines += ["", "## Entries", ""]
     for name, e in summary["entries"].items():
         wall = np.array(e["wall_time_s"]) / 60.0
@@ -749,10 +769,10 @@ def _where_learning_wins(entries: dict[str, Any], est: Callable[[dict], str]) ->
     ]
     for name, e in entries.items():
         for set_name, s in e["sets"].items():
-            known = {k: v for k, v in s["baselines"].items() if k in NOMINAL_MODEL}
-            if not known:
+            best = _best_nominal(s)
+            if best is None:
                 continue
-            best = max(known, key=lambda k: known[k]["score_iqm"])
+            known = s["baselines"]
             budget = max(s["budgets"], key=int)
             st = s["budgets"][budget]["statistics"]
             iqm, imp = st["aggregates"]["iqm"], st["improvement_over"][best]
@@ -763,3 +783,90 @@ def _where_learning_wins(entries: dict[str, Any], est: Callable[[dict], str]) ->
                 f"{s['baselines']['periodic-lqr']['score_iqm']:.2f} |"
             )
     return lines
+
+
+def _best_nominal(s: dict[str, Any]) -> str | None:
+    """The nominal-model controller (:data:`NOMINAL_MODEL`) of highest score IQM in a
+    published set record; None if it has none."""
+    known = {k: v for k, v in s["baselines"].items() if k in NOMINAL_MODEL}
+    return max(known, key=lambda k: known[k]["score_iqm"]) if known else None
+
+
+def model_error(point: dict[str, float]) -> float:
+    """The error of the nominal model on a context: the largest |ln s| of its
+    :data:`MODEL_SCALES` (0 where it sets none)."""
+    return max((abs(math.log(point[k])) for k in MODEL_SCALES if k in point), default=0.0)
+
+
+def _by_model_error(s: dict[str, Any], frozen: Any) -> list[dict[str, Any]]:
+    """A published set record's agent (its largest budget) against its best nominal-model
+    controller, in :data:`ERROR_STRATA` groups of the set's contexts ``frozen.points``
+    by :func:`model_error`: the group's range, both score IQMs over its episodes (the
+    agent's over seeds too) and P(agent > controller) with its interval. Empty where the set
+    varies no model scale or there is no nominal-model controller."""
+    from baselines.statistics import improvement_estimate
+
+    best = _best_nominal(s)
+    errors = np.array([model_error(p) for p in frozen.points])
+    if best is None or np.ptp(errors) == 0:
+        return []
+    agents = s["budgets"][max(s["budgets"], key=int)]["agents"]
+    rows = list(agents.values())
+    point_of = np.array([r["point"] for r in rows[0]])
+    theirs_rows = s["baselines"][best]["scores"]
+    if (
+        any([r["point"] for r in seed] != point_of.tolist() for seed in rows)
+        or [r["point"] for r in theirs_rows] != point_of.tolist()
+    ):
+        raise InputError("a published set record's episodes are not in one order")
+    score = np.array([[r["score"] for r in seed] for seed in rows])
+    theirs = np.array([[r["score"] for r in theirs_rows]])
+    order = np.argsort(errors, kind="stable")
+    out = []
+    for group in np.array_split(order, min(ERROR_STRATA, len(order))):
+        cols = np.isin(point_of, group)
+        point, ci = improvement_estimate(score[:, cols], theirs[:, cols])
+        out.append(
+            {
+                "controller": best,
+                "error_range": [float(errors[group].min()), float(errors[group].max())],
+                "contexts": len(group),
+                "episodes": int(cols.sum()),
+                "agent_iqm": interquartile_mean(score[:, cols].ravel()),
+                "controller_iqm": interquartile_mean(theirs[:, cols].ravel()),
+                "improvement": {"point": point, "ci95": ci},
+            }
+        )
+    return out
+
+
+def _model_error_lines(summary: dict[str, Any], est: Callable[[dict], str]) -> list[str]:
+    """The markdown of :func:`_by_model_error` for every entry and set that has it."""
+    lines = [
+        "",
+        "## By the nominal model's error",
+        "",
+        f"Each test set's contexts in {ERROR_STRATA} groups of equal size by the error of "
+        "the nominal model on them: the largest |ln s| of the mesh stiffness, bearing "
+        "stiffness and damping scales the context applies to the plant (the nominal-model "
+        "controllers assume 1). Per group, the score IQM of the entry at its largest "
+        "budget (over seeds and episodes) and of the controller of 'Where learning wins' "
+        "on the same episodes, and P(agent > it) with its 95 % interval. The groups "
+        "differ in the other context variables too (speed and load beyond the training "
+        "box are drawn with larger model errors).",
+        "",
+        "| set | entry | model error | contexts | agent IQM | controller | its IQM | "
+        "P(agent > it) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    count = len(lines)
+    for name, sets in summary.get("by_model_error", {}).items():
+        for set_name, groups in sets.items():
+            for g in groups:
+                low, high = g["error_range"]
+                lines.append(
+                    f"| {set_name} | {name} | {low:.2f}-{high:.2f} | {g['contexts']} | "
+                    f"{g['agent_iqm']:.3f} | {g['controller']} | {g['controller_iqm']:.3f} | "
+                    f"{est(g['improvement'])} |"
+                )
+    return lines if len(lines) > count else []

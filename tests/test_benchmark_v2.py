@@ -9,7 +9,14 @@ import pytest
 
 pytest.importorskip("stable_baselines3")  # the [agents] extra
 
-from agents.benchmark_v2 import learning_verdict, load_spec_v2, run_benchmark_v2, select_at
+from agents.benchmark_v2 import (
+    _by_model_error,
+    learning_verdict,
+    load_spec_v2,
+    model_error,
+    run_benchmark_v2,
+    select_at,
+)
 from agents.train import load_checkpoint
 from gear_env.support.validation import InputError
 
@@ -32,6 +39,54 @@ def test_an_agent_wins_only_where_both_intervals_say_so():
     assert learning_verdict(est(0.9, 0.75, 0.95), 0.8, est(0.7, 0.6, 0.8)) == "neither"
     assert learning_verdict(est(0.7, 0.65, 0.75), 0.8, est(0.2, 0.1, 0.3)) == "loses"
     assert learning_verdict(est(0.7, 0.65, 0.75), 0.8, est(0.5, 0.4, 0.6)) == "neither"
+
+
+def test_contexts_are_grouped_by_the_nominal_model_error():
+    """model_error: the largest |ln s| of the model scales; _by_model_error: the groups'
+    IQMs and P(agent > the best nominal-model controller) on their own episodes."""
+    import math
+    import types
+
+    assert model_error({"mesh_frequency": 600.0, "load_torque": 30.0}) == 0.0
+    point = {"mesh_stiffness_scale": 1.1, "damping_scale": 0.5, "bearing_stiffness_scale": 1.0}
+    assert model_error(point) == pytest.approx(math.log(2.0), rel=1e-15)
+    # 8 contexts, errors 0.0 .. 0.7 (shuffled), 2 episodes each; the agent beats the
+    # controller on the 4 with the largest errors and loses on the others
+    errors = [0.3, 0.0, 0.7, 0.1, 0.5, 0.2, 0.6, 0.4]
+    frozen = types.SimpleNamespace(points=[{"mesh_stiffness_scale": math.exp(e)} for e in errors])
+    episodes = [(i, s) for i in range(8) for s in (0, 1)]
+
+    def rows(score):
+        return [{"point": i, "seed": s, "score": score(i)} for i, s in episodes]
+
+    controller = rows(lambda i: 0.9)
+    seeds = {
+        f"seed_{k:03d}": rows(lambda i, k=k: 0.95 + 0.01 * k if errors[i] >= 0.4 else 0.5)
+        for k in range(3)
+    }
+    record = {
+        "baselines": {
+            "fxlms": {"score_iqm": 0.5, "scores": rows(lambda i: 0.5)},
+            "nominal-lqr": {"score_iqm": 0.9, "scores": controller},
+            "periodic-lqr": {"score_iqm": 1.0, "scores": rows(lambda i: 1.0)},
+        },
+        "budgets": {"1000": {"agents": {}}, "5000": {"agents": seeds}},
+    }
+    groups = _by_model_error(record, frozen)
+    ranges = [x for g in groups for x in g["error_range"]]
+    assert ranges == pytest.approx([0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7], abs=1e-12)
+    assert [g["contexts"] for g in groups] == [2] * 4 and [g["episodes"] for g in groups] == [
+        4
+    ] * 4
+    assert {g["controller"] for g in groups} == {"nominal-lqr"}  # (the best nominal one)
+    assert [g["improvement"]["point"] for g in groups] == [0.0, 0.0, 1.0, 1.0]
+    assert [g["agent_iqm"] for g in groups] == pytest.approx([0.5, 0.5, 0.96, 0.96])
+    assert [g["controller_iqm"] for g in groups] == pytest.approx([0.9] * 4)
+    flat = types.SimpleNamespace(points=[{"mesh_stiffness_scale": 1.0}] * 8)
+    assert _by_model_error(record, flat) == []  # (no model error varies)
+    seeds["seed_001"] = seeds["seed_001"][::-1]
+    with pytest.raises(InputError, match="not in one order"):
+        _by_model_error(record, frozen)
 
 
 def test_the_version_2_table_is_checked(tmp_path):
@@ -130,6 +185,10 @@ def test_a_quick_version_2_benchmark_publishes_entry_by_entry(tmp_path, monkeypa
     # The agent against the classical controllers that know only the nominal model.
     assert "## Where learning wins" in table
     assert "| benchmark-test | ppo_full_state (0.008192 M) |" in table
+    # ... and by the nominal model's error (quick: the set's two contexts, one a group)
+    assert "## By the nominal model's error" in table
+    groups = json.loads((out / "agents.json").read_text())["by_model_error"]
+    assert [g["contexts"] for g in groups["ppo_full_state"]["benchmark-test"]] == [1, 1]
     # An entry published before a classical controller joined the table is scored
     # again from its seeds' records (none retrained or rescored), and gets it.
     entry_path = out / "entries" / "ppo_full_state.json"
