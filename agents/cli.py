@@ -68,16 +68,37 @@ def _seeds(text: str) -> list[int]:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from agents.tune import run_trials
+    from agents.tune import CONFIRM_SEEDS, confirm_search, run_trials
+    from gear_env.support.validation import InputError
 
+    if (args.kind == "confirm") != (args.search is not None):
+        raise InputError("--search DIR goes with confirm, and confirm needs it")
+    if args.kind == "confirm":
+        given = [f for f, d in _SEARCH_OWN.items() if getattr(args, d) is not None]
+        if given:
+            raise InputError(
+                f"confirm trains with the search's own settings: {', '.join(given)} "
+                "is not one of its options"
+            )
+        rows = confirm_search(
+            args.search,
+            args.out,
+            top=args.top,
+            seeds=CONFIRM_SEEDS if args.seeds is None else args.seeds,
+            jobs=args.jobs,
+            address=args.address,
+        )
+        failed = [r for r in rows if r["error"]]
+        print(f"wrote {args.out / 'summary.md'} ({len(rows)} runs, {len(failed)} failed)")
+        return 1 if failed else 0
     rows = run_trials(
         args.kind,
         args.out,
-        algo=args.algo,
+        algo=args.algo or "ppo",
         action_mode=args.action_mode,
         env_id=args.env,
-        seeds=args.seeds,
-        trials=args.trials,
+        seeds=[0] if args.seeds is None else args.seeds,
+        trials=8 if args.trials is None else args.trials,
         timesteps=args.timesteps,
         n_envs=args.n_envs,
         config=args.config,
@@ -89,6 +110,20 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     failed = [r for r in rows if r["error"]]
     print(f"wrote {args.out / 'summary.md'} ({len(rows)} trials, {len(failed)} failed)")
     return 1 if failed else 0
+
+
+#: ``tune`` options that ``confirm`` takes from its search (flag -> argument name).
+_SEARCH_OWN = {
+    "--algo": "algo",
+    "--action-mode": "action_mode",
+    "--env": "env",
+    "--trials": "trials",
+    "--timesteps": "timesteps",
+    "--n-envs": "n_envs",
+    "--config": "config",
+    "--eval-freq": "eval_freq",
+    "--grace-period": "grace_period",
+}
 
 
 def _cmd_benchmark(args: argparse.Namespace) -> int:
@@ -173,15 +208,22 @@ def add_commands(sub: Any) -> None:
         "tune",
         help="many train runs as Ray Tune trials: seeds, or an Optuna search (agents)",
         description="Run the seeds of a benchmark, or a hyperparameter search (Optuna with "
-        "ASHA early stopping), as Ray Tune trials, one spurgear train run each in "
-        "OUT/runs/. Rerun the same command to resume. See docs/scale-out.md.",
+        "ASHA early stopping), or a search's best trials again over seeds (confirm), as "
+        "Ray Tune trials, one spurgear train run each in OUT/runs/. Rerun the same "
+        "command to resume. See docs/scale-out.md.",
     )
-    tu.add_argument("kind", choices=("seeds", "search"))
-    tu.add_argument("--algo", choices=("ppo", "sac", "td3"), default="ppo")
+    tu.add_argument("kind", choices=("seeds", "search", "confirm"))
+    tu.add_argument("--algo", choices=("ppo", "sac", "td3"), help="default ppo")
     tu.add_argument("--action-mode", choices=("torque", "contact_ratio"))
     tu.add_argument("--env", help="a registered gear_env id (default: the mode's)")
-    tu.add_argument("--seeds", type=_seeds, default=[0], help="A,B,C or LOW:HIGH (default 0)")
-    tu.add_argument("--trials", type=count(1), default=8, help="search: trials (8)")
+    tu.add_argument(
+        "--seeds", type=_seeds, help="A,B,C or LOW:HIGH (default 0; confirm: 100,101,102)"
+    )
+    tu.add_argument(
+        "--search", type=Path, help="confirm: the finished search experiment's directory"
+    )
+    tu.add_argument("--top", type=count(1), default=3, help="confirm: its best trials (3)")
+    tu.add_argument("--trials", type=count(1), help="search: trials (8)")
     tu.add_argument("--timesteps", type=count(1), help="per trial; default the file's")
     tu.add_argument("--n-envs", type=count(1), help="per trial; default the file's")
     tu.add_argument("--config", type=Path, help="rl-zoo3-format YAML (default: shipped)")

@@ -57,9 +57,21 @@ from gear_env.envs.evaluation_sets import task_set
 from gear_env.study.executors import RayExecutor, check_ray_address
 from gear_env.support.validation import InputError, integer
 
-__all__ = ["KINDS", "METRIC", "SEARCH_SPACES", "VALIDATION_METRIC", "run_trials"]
+__all__ = [
+    "CONFIRM_SEEDS",
+    "KINDS",
+    "METRIC",
+    "SEARCH_SPACES",
+    "VALIDATION_METRIC",
+    "confirm_search",
+    "run_trials",
+]
 
 KINDS = ("seeds", "search")
+#: Seeds ``confirm`` trains a search's best trials on by default: none of a benchmark's
+#: (0, 1, ...) nor the search's own (0), so that the decision and the report never
+#: share a training run.
+CONFIRM_SEEDS = (100, 101, 102)
 #: The reported metric each mode is judged on, and its direction.
 METRIC = {"torque": ("score", "max"), "contact_ratio": ("mean_regret", "min")}
 #: What a search on a task with version-2 sets is judged on instead: its validation set
@@ -71,7 +83,7 @@ VALIDATION_METRIC = ("validation_score", "max")
 def _metric(kind: str, settings: dict[str, Any]) -> tuple[str, str]:
     """The metric trials of ``kind`` are judged on, and its direction."""
     if (
-        kind == "search"
+        kind in ("search", "confirm")
         and settings["action_mode"] == "torque"
         and task_set(settings["env_id"], "validation") is not None
     ):
@@ -241,8 +253,6 @@ def run_trials(
         check_ray_address(cluster)
 
     out = Path(out).resolve()
-    state = out / _EXPERIMENT
-    marker = out / "experiment.json"
     settings = {
         "program": "gear_env",
         "command": "tune",
@@ -258,6 +268,16 @@ def run_trials(
         "eval_freq": eval_freq,
         "search_seed": search_seed,
     }
+    return _run(out, settings, grace_period, jobs, address)
+
+
+def _run(
+    out: Path, settings: dict[str, Any], grace: int | None, jobs: int | None, address: str | None
+) -> list[dict[str, Any]]:
+    """Record (or check) the experiment's settings in ``out``, fit its trials on Ray and
+    write its summary."""
+    kind = settings["kind"]
+    marker = out / "experiment.json"
     recorded = _recorded_settings(out, marker, kind, settings)
     if recorded != settings or not marker.exists():
         out.mkdir(parents=True, exist_ok=True)
@@ -268,9 +288,80 @@ def run_trials(
     # The sweeps' Ray executor starts (and stops) an in-process instance or joins the
     # cluster of ``address`` / RAY_ADDRESS; Tune then runs on it.
     with RayExecutor(jobs, address):
-        rows = _fit(kind, out, state, settings, grace_period)
+        rows = _fit(kind, out, out / _EXPERIMENT, settings, grace)
     _write_summary(out, kind, settings, rows)
     return rows
+
+
+def confirm_search(
+    search: str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    *,
+    top: int = 3,
+    seeds: Sequence[int] = CONFIRM_SEEDS,
+    jobs: int | None = None,
+    address: str | None = None,
+) -> list[dict[str, Any]]:
+    """Train the ``top`` trials of a finished search again, each on every one of
+    ``seeds``, and choose the one of best IQM over its seeds; returns one row per run.
+
+    A search judges each setting on one training run; a seed's luck can carry a
+    setting to the top. Here the best ``top`` trials that ran the whole budget (ASHA let
+    them finish), ranked by the search's own metric (the task's ``validation`` score
+    where it has a version-2 set), train on ``seeds`` with the search's budget, task
+    and evaluations, and are judged on the same metric at their last evaluation: IQM
+    over the seeds with its 95 % percentile-bootstrap interval. ``OUT/best.yml`` is the
+    chosen trial's settings file, ``OUT/confirm.json`` every candidate's values, and
+    ``OUT/summary.md`` both tables. Resumed and refused as :func:`run_trials`.
+    """
+    search = Path(search).resolve()
+    try:
+        found = json.loads((search / "experiment.json").read_text())
+    except (OSError, ValueError):
+        raise InputError(f"{search} is not a spurgear tune experiment") from None
+    if found.get("kind") != "search":
+        raise InputError(f"{search} holds a {found.get('kind')!r} experiment, not a search")
+    try:
+        rows = json.loads((search / "trials.json").read_text())
+    except (OSError, ValueError):
+        raise InputError(f"{search} has no trials.json: run the search to its end") from None
+    top = integer("top", top, low=1)
+    seeds = _seed_list(seeds)
+    metric, mode = _metric("search", found)
+    done = [
+        r
+        for r in rows
+        if not r.get("error") and isinstance(r.get(metric), (int, float)) and r.get("timesteps")
+    ]
+    full = max((r["timesteps"] for r in done), default=None)
+    ranked = sorted(
+        (r for r in done if r["timesteps"] == full),
+        key=lambda r: -r[metric] if mode == "max" else r[metric],
+    )[:top]
+    if not ranked:
+        raise InputError(f"{search}: no trial of the search finished without error")
+    for r in ranked:
+        if not (search / "configs" / f"{r['trial']}.yml").exists():
+            raise InputError(f"{search}: trial {r['trial']} has no configs/{r['trial']}.yml")
+    import optuna  # noqa: F401  (the [distributed] extra, as run_trials)
+    import ray  # noqa: F401
+
+    cluster = address or os.environ.get("RAY_ADDRESS")
+    if cluster:
+        check_ray_address(cluster)
+    settings = {
+        **{k: found[k] for k in ("program", "command", "algo", "action_mode", "env_id")},
+        "kind": "confirm",
+        "search": str(search),
+        "candidates": [r["trial"] for r in ranked],
+        "search_values": [r[metric] for r in ranked],
+        "seeds": seeds,
+        "timesteps": found["timesteps"],
+        "n_envs": found["n_envs"],
+        "config": None,
+        "eval_freq": found["eval_freq"],
+    }
+    return _run(Path(out).resolve(), settings, None, jobs, address)
 
 
 def _recorded_settings(
@@ -341,14 +432,21 @@ def _fit(
     # finished, reports its last evaluation again, so a fresh Tuner is a resume that also
     # retrains a run deleted since (Tune's restored state would call it finished). A
     # search restores Tune's state, the searcher's included.
-    if kind != "seeds" and Path(state).exists() and tune.Tuner.can_restore(str(state)):
+    if kind == "search" and Path(state).exists() and tune.Tuner.can_restore(str(state)):
         tuner = tune.Tuner.restore(str(state), trainable, resume_errored=True)
-    elif kind == "seeds":
+    elif kind in ("seeds", "confirm"):
         space = {
             **base,
             "seed": tune.grid_search(settings["seeds"]),
             "name": tune.sample_from(lambda config: f"seed_{config['seed']:03d}"),
         }
+        if kind == "confirm":  # each candidate's settings file on each seed
+            folder = Path(settings["search"]) / "configs"
+            files = [str(folder / f"{name}.yml") for name in settings["candidates"]]
+            space["config"] = tune.grid_search(files)
+            space["name"] = tune.sample_from(
+                lambda config: f"{Path(config['config']).stem}_seed_{config['seed']:03d}"
+            )
         tuner = tune.Tuner(
             trainable,
             param_space=space,
@@ -382,6 +480,8 @@ def _fit(
             f"trial_{result.metrics.get('trial_id')}" if result.metrics else ""
         )
         row: dict[str, Any] = {"trial": name, "seed": cfg.get("seed")}
+        if kind == "confirm":
+            row["candidate"] = Path(cfg["config"]).stem if cfg.get("config") else None
         for key in SEARCH_SPACES[settings["algo"]]:
             if key in cfg:
                 row[key] = cfg[key]
@@ -426,10 +526,63 @@ def _write_summary(
             (r for r in rows if isinstance(r.get(metric), (int, float))), key=lambda r: r[metric]
         )
         lines += ["", f"Best: {best['trial']} ({metric} {best[metric]:.4g})."]
-    for name, text in (
-        ("trials.json", json.dumps(rows, indent=2) + "\n"),
-        ("summary.md", "\n".join(lines) + "\n"),
-    ):
+    files = [("trials.json", json.dumps(rows, indent=2) + "\n")]
+    if kind == "confirm":
+        record, text = _confirmation(settings, rows, metric, mode)
+        lines += text
+        files.append(("confirm.json", json.dumps(record, indent=2) + "\n"))
+        if record["chosen"] is not None:
+            chosen = Path(settings["search"]) / "configs" / f"{record['chosen']}.yml"
+            files.append(("best.yml", chosen.read_text()))
+    files.append(("summary.md", "\n".join(lines) + "\n"))
+    for name, text in files:
         tmp = out / f".{name}.tmp"
         tmp.write_text(text)
         os.replace(tmp, out / name)
+
+
+def _confirmation(
+    settings: dict[str, Any], rows: list[dict[str, Any]], metric: str, mode: str
+) -> tuple[dict[str, Any], list[str]]:
+    """A confirmation's choice: per candidate, its search value and the IQM of its
+    seeds' values with an interval; the chosen candidate (best IQM; a candidate with a
+    failed or missing seed is not chosen). Returns (record, markdown lines)."""
+    from baselines.scores import interquartile_mean, iqm_confidence_interval
+
+    seeds = settings["seeds"]
+    table, usable = [], {}
+    for name, value in zip(settings["candidates"], settings["search_values"], strict=True):
+        mine = {r["seed"]: r.get(metric) for r in rows if r.get("candidate") == name}
+        per_seed = [mine.get(s) for s in seeds]
+        entry: dict[str, Any] = {"candidate": name, "search": value, "per_seed": per_seed}
+        if all(isinstance(v, (int, float)) for v in per_seed):
+            ci = iqm_confidence_interval(per_seed)
+            entry.update(iqm=interquartile_mean(per_seed), ci95=None if ci is None else list(ci))
+            usable[name] = entry["iqm"]
+        table.append(entry)
+    pick = max if mode == "max" else min
+    chosen = pick(usable, key=lambda k: usable[k]) if usable else None
+    lines = [
+        "",
+        f"## Confirmation on seeds {', '.join(map(str, seeds))}",
+        "",
+        f"The search's best {len(table)} trials that ran its whole budget, trained again "
+        f"on each seed; {metric} at each run's last evaluation.",
+        "",
+        f"| candidate | {metric} in the search | per seed | IQM [95 % interval] |",
+        "|---|---|---|---|",
+    ]
+    for e in table:
+        cells = ", ".join("failed" if v is None else f"{v:.3f}" for v in e["per_seed"])
+        iqm = "-" if "iqm" not in e else f"{e['iqm']:.3f}"
+        if e.get("ci95"):
+            iqm += f" [{e['ci95'][0]:.3f}, {e['ci95'][1]:.3f}]"
+        lines.append(f"| {e['candidate']} | {e['search']:.3f} | {cells} | {iqm} |")
+    lines += [
+        "",
+        f"Chosen: {chosen} (OUT/best.yml)."
+        if chosen
+        else "Chosen: none (every candidate has a failed seed).",
+    ]
+    record = {"metric": metric, "seeds": seeds, "candidates": table, "chosen": chosen}
+    return record, lines

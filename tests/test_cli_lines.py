@@ -33,7 +33,9 @@ def _lines() -> list:
     found = []
     for page in PAGES:
         text = page.read_text()
-        blocks = re.findall(r"```(?:bash|sh|console)?\n(.*?)```", text, re.DOTALL)
+        # (each fence opens and closes its own block: a ```toml block is not a shell one)
+        fenced = re.findall(r"(?ms)^```([\w-]*)\n(.*?)^```", text)
+        blocks = [body for lang, body in fenced if lang in ("", "bash", "sh", "console")]
         candidates = [
             line.split("#")[0].strip()
             for block in blocks
@@ -102,7 +104,8 @@ def _small(line: str) -> list[str]:
             name, _, grid = argv[i + 1].partition("=")
             low, high, _ = grid.split(":")
             argv[i + 1] = f"{name}={low}:{high}:2"
-    for group in _ADD.get(argv[0], []):
+    added = [] if argv[:2] == ["tune", "confirm"] else _ADD.get(argv[0], [])  # (the search's)
+    for group in added:
         if group[0] not in argv:
             argv += list(group)
     return argv

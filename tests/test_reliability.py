@@ -117,6 +117,13 @@ CLI_CASES = [
     (["tune", "seeds", "--seeds", "5:5", "--out", "{tmp}/t"], "names no seed"),
     (["tune", "seeds", "--config", "{unknown.yml}", "--out", "{tmp}/t"], "n_epochz: unknown"),
     (["tune", "seeds", "--address", "127.0.0.1:1", "--out", "{tmp}/t"], "no Ray cluster at"),
+    (["tune", "confirm", "--out", "{tmp}/t"], "--search DIR goes with confirm"),
+    (["tune", "seeds", "--search", "{tmp}", "--out", "{tmp}/t"], "goes with confirm"),
+    (
+        ["tune", "confirm", "--search", "{tmp}", "--timesteps", "9", "--out", "{tmp}/t"],
+        "the search's own settings: --timesteps is not one of its options",
+    ),
+    (["tune", "confirm", "--search", "{tmp}", "--out", "{tmp}/t"], "not a spurgear tune exp"),
     (
         [
             "sweep",

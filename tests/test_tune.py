@@ -9,7 +9,7 @@ import pytest
 pytest.importorskip("ray.tune")
 pytest.importorskip("optuna")
 
-from agents.tune import run_trials
+from agents.tune import confirm_search, run_trials
 from gear_env.support.validation import InputError
 
 #: End to end: whole commands, examples or other libraries, in subprocesses.
@@ -75,6 +75,31 @@ def test_optuna_search_with_early_stopping_runs_end_to_end(ray_instance, tmp_pat
         assert 1024 <= r["timesteps"] <= 4096
     assert rows[0]["learning_rate"] != rows[1]["learning_rate"]
     assert "Best:" in (out / "summary.md").read_text()
+
+    # The search's best trial that ran the whole budget, trained again on two seeds
+    full = [r for r in rows if r["timesteps"] == max(q["timesteps"] for q in rows)]
+    best = max(full, key=lambda r: r["score"])
+    confirm = tmp_path / "confirm"
+    runs = confirm_search(out, confirm, top=1, seeds=[5, 6])
+    assert [(r["trial"], r["candidate"], r["seed"]) for r in runs] == [
+        (f"{best['trial']}_seed_005", best["trial"], 5),
+        (f"{best['trial']}_seed_006", best["trial"], 6),
+    ]
+    assert all(r["error"] == "" and r["timesteps"] == best["timesteps"] for r in runs)
+    config = (confirm / "runs" / runs[0]["trial"] / "config.yml").read_text()
+    assert f"n_steps: {best['n_steps']}" in config and "seed: 5" in config
+    record = json.loads((confirm / "confirm.json").read_text())
+    assert record["chosen"] == best["trial"]
+    assert record["candidates"][0]["per_seed"] == [r["score"] for r in runs]
+    assert (confirm / "best.yml").read_text() == (
+        out / "configs" / f"{best['trial']}.yml"
+    ).read_text()
+    assert "## Confirmation on seeds 5, 6" in (confirm / "summary.md").read_text()
+    assert confirm_search(out, confirm, top=1, seeds=[5, 6]) == runs  # resumed: kept
+    with pytest.raises(InputError, match=r"another experiment \(differs in seeds\)"):
+        confirm_search(out, confirm, top=1, seeds=[5, 7])
+    with pytest.raises(InputError, match="not a search"):
+        confirm_search(confirm, tmp_path / "again")
 
 
 def _kill_session_of(pid):
