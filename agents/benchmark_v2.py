@@ -810,6 +810,12 @@ def _by_model_error(s: dict[str, Any], frozen: Any) -> list[dict[str, Any]]:
     errors = np.array([model_error(p) for p in frozen.points])
     if best is None or np.ptp(errors) == 0:
         return []
+    version = getattr(frozen, "version", None)
+    if s.get("set_version") is not None and version is not None and s["set_version"] != version:
+        raise InputError(
+            f"a published set record of version {s['set_version']} read with the set's "
+            f"version {version}"
+        )
     agents = s["budgets"][max(s["budgets"], key=int)]["agents"]
     rows = list(agents.values())
     point_of = np.array([r["point"] for r in rows[0]])
@@ -819,6 +825,8 @@ def _by_model_error(s: dict[str, Any], frozen: Any) -> list[dict[str, Any]]:
         or [r["point"] for r in theirs_rows] != point_of.tolist()
     ):
         raise InputError("a published set record's episodes are not in one order")
+    if point_of.max() >= len(errors):
+        raise InputError(f"a published set record names context {point_of.max()} of {len(errors)}")
     score = np.array([[r["score"] for r in seed] for seed in rows])
     theirs = np.array([[r["score"] for r in theirs_rows]])
     order = np.argsort(errors, kind="stable")

@@ -84,6 +84,12 @@ def test_contexts_are_grouped_by_the_nominal_model_error():
     assert [g["controller_iqm"] for g in groups] == pytest.approx([0.9] * 4)
     flat = types.SimpleNamespace(points=[{"mesh_stiffness_scale": 1.0}] * 8)
     assert _by_model_error(record, flat) == []  # (no model error varies)
+    fewer = types.SimpleNamespace(points=frozen.points[:6])
+    with pytest.raises(InputError, match="names context 7 of 6"):
+        _by_model_error(record, fewer)
+    newer = types.SimpleNamespace(points=frozen.points, version=3)
+    with pytest.raises(InputError, match="record of version 2 read with the set's version 3"):
+        _by_model_error({**record, "set_version": 2}, newer)
     seeds["seed_001"] = seeds["seed_001"][::-1]
     with pytest.raises(InputError, match="not in one order"):
         _by_model_error(record, frozen)
