@@ -44,6 +44,7 @@ from typing import Any
 
 import yaml
 
+from agents.run_files import read_run_config
 from agents.train import (
     finished_run,
     has_checkpoint,
@@ -51,6 +52,7 @@ from agents.train import (
     load_hyperparams,
     load_raw_hyperparams,
     resolve_task,
+    run_task,
     train,
 )
 from gear_env.envs.evaluation_sets import task_set
@@ -387,7 +389,17 @@ def _recorded_settings(
         )
         if not adoptable:
             raise InputError(f"{out} exists and is not a spurgear tune experiment")
-        held = [_seed_run_name(p.name) for p in runs.iterdir()]
+        held = []
+        for run in sorted(runs.iterdir()):
+            recorded = read_run_config(run)
+            trained = (recorded.get("algo"), run_task(recorded).env_id, int(recorded["seed"]))
+            seed = _seed_run_name(run.name)
+            if trained != (settings["algo"], settings["env_id"], seed):
+                raise InputError(
+                    f"{run} was trained with --algo {trained[0]} --env {trained[1]} --seed "
+                    f"{trained[2]}: it is not seed {seed} of this grid"
+                )
+            held.append(seed)
         return {**settings, "seeds": sorted(set(settings["seeds"]) | set(held))}
     try:
         old = json.loads(marker.read_text())

@@ -55,6 +55,15 @@ def test_seeds_run_as_trials_and_a_rerun_resumes(ray_instance, tmp_path):
     assert run_trials("seeds", serial, seeds=[0], **SHORT) == rows[:1]
     assert json.loads((serial / "experiment.json").read_text())["seeds"] == [0, 1]
     assert {p: p.stat().st_mtime_ns for p in copied} == copied  # nothing retrained
+    # ... but not runs of another algorithm, task or seed
+    other = tmp_path / "other"
+    shutil.copytree(out / "runs", other / "runs")
+    with pytest.raises(InputError, match=r"trained with --algo ppo .* not seed 0 of this grid"):
+        run_trials("seeds", other, seeds=[0], algo="sac", **SHORT)
+    (other / "runs" / "seed_001").rename(other / "runs" / "seed_002")
+    with pytest.raises(InputError, match="--seed 1: it is not seed 2 of this grid"):
+        run_trials("seeds", other, seeds=[0], **SHORT)
+    assert not (other / "experiment.json").exists()
     stranger = tmp_path / "stranger"
     stranger.mkdir()
     with pytest.raises(InputError, match="not a spurgear tune experiment"):
