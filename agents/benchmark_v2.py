@@ -608,11 +608,10 @@ def _assemble(spec: Spec, out: Path, quick: bool) -> Path:
             missing.append(name)
         else:
             entries[name] = record
+    names = dict.fromkeys(n for e in entries.values() for n in e["sets"])  # (each read once)
+    frozen = {n: _quick_set(n) if quick else report_set(n) for n in names}
     by_error = {
-        name: {
-            set_name: _by_model_error(s, _quick_set(set_name) if quick else report_set(set_name))
-            for set_name, s in e["sets"].items()
-        }
+        name: {set_name: _by_model_error(s, frozen[set_name]) for set_name, s in e["sets"].items()}
         for name, e in entries.items()
     }
     summary = {

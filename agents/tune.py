@@ -245,14 +245,8 @@ def run_trials(
     trials = integer("trials", trials, low=1)
     if timesteps is not None:
         timesteps = integer("timesteps", timesteps, low=1)
-    import optuna  # noqa: F401  (the [distributed] extra: refused before anything is written)
-    import ray  # noqa: F401
-
-    # Refused here, before Ray starts or the directory exists: a bad file, a dead address.
+    # Refused here, before Ray starts or the directory exists (a dead address: in _run).
     load_hyperparams(algo, task.env_id, config)
-    cluster = address or os.environ.get("RAY_ADDRESS")
-    if cluster:
-        check_ray_address(cluster)
 
     out = Path(out).resolve()
     settings = {
@@ -277,7 +271,14 @@ def _run(
     out: Path, settings: dict[str, Any], grace: int | None, jobs: int | None, address: str | None
 ) -> list[dict[str, Any]]:
     """Record (or check) the experiment's settings in ``out``, fit its trials on Ray and
-    write its summary."""
+    write its summary. Refused before Ray starts or anything is written: the
+    [distributed] extra missing, a cluster address where nothing answers."""
+    import optuna  # noqa: F401
+    import ray  # noqa: F401
+
+    cluster = address or os.environ.get("RAY_ADDRESS")
+    if cluster:
+        check_ray_address(cluster)
     kind = settings["kind"]
     marker = out / "experiment.json"
     recorded = _recorded_settings(out, marker, kind, settings)
@@ -345,12 +346,6 @@ def confirm_search(
     for r in ranked:
         if not (search / "configs" / f"{r['trial']}.yml").exists():
             raise InputError(f"{search}: trial {r['trial']} has no configs/{r['trial']}.yml")
-    import optuna  # noqa: F401  (the [distributed] extra, as run_trials)
-    import ray  # noqa: F401
-
-    cluster = address or os.environ.get("RAY_ADDRESS")
-    if cluster:
-        check_ray_address(cluster)
     settings = {
         **{k: found[k] for k in ("program", "command", "algo", "action_mode", "env_id")},
         "kind": "confirm",
