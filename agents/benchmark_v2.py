@@ -32,7 +32,7 @@ import hashlib
 import json
 import math
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -71,6 +71,7 @@ __all__ = [
     "MODEL_SCALES",
     "REFERENCE_SLACK",
     "Spec",
+    "budget_wall_times",
     "learning_verdict",
     "load_spec_v2",
     "model_error",
@@ -214,6 +215,23 @@ def select_at(scores: dict[int, float], budget: int) -> int:
     if not seen:
         raise InputError(f"no evaluation at or before {budget} steps")
     return max(seen, key=lambda t: (scores[t], -t))
+
+
+def budget_wall_times(run: Path, budgets: Sequence[int]) -> dict[str, float] | None:
+    """A run's training wall time to each budget [s], keyed by the budget: the time of
+    its last evaluation at or before it (``eval/protocol.jsonl``'s ``wall_time_s``, the
+    evaluations included). None for a run trained before the protocol recorded it."""
+    text = (run / "eval" / "protocol.jsonl").read_text()
+    rows = {int(r["timesteps"]): r for r in map(json.loads, text.splitlines()) if r}
+    if not rows or any("wall_time_s" not in r for r in rows.values()):
+        return None
+    out = {}
+    for b in budgets:
+        seen = [t for t in rows if t <= b]
+        if not seen:
+            raise InputError(f"{run}: no evaluation at or before {b} steps")
+        out[str(b)] = float(rows[max(seen)]["wall_time_s"])
+    return out
 
 
 def _quick(spec: Spec, entry: Entry) -> Spec:
@@ -566,6 +584,9 @@ def run_benchmark_v2(
                 "wall_time_s": wall_times([run])[0],
                 **scored,
             }
+            to_budget = budget_wall_times(run, used.budgets)
+            if to_budget is not None:
+                records[s]["budget_wall_time_s"] = to_budget
             write_manifest(out / "models")
             with results_directory(
                 seed_dir, "benchmark", accept=("benchmark",), replace=True
@@ -593,6 +614,10 @@ def run_benchmark_v2(
             "wall_time_s": [r["wall_time_s"] for r in ordered],
             "sets": sets,
         }
+        if all("budget_wall_time_s" in r for r in ordered):
+            record["budget_wall_time_s"] = {
+                str(b): [r["budget_wall_time_s"][str(b)] for r in ordered] for b in used.budgets
+            }
         with results_directory(published, "benchmark", accept=("benchmark",), replace=True) as w:
             w(f"{name}.json", json.dumps(record, indent=1, default=json_default) + "\n")
     return _assemble(spec, out, quick)
@@ -725,10 +750,15 @@ def _markdown_v2(summary: dict[str, Any]) -> str:
     lines += ["", "## Entries", ""]
     for name, e in summary["entries"].items():
         wall = np.array(e["wall_time_s"]) / 60.0
+        to_budget = "".join(
+            f"; to {int(b) / 1e6:g} M: {np.mean(v) / 60.0:.1f} min a seed "
+            f"(max {max(v) / 60.0:.1f})"
+            for b, v in e.get("budget_wall_time_s", {}).items()
+        )
         lines.append(
             f"- **{name}**: {e['title']}; `{e['train_command']}` for seeds 0 to "
             f"{e['seeds'] - 1}; published by `{e['command']}`; {wall.mean():.1f} min a seed "
-            f"(max {wall.max():.1f})."
+            f"(max {wall.max():.1f}){to_budget}."
         )
     if summary["missing"]:
         lines += ["", "Not run yet: " + ", ".join(summary["missing"]) + "."]

@@ -328,7 +328,10 @@ class ProtocolMetrics(BaseCallback):
     task's version-2 validation set scores it too: ``validation_score`` and
     ``validation_reduction_db``, what a search is judged on. Contact-ratio mode:
     mean regret against the brute-force best design on 16 operating points (EvalCallback
-    keeps ``best/`` there). Written to TensorBoard and ``eval/protocol.jsonl``.
+    keeps ``best/`` there). Written to TensorBoard and ``eval/protocol.jsonl``; each line
+    of the file also has ``wall_time_s``, the run's training wall time to that evaluation
+    [s], evaluations included: ``time.perf_counter()`` less ``started``, the counter's
+    value at which the run's training time would be zero (default: now).
     """
 
     def __init__(
@@ -341,8 +344,10 @@ class ProtocolMetrics(BaseCallback):
         frame_stack: int | None = None,
         validation: bool = False,
         env_wrapper: tuple[str, dict[str, Any]] | None = None,
+        started: float | None = None,
     ):
         super().__init__()
+        self._started = time.perf_counter() if started is None else float(started)
         self.frame_stack = frame_stack
         self.env_wrapper = env_wrapper
         # Also the task's version-2 validation set (a search's judge), where it has one.
@@ -395,7 +400,9 @@ class ProtocolMetrics(BaseCallback):
         for key, value in metrics.items():
             self.logger.record(f"protocol/{key}", value)
         with self.path.open("a") as fh:
-            fh.write(json.dumps({"timesteps": self.num_timesteps, **metrics}) + "\n")
+            wall = time.perf_counter() - self._started
+            line = {"timesteps": self.num_timesteps, **metrics, "wall_time_s": wall}
+            fh.write(json.dumps(line) + "\n")
         if self.on_evaluation is not None:
             self.on_evaluation(int(self.num_timesteps), metrics)
         return True
@@ -1141,6 +1148,23 @@ def _new_model(run: Path, settings: TrainingSettings, env: VecEnv, verbose: int)
     return model
 
 
+def _time_before(run: Path, done: int) -> float:
+    """The training wall time [s] a run resumed at step ``done`` had spent: the time of
+    its evaluation at that step (checkpoints are taken where it evaluates, so an
+    interrupted sitting counts up to its last checkpoint), else the completed sittings'
+    (``train.json``), else 0."""
+    if done == 0:
+        return 0.0
+    path = run / "eval" / "protocol.jsonl"
+    rows = [json.loads(x) for x in path.read_text().splitlines()] if path.exists() else []
+    at = [r["wall_time_s"] for r in rows if r.get("timesteps") == done and "wall_time_s" in r]
+    if at:
+        return float(at[-1])
+    if (run / "train.json").exists():
+        return sum(float(r["wall_time_s"]) for r in json.loads((run / "train.json").read_text()))
+    return 0.0
+
+
 def _learn(
     run: Path,
     settings: TrainingSettings,
@@ -1157,6 +1181,8 @@ def _learn(
     env_kwargs, frame_stack, resume = settings.env_kwargs, settings.frame_stack, settings.resume
     (run / "eval").mkdir(exist_ok=True)
     (run / "best").mkdir(exist_ok=True)
+    # The sitting's clock; the evaluations' training time adds the earlier sittings'.
+    t0 = time.perf_counter()
     # Torque mode: best/ is the protocol's choice on the train set; contact-ratio mode:
     # EvalCallback's on its own evaluation episode.
     torque = task.action_mode == "torque"
@@ -1176,6 +1202,7 @@ def _learn(
             frame_stack=frame_stack,
             validation=validation,
             env_wrapper=settings.env_wrapper,
+            started=t0 - _time_before(run, done),
         ),
         callback_on_new_best=None
         if torque
@@ -1184,7 +1211,6 @@ def _learn(
     )
     _load_evaluations(evaluation, run / "eval" / "evaluations.npz")
     checkpoints = _Checkpoints(freq, str(run / "checkpoints"), name_prefix="model")
-    t0 = time.perf_counter()
     model.learn(
         total_timesteps=max(total - done, 0),
         callback=CallbackList([checkpoints, evaluation]),
@@ -1202,8 +1228,6 @@ def _learn(
         save_normalization(vecnorm, run / NORMALIZATION)
         save_normalization(vecnorm, run / "checkpoints" / f"model_vecnormalize_{steps}_steps.npz")
     record = {"timesteps": steps, "wall_time_s": wall, "resumed_from": done}
-    history = []
-    if (run / "train.json").exists():
-        history = json.loads((run / "train.json").read_text())
+    history = json.loads((run / "train.json").read_text()) if (run / "train.json").exists() else []
     (run / "train.json").write_text(json.dumps([*history, record], indent=2) + "\n")
     write_marker(run, "train", "complete")

@@ -76,6 +76,14 @@ def test_resume_continues_from_the_last_checkpoint(torque_run, tmp_path):
     train("ppo", "torque", timesteps=3072, n_envs=2, seed=0, out=run, resume=True, eval_freq=1024)
     history = json.loads((run / "train.json").read_text())
     assert history[-1]["resumed_from"] > 0 and history[-1]["timesteps"] >= 3072
+    # Each evaluation's training wall time counts the earlier sitting's too: from the
+    # time of the evaluation it resumed at, which the first sitting's own time bounds.
+    rows = [json.loads(x) for x in (run / "eval" / "protocol.jsonl").read_text().splitlines()]
+    done = history[-1]["resumed_from"]
+    earlier = [r["wall_time_s"] for r in rows if r["timesteps"] <= done]
+    assert earlier == sorted(earlier) and 0 < earlier[-1] <= history[0]["wall_time_s"]
+    resumed = [r["wall_time_s"] for r in rows if r["timesteps"] > done]
+    assert resumed and resumed == sorted(resumed) and resumed[0] > earlier[-1]
 
 
 def test_evaluate_run_compares_with_every_baseline(torque_run, tmp_path):

@@ -177,11 +177,19 @@ def test_a_quick_version_2_benchmark_publishes_entry_by_entry(tmp_path, monkeypa
     with pytest.raises(InputError, match=r"model_123_steps\.zip not found"):
         load_checkpoint(run, 123)
     assert result["references"][0]["set"] == "benchmark-test"
+    # Wall time to each budget: the run's training time at its last evaluation there.
+    walls = record["budget_wall_time_s"]
+    for s, seed in enumerate(("seed_000", "seed_001")):
+        rows = (work / "ppo_full_state" / "runs" / seed / "eval" / "protocol.jsonl").read_text()
+        at_step = {r["timesteps"]: r["wall_time_s"] for r in map(json.loads, rows.splitlines())}
+        assert all(walls[b][s] == at_step[int(b)] for b in walls)
+        assert 0 < walls[str(q)][s] < walls[str(2 * q)][s] <= record["wall_time_s"][s]
     from stable_baselines3 import PPO
 
     PPO.load(out / "models" / "ppo_full_state" / "budget_8192" / "seed_001" / "model.zip")
     table = path.read_text()
     assert "| ppo_full_state | benchmark-test |" in table and "Not run yet: ppo_sensors." in table
+    assert f"; to {q / 1e6:g} M: " in table
     assert (out / "agents_test_curves.png").stat().st_size > 5000
     # A rerun reuses the published entry (no training: the work folder may go).
     stamp = (out / "entries" / "ppo_full_state.json").stat().st_mtime_ns
