@@ -41,6 +41,7 @@ __all__ = [
     "ASYMMETRIC_POLICY",
     "NAMES",
     "PRIVILEGED_WRAPPER",
+    "RESIDUAL_WRAPPER",
     "SCHEDULE_KEYS",
     "env_wrapper",
     "parse_expression",
@@ -81,6 +82,8 @@ NAMES: dict[str, tuple[str, str]] = {
 #: that may be trained on it, whose actor does not read it
 #: (:class:`agents.policies.AsymmetricActorCriticPolicy`).
 PRIVILEGED_WRAPPER = "agents.privileged.Privileged"
+#: The residual task's wrapper (:mod:`agents.residual`).
+RESIDUAL_WRAPPER = "agents.residual.Residual"
 ASYMMETRIC_POLICY = "AsymmetricMlpPolicy"
 #: Keys whose value may be a schedule ``lin_<value>``.
 SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")

@@ -46,12 +46,60 @@ from baselines.controllers import NominalPeriodicLQRPolicy
 from baselines.output_feedback import PeriodicLQGPolicy
 from gear_env.support.validation import InputError, real_number
 
-__all__ = ["BASES", "DEFAULT_AUTHORITY", "Residual", "ResidualController"]
+__all__ = [
+    "BASES",
+    "DEFAULT_AUTHORITY",
+    "START_LOG_STD",
+    "Residual",
+    "ResidualController",
+    "start_at_base",
+]
 
 #: The correction's range, in action units (half the torque bound either way).
 DEFAULT_AUTHORITY = 0.5
 #: The base controllers, and the observation each needs.
 BASES = {"lqg": "sensors", "nominal-lqr": "state"}
+#: An off-policy residual's initial exploration (SAC): the log standard deviation of
+#: its Gaussian before the squashing, as the PPO residual entries' ``log_std_init``.
+START_LOG_STD = -2.0
+
+
+def start_at_base(model: Any) -> None:
+    """Make a new off-policy residual agent start at its base: its correction 0.
+
+    SB3 gives PPO's action layer a gain of 0.01 (the correction starts near 0), but the
+    actors of TD3 and SAC start with PyTorch's default initialisation, whose correction
+    is not 0 (untrained, on the nominal LQR: 0.988 on ``benchmark-train`` against the
+    base's 0.995, docs/agents.md). Here the actor's output layer is zeroed, weights and
+    bias (and TD3's target actor with it), so the deterministic action is exactly 0 and
+    the run starts at the base's closed loop, as a residual should; the hidden layers
+    keep their random weights, so the gradients reach them. SAC's log standard
+    deviation layer gets zero weights and the bias :data:`START_LOG_STD` (without gSDE;
+    with gSDE its ``log_std_init`` already sets it).
+
+    Parameters
+    ----------
+    model : stable_baselines3.TD3 or stable_baselines3.SAC
+        A model just built, before any learning.
+    """
+    import torch
+    from torch import nn
+
+    actor = model.actor
+    if hasattr(actor, "log_std") and hasattr(actor, "action_dist"):  # SAC's actor
+        layers = [actor.mu]
+        if not actor.use_sde:
+            layers.append(actor.log_std)
+    else:  # TD3's: mu is the MLP ending in Linear, Tanh
+        layers = [[m for m in actor.mu if isinstance(m, nn.Linear)][-1]]
+    with torch.no_grad():
+        for layer in layers:
+            layer.weight.zero_()
+            layer.bias.zero_()
+        if len(layers) == 2:
+            actor.log_std.bias.fill_(START_LOG_STD)
+    if getattr(model, "actor_target", None) is not None:
+        model.actor_target.load_state_dict(actor.state_dict())
 
 
 def _observation(env: gym.Env) -> str:

@@ -59,6 +59,7 @@ from agents.config import (
     ALGO_NAMES,
     NOISE_KEYS,
     PRIVILEGED_WRAPPER,
+    RESIDUAL_WRAPPER,
     action_noise,
     parse_expression,
     read_config,
@@ -1134,6 +1135,11 @@ def _new_model(run: Path, settings: TrainingSettings, env: VecEnv, verbose: int)
         )
     except (AssertionError, TypeError, ValueError, KeyError) as exc:
         raise InputError(f"{settings.where}: refused by {cls.__name__}: {exc}") from None
+    if settings.algo in OFF_POLICY and settings.env_wrapper is not None:
+        if settings.env_wrapper[0] == RESIDUAL_WRAPPER:
+            from agents.residual import start_at_base
+
+            start_at_base(model)  # a residual starts at its base (PPO's does by SB3's init)
     run.mkdir(exist_ok=True)
     record = {
         "algo": settings.algo,

@@ -188,6 +188,45 @@ def test_a_residual_run_trains_loads_and_scores_on_the_raw_task(tmp_path):
         np.testing.assert_array_equal(obs, aug[: obs.size])
 
 
+@pytest.mark.parametrize("algo", ["td3", "sac"])
+def test_an_off_policy_residual_starts_at_its_base(tmp_path, algo):
+    """TD3's and SAC's actors are zeroed at the output (agents.residual.start_at_base):
+    before any gradient step the deterministic correction is exactly 0, so the agent on
+    the raw task commands its base's actions, step for step; SAC explores with the
+    standard deviation exp(START_LOG_STD) before the squashing."""
+    import torch
+
+    from agents.residual import START_LOG_STD
+    from agents.train import load_agent, train
+
+    config = tmp_path / f"{algo}.yml"
+    config.write_text(
+        f"{FULL}:\n  n_envs: 2\n  policy: 'MlpPolicy'\n"
+        "  normalize: \"{'norm_obs': True, 'norm_reward': True}\"\n"
+        "  env_wrapper:\n    - agents.residual.Residual:\n        base: nominal-lqr\n"
+        '  learning_starts: 100000\n  policy_kwargs: "dict(net_arch=[16, 16])"\n'
+    )
+    out = tmp_path / "run"
+    train(algo, env_id=FULL, timesteps=64, seed=0, out=out, config=config, eval_freq=10**6)
+    agent = load_agent(out)
+    base = NominalPeriodicLQRPolicy()
+    env = gym.make(FULL, max_episode_steps=48)
+    obs, info = env.reset(seed=2)
+    agent.reset(env)
+    base.reset(env)
+    for _ in range(48):
+        u = agent.act(obs, info)
+        assert float(u[0]) == float(base.act(obs, info)[0])
+        obs, _, _, _, info = env.step(u)
+    actor = agent.model.actor
+    x = torch.zeros((3, *agent.model.observation_space.shape))
+    if algo == "sac":
+        _, log_std, _ = actor.get_action_dist_params(x)
+        np.testing.assert_array_equal(log_std.detach().numpy(), START_LOG_STD)
+    else:  # the target actor starts where the actor does
+        np.testing.assert_array_equal(agent.model.actor_target(x).detach().numpy(), 0.0)
+
+
 class _RowWise:
     """A deterministic stand-in for a trained model: a fixed map of each row (float64,
     row by row, so that a batch gives what one episode at a time gives bit for bit)."""
