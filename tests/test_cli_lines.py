@@ -6,8 +6,12 @@ Fenced and indented command blocks, and inline `spurgear ...` spans that carry a
 usage synopses (with [...], A|B, RUN, N placeholders or ...) are left out.
 
 The slow smoke test runs each line as written, its sizes made small (``_SMALL``,
-``_ADD``), in a fresh layout per page: it exits 0, changes no existing file unless it
-carries ``--force``, and creates only what git ignores.
+``_ADD``), in a fresh layout per page: it exits 0, changes no file of the fresh layout
+unless it carries ``--force``, and creates only what git ignores. A line whose ``--out``
+is a published run of the layout (the command that made ``runs/results/fe_rim``, say)
+must be refused, naming ``--force``, with nothing changed; a ``train`` line whose run
+folder an earlier line of the page made finds that run moved aside (a reader trains
+into a new folder), so that each line is run as a reader would run it.
 """
 
 from __future__ import annotations
@@ -142,7 +146,8 @@ def checkouts(tmp_path_factory):
             for spec in ("benchmark.toml", "benchmark_v2.toml"):
                 shutil.copy2(ROOT / "agents" / spec, root / "agents" / spec)
             shutil.copytree(ROOT / "runs" / "results", root / "runs" / "results")
-            made[page] = {"root": root, "digests": _digests(root)}
+            digests = _digests(root)
+            made[page] = {"root": root, "digests": digests, "fresh": dict(digests), "lines": 0}
         return made[page]
 
     return checkout
@@ -152,9 +157,9 @@ def checkouts(tmp_path_factory):
 @pytest.mark.e2e
 @pytest.mark.xdist_group("ray")
 @pytest.mark.parametrize(("page", "line"), _unique(LINES))
-def test_a_documented_command_line_runs_at_small_sizes(page, line, checkouts, monkeypatch):
+def test_a_documented_command_line_runs_at_small_sizes(page, line, checkouts, monkeypatch, capsys):
     """Every documented line runs as written (sizes made small) in a fresh layout; one
-    without --force changes no file that was there before it (the published tables and
+    without --force changes no file of the fresh layout (the published tables and
     models are replaced only when asked), and what it creates git ignores."""
     from gear_env.cli import main
 
@@ -162,10 +167,23 @@ def test_a_documented_command_line_runs_at_small_sizes(page, line, checkouts, mo
     root = checkout["root"]
     monkeypatch.chdir(root)
     argv = _small(line)
-    assert main(argv) == 0, argv
+    forced = "--force" in argv or "--overwrite" in argv
+    out = argv[argv.index("--out") + 1] if "--out" in argv[:-1] else None
+    published = out is not None and any(k.startswith(f"{out}/") for k in checkout["fresh"])
+    checkout["lines"] += 1
+    if argv[0] == "train":
+        folder = Path(out or "runs/agent")
+        if folder.exists() and not published:  # an earlier line's run: a new folder
+            folder.rename(folder.with_name(f"{folder.name}.line-{checkout['lines']}"))
+    code = main(argv)
+    if published and not forced:  # the command that made a published run: refused
+        assert code == 2 and "--force" in capsys.readouterr().err, argv
+    else:
+        assert code == 0, argv
     after = _digests(root)
-    if "--force" not in argv and "--overwrite" not in argv:
-        changed = [k for k, v in checkout["digests"].items() if after.get(k) != v]
+    if not forced:
+        before = checkout["digests"]  # (a forced line before may have replaced some)
+        changed = [k for k in checkout["fresh"] if after.get(k) != before.get(k)]
         assert not changed, f"{line!r} replaced {changed[:5]}"
     created = sorted(set(after) - set(checkout["digests"]))
     if created:  # what a run leaves is ignored by git, so a clone stays clean
