@@ -221,16 +221,16 @@ def budget_wall_times(run: Path, budgets: Sequence[int]) -> dict[str, float] | N
     """A run's training wall time to each budget [s], keyed by the budget: the time of
     its last evaluation at or before it (``eval/protocol.jsonl``'s ``wall_time_s``, the
     evaluations included). None for a run trained before the protocol recorded it."""
-    text = (run / "eval" / "protocol.jsonl").read_text()
-    rows = {int(r["timesteps"]): r for r in map(json.loads, text.splitlines()) if r}
-    if not rows or any("wall_time_s" not in r for r in rows.values()):
+    try:
+        walls = protocol_scores(run, "wall_time_s")
+    except KeyError:
         return None
     out = {}
     for b in budgets:
-        seen = [t for t in rows if t <= b]
+        seen = [t for t in walls if t <= b]
         if not seen:
             raise InputError(f"{run}: no evaluation at or before {b} steps")
-        out[str(b)] = float(rows[max(seen)]["wall_time_s"])
+        out[str(b)] = walls[max(seen)]
     return out
 
 

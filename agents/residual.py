@@ -86,17 +86,14 @@ def start_at_base(model: Any) -> None:
     from torch import nn
 
     actor = model.actor
-    if hasattr(actor, "log_std") and hasattr(actor, "action_dist"):  # SAC's actor
-        layers = [actor.mu]
-        if not actor.use_sde:
-            layers.append(actor.log_std)
-    else:  # TD3's: mu is the MLP ending in Linear, Tanh
-        layers = [[m for m in actor.mu if isinstance(m, nn.Linear)][-1]]
+    sac = hasattr(actor, "log_std") and hasattr(actor, "action_dist")
+    # SAC's mean layer; TD3's mu is the MLP ending in Linear, Tanh
+    out = actor.mu if sac else [m for m in actor.mu if isinstance(m, nn.Linear)][-1]
     with torch.no_grad():
-        for layer in layers:
-            layer.weight.zero_()
-            layer.bias.zero_()
-        if len(layers) == 2:
+        out.weight.zero_()
+        out.bias.zero_()
+        if sac and not actor.use_sde:  # (with gSDE, log_std is log_std_init's parameter)
+            actor.log_std.weight.zero_()
             actor.log_std.bias.fill_(START_LOG_STD)
     if getattr(model, "actor_target", None) is not None:
         model.actor_target.load_state_dict(actor.state_dict())
