@@ -73,6 +73,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
     if (args.kind == "confirm") != (args.search is not None):
         raise InputError("--search DIR goes with confirm, and confirm needs it")
+    if args.kind == "seeds" and args.search_seed is not None:
+        raise InputError("--search-seed goes with search: a seed grid proposes no settings")
     if args.kind == "confirm":
         given = [f for f, d in _SEARCH_OWN.items() if getattr(args, d) is not None]
         if given:
@@ -106,6 +108,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         grace_period=args.grace_period,
         jobs=args.jobs,
         address=args.address,
+        search_seed=0 if args.search_seed is None else args.search_seed,
     )
     failed = [r for r in rows if r["error"]]
     print(f"wrote {args.out / 'summary.md'} ({len(rows)} trials, {len(failed)} failed)")
@@ -123,6 +126,7 @@ _SEARCH_OWN = {
     "--config": "config",
     "--eval-freq": "eval_freq",
     "--grace-period": "grace_period",
+    "--search-seed": "search_seed",
 }
 
 
@@ -229,6 +233,11 @@ def add_commands(sub: Any) -> None:
     tu.add_argument("--config", type=Path, help="rl-zoo3-format YAML (default: shipped)")
     tu.add_argument("--eval-freq", type=count(1), help="environment steps between reports")
     tu.add_argument("--grace-period", type=count(1), help="search: steps before ASHA stops")
+    tu.add_argument(
+        "--search-seed",
+        type=count(0),
+        help="search: seed of Optuna's sampler (0); another seed proposes other settings",
+    )
     tu.add_argument("--jobs", type=count(1), help="CPUs of the in-process Ray (all cores)")
     tu.add_argument("--address", help="Ray cluster (default RAY_ADDRESS, else in-process)")
     tu.add_argument("--out", type=Path, required=True, help="the experiment directory")

@@ -119,6 +119,11 @@ CLI_CASES = [
     (["tune", "seeds", "--address", "127.0.0.1:1", "--out", "{tmp}/t"], "no Ray cluster at"),
     (["tune", "confirm", "--out", "{tmp}/t"], "--search DIR goes with confirm"),
     (["tune", "seeds", "--search", "{tmp}", "--out", "{tmp}/t"], "goes with confirm"),
+    (["tune", "seeds", "--search-seed", "3", "--out", "{tmp}/t"], "--search-seed goes with"),
+    (
+        ["tune", "confirm", "--search", "{tmp}", "--search-seed", "3", "--out", "{tmp}/t"],
+        "--search-seed is not one of its options",
+    ),
     (
         ["tune", "confirm", "--search", "{tmp}", "--timesteps", "9", "--out", "{tmp}/t"],
         "the search's own settings: --timesteps is not one of its options",
