@@ -51,6 +51,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.protocol_log import protocol_scores
 from agents.run_files import (
     NORMALIZATION,
     has_normalization,
@@ -263,14 +264,6 @@ def train_seeds(
             resume=run.exists(),
             eval_freq=eval_freq,
         )
-
-
-def protocol_scores(run: Path, key: str = "score") -> dict[int, float]:
-    """A run's protocol ``key`` at each evaluation (``eval/protocol.jsonl``; the last row
-    of a step count: a resumed run may repeat one)."""
-    text = (run / "eval" / "protocol.jsonl").read_text()
-    rows = [json.loads(line) for line in text.splitlines() if line.strip()]
-    return {int(r["timesteps"]): float(r[key]) for r in rows}
 
 
 def _curve(runs: list[Path], key: str = "score") -> dict[str, list[Any]]:

@@ -49,7 +49,6 @@ from agents.benchmark import (
     iqm_bands,
     json_default,
     parse_entry,
-    protocol_scores,
     publish_model,
     quick_timesteps,
     report_set,
@@ -58,6 +57,7 @@ from agents.benchmark import (
     train_seeds,
     wall_times,
 )
+from agents.protocol_log import protocol_scores, select_at
 from agents.run_files import write_manifest
 from agents.selection import SetJudge
 from agents.train import load_agent, load_checkpoint, resolve_task
@@ -76,7 +76,6 @@ __all__ = [
     "load_spec_v2",
     "model_error",
     "run_benchmark_v2",
-    "select_at",
 ]
 
 #: How far above the reference's 1 a seed may score on one episode before the check of
@@ -206,15 +205,6 @@ def load_spec_v2(path: str | Path) -> Spec:
         text = json.dumps(decided, sort_keys=True, default=str)
         digests[name] = hashlib.sha256(text.encode()).hexdigest()
     return Spec(path, budgets, interval, curve, entries, digests)
-
-
-def select_at(scores: dict[int, float], budget: int) -> int:
-    """The step count of the best ``train`` score at or before ``budget`` (the earliest
-    of equal ones): what a run stopped at ``budget`` would have kept."""
-    seen = sorted(t for t in scores if t <= budget)
-    if not seen:
-        raise InputError(f"no evaluation at or before {budget} steps")
-    return max(seen, key=lambda t: (scores[t], -t))
 
 
 def budget_wall_times(run: Path, budgets: Sequence[int]) -> dict[str, float] | None:

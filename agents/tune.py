@@ -12,8 +12,10 @@ like any other run. Two kinds (``spurgear tune seeds|search``):
     over :data:`SEARCH_SPACES`, stopped early by the asynchronous successive-halving
     scheduler (:class:`ASHAScheduler`) on the protocol's metric at each evaluation.
     The search runs on the task's training environment and is judged on the task's
-    version-2 ``validation`` set where it has one (``validation_score``; each run's
-    checkpoint is still selected on its train set), else on version 1's ``train``.
+    version-2 ``validation`` set where it has one, else on version 1's ``train``: on
+    ``selected_validation_score``, the validation score of the checkpoint the run's
+    train set selects so far (its best train score; the benchmark's own rule), so that a
+    setting whose score falls back after its best is judged by the checkpoint it keeps.
 
 Each trial reports the protocol's metrics after every evaluation (in torque mode the
 normalised ``score`` on the ``train`` set, higher is better, beside its ``reduction_db``;
@@ -44,6 +46,7 @@ from typing import Any
 
 import yaml
 
+from agents.protocol_log import protocol_rows, selected_row
 from agents.run_files import read_run_config
 from agents.train import (
     finished_run,
@@ -76,10 +79,12 @@ KINDS = ("seeds", "search")
 CONFIRM_SEEDS = (100, 101, 102)
 #: The reported metric each mode is judged on, and its direction.
 METRIC = {"torque": ("score", "max"), "contact_ratio": ("mean_regret", "min")}
-#: What a search on a task with version-2 sets is judged on instead: its validation set
-#: (every decision a developer makes is taken there; the train set only selects a run's
-#: checkpoint, the test set is the report's).
-VALIDATION_METRIC = ("validation_score", "max")
+#: What a search on a task with version-2 sets is judged on instead: the validation score
+#: of the checkpoint the run's train set selects so far (agents.protocol_log.selected_row:
+#: what the benchmark would report the run by), not of its latest evaluation. Every
+#: decision a developer makes is taken on the validation set; the train set only selects
+#: a run's checkpoint, the test set is the report's.
+VALIDATION_METRIC = ("selected_validation_score", "max")
 
 
 def _metric(kind: str, settings: dict[str, Any]) -> tuple[str, str]:
@@ -121,6 +126,11 @@ SEARCH_SPACES: dict[str, dict[str, tuple[str, Any]]] = {
     },
 }
 _RUNS = "runs"
+#: What a metric is, where its name alone does not say it (the summaries' first line).
+_MEANING = {
+    VALIDATION_METRIC[0]: ": the validation score of the checkpoint the run's train set "
+    "selects (its best train score so far), as the benchmark would report it"
+}
 _EXPERIMENT = "tune"
 
 
@@ -156,8 +166,9 @@ def _trial(config: dict[str, Any]) -> None:
     last: dict[str, Any] = {}
 
     def report(timesteps: int, metrics: dict[str, float]) -> None:
-        last.update(timesteps=timesteps, **metrics)
-        tune.report({"timesteps": timesteps, **metrics})
+        # The evaluation's line is in the run's log already: the choice so far reads it.
+        last.update(timesteps=timesteps, **metrics, **_selected(run))
+        tune.report(dict(last))
 
     train(
         algo=config["algo"],
@@ -180,9 +191,18 @@ def _report_last(run: Path) -> None:
     """Report a run's last evaluation to Tune (a trial of a run trained earlier)."""
     from ray import tune
 
-    lines = (run / "eval" / "protocol.jsonl").read_text().splitlines()
-    if lines:
-        tune.report(json.loads(lines[-1]))
+    rows = protocol_rows(run)
+    if rows:
+        tune.report({**rows[-1], **_selected(run)})
+
+
+def _selected(run: Path) -> dict[str, float]:
+    """``selected_validation_score``: the validation score of the checkpoint ``run``'s
+    train set selects so far (nothing for a run evaluated on no validation set)."""
+    rows = protocol_rows(run)
+    if not rows or "validation_score" not in rows[-1]:
+        return {}
+    return {VALIDATION_METRIC[0]: float(selected_row(run)["validation_score"])}
 
 
 def _seed_list(seeds: Sequence[int]) -> list[int]:
@@ -310,12 +330,14 @@ def confirm_search(
 
     A search judges each setting on one training run; a seed's luck can carry a
     setting to the top. Here the best ``top`` trials that ran the whole budget (ASHA let
-    them finish), ranked by the search's own metric (the task's ``validation`` score
-    where it has a version-2 set), train on ``seeds`` with the search's budget, task
-    and evaluations, and are judged on the same metric at their last evaluation: IQM
-    over the seeds with its 95 % percentile-bootstrap interval. ``OUT/best.yml`` is the
-    chosen trial's settings file, ``OUT/confirm.json`` every candidate's values, and
-    ``OUT/summary.md`` both tables. Resumed and refused as :func:`run_trials`.
+    them finish), ranked by the search's own metric (where the task has a version-2
+    set, the validation score of the checkpoint each run's train set selects; a search
+    recorded before that metric is ranked on it from its runs), train on ``seeds`` with
+    the search's budget, task and evaluations, and are judged on the same metric at the
+    end of each run: IQM over the seeds with its 95 % percentile-bootstrap interval.
+    ``OUT/best.yml`` is the chosen trial's settings file, ``OUT/confirm.json`` every
+    candidate's values, and ``OUT/summary.md`` both tables. Resumed and refused as
+    :func:`run_trials`.
     """
     search = Path(search).resolve()
     try:
@@ -330,22 +352,7 @@ def confirm_search(
         raise InputError(f"{search} has no trials.json: run the search to its end") from None
     top = integer("top", top, low=1)
     seeds = _seed_list(seeds)
-    metric, mode = _metric("search", found)
-    done = [
-        r
-        for r in rows
-        if not r.get("error") and isinstance(r.get(metric), (int, float)) and r.get("timesteps")
-    ]
-    full = max((r["timesteps"] for r in done), default=None)
-    ranked = sorted(
-        (r for r in done if r["timesteps"] == full),
-        key=lambda r: -r[metric] if mode == "max" else r[metric],
-    )[:top]
-    if not ranked:
-        raise InputError(f"{search}: no trial of the search finished without error")
-    for r in ranked:
-        if not (search / "configs" / f"{r['trial']}.yml").exists():
-            raise InputError(f"{search}: trial {r['trial']} has no configs/{r['trial']}.yml")
+    metric, ranked = _ranked(search, found, rows, top)
     settings = {
         **{k: found[k] for k in ("program", "command", "algo", "action_mode", "env_id")},
         "kind": "confirm",
@@ -361,6 +368,36 @@ def confirm_search(
     return _run(Path(out).resolve(), settings, None, jobs, address)
 
 
+def _ranked(
+    search: Path, found: dict[str, Any], rows: list[dict[str, Any]], top: int
+) -> tuple[str, list[dict[str, Any]]]:
+    """A search's metric and its best ``top`` trials that ran the whole budget, best
+    first (``rows``: its trials.json; a trial recorded before the selected-checkpoint
+    metric existed gets it from its run)."""
+    metric, mode = _metric("search", found)
+    if metric == VALIDATION_METRIC[0]:  # a search recorded before this metric: its runs
+        for r in rows:
+            run = search / _RUNS / str(r.get("trial"))
+            if metric not in r and (run / "eval" / "protocol.jsonl").is_file():
+                r[metric] = _selected(run).get(metric)
+    done = [
+        r
+        for r in rows
+        if not r.get("error") and isinstance(r.get(metric), (int, float)) and r.get("timesteps")
+    ]
+    full = max((r["timesteps"] for r in done), default=None)
+    ranked = sorted(
+        (r for r in done if r["timesteps"] == full),
+        key=lambda r: -r[metric] if mode == "max" else r[metric],
+    )[:top]
+    if not ranked:
+        raise InputError(f"{search}: no trial of the search finished without error")
+    for r in ranked:
+        if not (search / "configs" / f"{r['trial']}.yml").exists():
+            raise InputError(f"{search}: trial {r['trial']} has no configs/{r['trial']}.yml")
+    return metric, ranked
+
+
 def _recorded_settings(
     out: Path, marker: Path, kind: str, settings: dict[str, Any]
 ) -> dict[str, Any]:
@@ -370,17 +407,24 @@ def _recorded_settings(
     grid whose settings differ only in its seeds: the new seeds join it (its state is its
     run directories, one a seed; the record lists every seed it holds). A folder holding
     only the ``runs/`` of ``spurgear train`` (serial sittings of ``spurgear benchmark``):
-    adopted as a seed grid, its runs resumed or kept. Anything else is refused.
+    adopted as a seed grid, its runs resumed or kept. A folder holding only a
+    confirmation's runs (``CANDIDATE_seed_NNN``, each trained with its candidate's
+    settings file and one of the seeds): adopted as this confirmation, its runs resumed or
+    kept (a confirmation judged again, under another ranking of the same search, without
+    training again). Anything else is refused.
     """
     if not out.exists():
         return settings
     if not marker.exists():
         runs = out / "runs"
         adoptable = (
-            kind == "seeds"
+            kind in ("seeds", "confirm")
             and [p.name for p in out.iterdir()] == ["runs"]
             and runs.is_dir()
-            and all(_seed_run_name(p.name) is not None and is_train_run(p) for p in runs.iterdir())
+            and all(
+                _run_seed(kind, settings, p.name) is not None and is_train_run(p)
+                for p in runs.iterdir()
+            )
         )
         if not adoptable:
             raise InputError(f"{out} exists and is not a spurgear tune experiment")
@@ -388,13 +432,22 @@ def _recorded_settings(
         for run in sorted(runs.iterdir()):
             recorded = read_run_config(run)
             trained = (recorded.get("algo"), run_task(recorded).env_id, int(recorded["seed"]))
-            seed = _seed_run_name(run.name)
+            seed = _run_seed(kind, settings, run.name)
             if trained != (settings["algo"], settings["env_id"], seed):
                 raise InputError(
                     f"{run} was trained with --algo {trained[0]} --env {trained[1]} --seed "
-                    f"{trained[2]}: it is not seed {seed} of this grid"
+                    f"{trained[2]}: it is not seed {seed} of this "
+                    + ("grid" if kind == "seeds" else "confirmation")
                 )
+            if kind == "confirm":
+                candidate = run.name.rsplit("_seed_", 1)[0]
+                path = Path(settings["search"]) / "configs" / f"{candidate}.yml"
+                wanted = yaml.safe_load(path.read_text())[settings["env_id"]]
+                if recorded.get("hyperparams") != wanted:
+                    raise InputError(f"{run} was not trained with {path}'s settings")
             held.append(seed)
+        if kind == "confirm":
+            return settings
         return {**settings, "seeds": sorted(set(settings["seeds"]) | set(held))}
     try:
         old = json.loads(marker.read_text())
@@ -414,6 +467,18 @@ def _seed_run_name(name: str) -> int | None:
     """The seed of a seed grid's run directory name ``seed_NNN``; None for any other."""
     digits = name.removeprefix("seed_")
     return int(digits) if name.startswith("seed_") and digits.isdigit() else None
+
+
+def _run_seed(kind: str, settings: dict[str, Any], name: str) -> int | None:
+    """The seed of a run directory named as one of ``kind``'s trials (a seed grid's
+    ``seed_NNN``; a confirmation's ``CANDIDATE_seed_NNN`` for one of its candidates and
+    seeds); None for any other name."""
+    if kind == "seeds":
+        return _seed_run_name(name)
+    candidate, sep, digits = name.rpartition("_seed_")
+    if not (sep and digits.isdigit() and candidate in settings["candidates"]):
+        return None
+    return int(digits) if int(digits) in settings["seeds"] else None
 
 
 def _fit(
@@ -495,8 +560,9 @@ def _fit(
         metrics = result.metrics or {}
         row["timesteps"] = metrics.get("timesteps")
         row[metric] = metrics.get(metric)
-        if metric != "score" and "score" in metrics:  # the train set's, for the record
-            row["score"] = metrics["score"]
+        for key in ("score", "validation_score"):  # the last evaluation's, for the record
+            if key != metric and key in metrics:
+                row[key] = metrics[key]
         row["error"] = "" if result.error is None else str(result.error).splitlines()[0]
         rows.append(row)
     return sorted(rows, key=lambda r: str(r["trial"]))
@@ -513,7 +579,7 @@ def _write_summary(
         f"# spurgear tune {kind}: {settings['algo']} on {settings['env_id']}",
         "",
         f"{len(rows)} trials; {metric} at each trial's last evaluation "
-        f"({'higher' if mode == 'max' else 'lower'} is better).",
+        f"({'higher' if mode == 'max' else 'lower'} is better){_MEANING.get(metric, '')}.",
         "",
     ]
     if values and kind == "seeds":
@@ -574,7 +640,7 @@ def _confirmation(
         f"## Confirmation on seeds {', '.join(map(str, seeds))}",
         "",
         f"The search's best {len(table)} trials that ran its whole budget, trained again "
-        f"on each seed; {metric} at each run's last evaluation.",
+        f"on each seed; {metric} at each run's last evaluation{_MEANING.get(metric, '')}.",
         "",
         f"| candidate | {metric} in the search | per seed | IQM [95 % interval] |",
         "|---|---|---|---|",

@@ -15,19 +15,9 @@ from agents.benchmark_v2 import (
     load_spec_v2,
     model_error,
     run_benchmark_v2,
-    select_at,
 )
 from agents.train import load_checkpoint
 from gear_env.support.validation import InputError
-
-
-def test_a_budget_keeps_the_best_train_score_at_or_before_it():
-    scores = {100: 0.2, 200: 0.5, 300: 0.5, 400: 0.9}
-    assert select_at(scores, 100) == 100
-    assert select_at(scores, 350) == 200  # the earliest of equal scores
-    assert select_at(scores, 400) == 400
-    with pytest.raises(InputError, match="no evaluation at or before 50"):
-        select_at(scores, 50)
 
 
 def test_an_agent_wins_only_where_both_intervals_say_so():

@@ -1,0 +1,99 @@
+"""How `spurgear tune` judges and adopts from its records, without Ray: a search ranked
+on the checkpoint its runs' train sets select, and a confirmation's runs adopted into a
+fresh folder."""
+
+import json
+import shutil
+
+import pytest
+import yaml
+
+pytest.importorskip("stable_baselines3")  # agents.tune reads runs of agents.train
+
+from agents.tune import VALIDATION_METRIC, _ranked, _recorded_settings
+from gear_env.support.validation import InputError
+
+ENV = "SpurGearBenchmark-v0"  # a task with version-2 sets: judged on validation
+
+
+def _run(folder, lines, seed=0, hyperparams=None):
+    (folder / "eval").mkdir(parents=True)
+    text = "".join(json.dumps(line) + "\n" for line in lines)
+    (folder / "eval" / "protocol.jsonl").write_text(text)
+    config = {"algo": "sac", "action_mode": "torque", "env_id": ENV, "seed": seed}
+    config["hyperparams"] = hyperparams or {"learning_rate": 1e-4}
+    (folder / "config.yml").write_text(yaml.safe_dump(config))
+
+
+def _search(tmp_path):
+    """A search recorded before the selected-checkpoint metric: its trials.json holds
+    the last evaluation's validation score only."""
+    search = tmp_path / "search"
+    found = {"kind": "search", "action_mode": "torque", "env_id": ENV}
+    rows = []
+    # a: the best last validation score, but its train set keeps an early, worse point;
+    # b: falls back after its best, which its train set keeps; c: stopped early by ASHA.
+    logs = {
+        "trial_a": [(100, 0.5, -0.4), (200, 0.2, 0.3), (300, 0.1, 0.1)],
+        "trial_b": [(100, 0.1, -0.9), (200, 0.6, 0.2), (300, 0.3, -0.5)],
+        "trial_c": [(100, 0.9, 0.9)],
+    }
+    for name, points in logs.items():
+        lines = [{"timesteps": t, "score": s, "validation_score": v} for t, s, v in points]
+        _run(search / "runs" / name, lines)
+        (search / "configs").mkdir(exist_ok=True)
+        (search / "configs" / f"{name}.yml").write_text(
+            yaml.safe_dump({ENV: {"learning_rate": 1e-4}})
+        )
+        last = lines[-1]
+        rows.append(
+            {
+                "trial": name,
+                "timesteps": last["timesteps"],
+                "validation_score": last["validation_score"],
+                "error": "",
+            }
+        )
+    return search, found, rows
+
+
+def test_a_search_is_ranked_on_the_checkpoint_its_train_set_selects(tmp_path):
+    search, found, rows = _search(tmp_path)
+    metric, ranked = _ranked(search, found, rows, top=3)
+    assert metric == VALIDATION_METRIC[0]
+    # a's last validation (0.1) beats b's (-0.5), but a keeps 100 (-0.4) and b 200 (0.2);
+    # c did not run the whole budget
+    assert [(r["trial"], r[metric]) for r in ranked] == [("trial_b", 0.2), ("trial_a", -0.4)]
+    assert [r["trial"] for r in _ranked(search, found, rows, top=1)[1]] == ["trial_b"]
+
+
+def test_a_confirmations_runs_are_adopted_only_as_its_own(tmp_path):
+    search, _, _ = _search(tmp_path)
+    settings = {
+        "kind": "confirm",
+        "algo": "sac",
+        "env_id": ENV,
+        "search": str(search),
+        "candidates": ["trial_b", "trial_a"],
+        "seeds": [100, 101],
+    }
+    line = [{"timesteps": 100, "score": 0.1, "validation_score": 0.1}]
+    out = tmp_path / "again"
+    for name in ("trial_a_seed_100", "trial_b_seed_101"):
+        _run(out / "runs" / name, line, seed=int(name[-3:]))
+    marker = out / "experiment.json"
+    assert _recorded_settings(out, marker, "confirm", settings) == settings
+    # not a candidate, not one of the seeds, another seed inside, other settings: refused
+    for name, seed, hyperparams, message in [
+        ("trial_c_seed_100", 100, None, "not a spurgear tune experiment"),
+        ("trial_a_seed_102", 102, None, "not a spurgear tune experiment"),
+        ("trial_a_seed_101", 100, None, "--seed 100: it is not seed 101 of this confirmation"),
+        ("trial_b_seed_100", 100, {"learning_rate": 3e-4}, "not trained with .*trial_b.yml"),
+    ]:
+        stray = out / "runs" / name
+        _run(stray, line, seed=seed, hyperparams=hyperparams)
+        with pytest.raises(InputError, match=message):
+            _recorded_settings(out, marker, "confirm", settings)
+        shutil.rmtree(stray)
+    assert _recorded_settings(out, marker, "confirm", settings) == settings
+    assert not marker.exists()  # read, never written here
