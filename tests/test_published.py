@@ -129,3 +129,22 @@ def test_the_reference_bounds_every_published_test_episode():
             for budget, at in budgets.items():
                 worst = max(e["score"] for e in at["scores"])
                 assert worst <= 1.0 + slack, (path.parent.name, name, budget, worst)
+
+
+def test_the_tuned_sac_settings_are_their_confirmations_choice():
+    """agents/hyperparams/sac_tuned.yml is the published confirmation's best.yml (the
+    search's budget in place of the base file's n_timesteps), and that record chose it
+    by the best IQM of the candidates' per-seed values."""
+    import yaml
+
+    record = RESULTS / "confirm_sac_benchmark_selected"
+    confirm = json.loads((record / "confirm.json").read_text())
+    iqms = {c["candidate"]: c["iqm"] for c in confirm["candidates"]}
+    assert confirm["chosen"] == max(iqms, key=iqms.get)
+    assert confirm["metric"] == "selected_validation_score"
+    env = "SpurGearBenchmark-v0"
+    best = yaml.safe_load((record / "best.yml").read_text())[env]
+    shipped = Path(__file__).resolve().parents[1] / "agents" / "hyperparams" / "sac_tuned.yml"
+    tuned = yaml.safe_load(shipped.read_text())[env]
+    budget = json.loads((record / "experiment.json").read_text())["timesteps"]
+    assert tuned == {**best, "n_timesteps": float(budget)}
