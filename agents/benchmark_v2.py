@@ -70,6 +70,7 @@ __all__ = [
     "ERROR_STRATA",
     "MODEL_SCALES",
     "REFERENCE_SLACK",
+    "SPEC_V2",
     "Spec",
     "budget_wall_times",
     "learning_verdict",
@@ -77,6 +78,9 @@ __all__ = [
     "model_error",
     "run_benchmark_v2",
 ]
+
+#: The shipped protocol-2 table (``spurgear benchmark --spec agents/benchmark_v2.toml``).
+SPEC_V2 = Path(__file__).parent / "benchmark_v2.toml"
 
 #: How far above the reference's 1 a seed may score on one episode before the check of
 #: the reference fails: the MPC is optimal over its horizon, not over the episode, and

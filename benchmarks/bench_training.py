@@ -27,22 +27,21 @@ import gymnasium as gym
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
 import gear_env  # noqa: F401  (registers the environments)
+from agents.benchmark_v2 import SPEC_V2, load_spec_v2
 from agents.config import action_noise
 from agents.policies import POLICIES
-from agents.train import ALGOS, HYPERPARAMS, NOT_ALGO_KEYS, ON_POLICY, load_hyperparams, train
+from agents.train import ALGOS, NOT_ALGO_KEYS, ON_POLICY, load_hyperparams, train
 
-#: (label, algorithm, registered id, hyperparameter file, steps as a multiple of --steps,
-#: beyond an off-policy run's learning_starts)
-ENTRIES = (
-    ("ppo_full_state", "ppo", "SpurGearBenchmark-v0", "ppo.yml", 1.0),
-    ("ppo_sensors", "ppo", "SpurGearSensors-v0", "ppo.yml", 1.0),
-    ("ppo_residual_full_state", "ppo", "SpurGearBenchmark-v0", "ppo_residual.yml", 1.0),
-    ("ppo_residual_sensors", "ppo", "SpurGearSensors-v0", "ppo_residual.yml", 1.0),
-    ("sac_full_state", "sac", "SpurGearBenchmark-v0", "sac.yml", 0.5),
-    ("td3_full_state", "td3", "SpurGearBenchmark-v0", "td3.yml", 0.5),
-    ("ppo_lstm_sensors", "ppo_lstm", "SpurGearSensors-v0", "ppo_lstm.yml", 0.25),
-    ("ppo_asymmetric_sensors", "ppo", "SpurGearSensors-v0", "ppo_asymmetric.yml", 1.0),
-)
+#: Steps of an entry as a multiple of --steps (beyond an off-policy run's learning_starts),
+#: by algorithm: an off-policy or recurrent update costs more a step.
+SHARE = {"sac": 0.5, "td3": 0.5, "ppo_lstm": 0.25}
+
+
+def entries() -> list[tuple[str, str, str, Path, float]]:
+    """Every entry of the protocol-2 table (agents/benchmark_v2.toml, the one list of
+    them): label, algorithm, registered id, hyperparameter file, share of --steps."""
+    spec = load_spec_v2(SPEC_V2)
+    return [(n, e.algo, e.env, e.config, SHARE.get(e.algo, 1.0)) for n, e in spec.entries.items()]
 
 
 def gear_rate(algo: str, env_id: str, config: Path, steps: int, threads: int) -> float:
@@ -112,15 +111,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=32768, help="PPO steps an entry")
     parser.add_argument("--threads", type=int, default=1, help="torch threads")
-    labels = [entry[0] for entry in ENTRIES]
+    table = entries()
+    labels = [entry[0] for entry in table]
     parser.add_argument(
         "--entries", nargs="+", choices=labels, default=labels, help="entries to measure"
     )
     args = parser.parse_args()
-    for label, algo, env_id, file, share in ENTRIES:
+    for label, algo, env_id, config, share in table:
         if label not in args.entries:
             continue
-        config = HYPERPARAMS / file
         # (an off-policy run first fills its buffer for learning_starts steps: past them)
         starts = int(load_hyperparams(algo, env_id, config).get("learning_starts", 0))
         steps = max(int(args.steps * share), 1024) + (starts if algo not in ON_POLICY else 0)
