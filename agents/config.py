@@ -41,6 +41,7 @@ __all__ = [
     "ASYMMETRIC_POLICY",
     "NAMES",
     "PRIVILEGED_WRAPPER",
+    "QUIET_START",
     "RESIDUAL_WRAPPER",
     "SCHEDULE_KEYS",
     "env_wrapper",
@@ -259,7 +260,7 @@ def resolve_entry(entry: Any, where: str, algo_parameters: set[str]) -> dict[str
         *algo_parameters,
     }
     if "action_noise" in algo_parameters:  # rl-zoo3's exploration noise of TD3 and SAC
-        known |= set(NOISE_KEYS)
+        known |= {*NOISE_KEYS, QUIET_START}
     hp: dict[str, Any] = {}
     for key, value in entry.items():
         at = f"{where}: {key}"
@@ -295,6 +296,8 @@ def resolve_entry(entry: Any, where: str, algo_parameters: set[str]) -> dict[str
         raise InputError(
             f"{where}: normalize must be true, false or a mapping, got {hp['normalize']!r}"
         )
+    if QUIET_START in hp and not isinstance(hp[QUIET_START], bool):
+        raise InputError(f"{where}: {QUIET_START} must be true or false, got {hp[QUIET_START]!r}")
     if "policy" in hp and not isinstance(hp["policy"], str):
         raise InputError(f"{where}: policy must be a policy name, got {hp['policy']!r}")
     privileged = (hp.get("env_wrapper") or ("",))[0] == PRIVILEGED_WRAPPER
@@ -348,6 +351,11 @@ def env_wrapper(value: Any, where: str) -> tuple[str, dict[str, Any]] | None:
 
 #: rl-zoo3's keys for an off-policy algorithm's exploration noise, and their kinds.
 NOISE_KEYS = ("noise_type", "noise_std")
+#: The package's own setting of TD3 and SAC (not rl-zoo3's): ``quiet_start: true`` starts
+#: the actor at the action 0 (SAC: with a standard deviation of e^-2 of the bound), as a
+#: residual actor starts at its base (agents.residual.start_at_base), instead of at
+#: PyTorch's random initialisation (SAC: a standard deviation near the whole bound).
+QUIET_START = "quiet_start"
 NOISE_TYPES = ("normal", "ornstein-uhlenbeck")
 
 

@@ -65,7 +65,8 @@ START_LOG_STD = -2.0
 
 
 def start_at_base(model: Any) -> None:
-    """Make a new off-policy residual agent start at its base: its correction 0.
+    """Make a new off-policy agent's actor start at the action 0: a residual's
+    correction 0 (it starts at its base), a plain agent's torque 0 (the open loop).
 
     SB3 gives PPO's action layer a gain of 0.01 (the correction starts near 0), but the
     actors of TD3 and SAC start with PyTorch's default initialisation, whose correction
@@ -73,7 +74,9 @@ def start_at_base(model: Any) -> None:
     base's 0.995, docs/agents.md). Here the actor's output layer is zeroed, weights and
     bias (and TD3's target actor with it), so the deterministic action is exactly 0 and
     the run starts at the base's closed loop, as a residual should; the hidden layers
-    keep their random weights, so the gradients reach them. SAC's log standard
+    keep their random weights, so the gradients reach them. ``spurgear train`` applies it
+    to every new TD3 or SAC residual run, and to a plain one whose settings say
+    ``quiet_start: true``. SAC's log standard
     deviation layer gets zero weights and the bias :data:`START_LOG_STD` (without gSDE;
     with gSDE its ``log_std_init`` already sets it).
 

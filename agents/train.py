@@ -59,6 +59,7 @@ from agents.config import (
     ALGO_NAMES,
     NOISE_KEYS,
     PRIVILEGED_WRAPPER,
+    QUIET_START,
     RESIDUAL_WRAPPER,
     action_noise,
     parse_expression,
@@ -136,6 +137,7 @@ NOT_ALGO_KEYS = (
     "frame_stack",
     "env_kwargs",
     *NOISE_KEYS,
+    QUIET_START,
 )
 
 
@@ -1135,11 +1137,12 @@ def _new_model(run: Path, settings: TrainingSettings, env: VecEnv, verbose: int)
         )
     except (AssertionError, TypeError, ValueError, KeyError) as exc:
         raise InputError(f"{settings.where}: refused by {cls.__name__}: {exc}") from None
-    if settings.algo in OFF_POLICY and settings.env_wrapper is not None:
-        if settings.env_wrapper[0] == RESIDUAL_WRAPPER:
-            from agents.residual import start_at_base
+    residual = settings.env_wrapper is not None and settings.env_wrapper[0] == RESIDUAL_WRAPPER
+    if settings.algo in OFF_POLICY and (residual or hp.get(QUIET_START)):
+        from agents.residual import start_at_base
 
-            start_at_base(model)  # a residual starts at its base (PPO's does by SB3's init)
+        # A residual starts at its base (PPO's does by SB3's init); quiet_start: at 0.
+        start_at_base(model)
     run.mkdir(exist_ok=True)
     record = {
         "algo": settings.algo,

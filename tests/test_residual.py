@@ -297,3 +297,40 @@ def test_a_residual_policy_scores_a_batch_as_it_scores_one_episode_at_a_time():
     batched.reset_batch(1, [make()])
     with pytest.raises(InputError, match="as many infos"):
         batched.act_batch(np.zeros((1, n_in - probe.n_extra), dtype=np.float32))
+
+
+@pytest.mark.parametrize("algo", ["td3", "sac"])
+def test_quiet_start_starts_a_plain_off_policy_agent_at_the_open_loop(tmp_path, algo):
+    """``quiet_start: true`` zeroes a plain TD3 or SAC actor's output as a residual's:
+    before any gradient step the deterministic torque is 0 at every observation (SAC's
+    standard deviation exp(START_LOG_STD)); without it, PyTorch's initialisation is not
+    0. The key is the package's own: refused for PPO, and when it is not a bool."""
+    import torch
+
+    from agents.residual import START_LOG_STD
+    from agents.train import load_agent, load_hyperparams, train
+
+    def actions(quiet):
+        config = tmp_path / f"{algo}_{quiet}.yml"
+        config.write_text(
+            f"{FULL}:\n  n_envs: 2\n  policy: 'MlpPolicy'\n  learning_starts: 100000\n"
+            f'  quiet_start: {str(quiet).lower()}\n  policy_kwargs: "dict(net_arch=[16, 16])"\n'
+        )
+        out = tmp_path / f"run_{quiet}"
+        train(algo, env_id=FULL, timesteps=64, seed=0, out=out, config=config, eval_freq=10**6)
+        agent = load_agent(out)
+        x = torch.randn((5, *agent.model.observation_space.shape))
+        if algo == "sac" and quiet:
+            _, log_std, _ = agent.model.actor.get_action_dist_params(x)
+            np.testing.assert_array_equal(log_std.detach().numpy(), START_LOG_STD)
+        return agent.model.actor(x, deterministic=True) if algo == "sac" else agent.model.actor(x)
+
+    np.testing.assert_array_equal(actions(True).detach().numpy(), 0.0)
+    assert np.abs(actions(False).detach().numpy()).max() > 1e-3
+    bad = tmp_path / "bad.yml"
+    bad.write_text(f"{FULL}:\n  quiet_start: 1\n")
+    with pytest.raises(InputError, match="quiet_start must be true or false, got 1"):
+        load_hyperparams(algo, FULL, bad)
+    bad.write_text(f"{FULL}:\n  quiet_start: true\n")
+    with pytest.raises(InputError, match="quiet_start: unknown setting"):
+        load_hyperparams("ppo", FULL, bad)
