@@ -351,12 +351,12 @@ def env_wrapper(value: Any, where: str) -> tuple[str, dict[str, Any]] | None:
 
 #: rl-zoo3's keys for an off-policy algorithm's exploration noise, and their kinds.
 NOISE_KEYS = ("noise_type", "noise_std")
+NOISE_TYPES = ("normal", "ornstein-uhlenbeck")
 #: The package's own setting of TD3 and SAC (not rl-zoo3's): ``quiet_start: true`` starts
 #: the actor at the action 0 (SAC: with a standard deviation of e^-2 of the bound), as a
 #: residual actor starts at its base (agents.residual.start_at_base), instead of at
 #: PyTorch's random initialisation (SAC: a standard deviation near the whole bound).
 QUIET_START = "quiet_start"
-NOISE_TYPES = ("normal", "ornstein-uhlenbeck")
 
 
 def _check_noise(hp: dict[str, Any], where: str) -> None:

@@ -74,11 +74,10 @@ def start_at_base(model: Any) -> None:
     base's 0.995, docs/agents.md). Here the actor's output layer is zeroed, weights and
     bias (and TD3's target actor with it), so the deterministic action is exactly 0 and
     the run starts at the base's closed loop, as a residual should; the hidden layers
-    keep their random weights, so the gradients reach them. ``spurgear train`` applies it
-    to every new TD3 or SAC residual run, and to a plain one whose settings say
-    ``quiet_start: true``. SAC's log standard
-    deviation layer gets zero weights and the bias :data:`START_LOG_STD` (without gSDE;
-    with gSDE its ``log_std_init`` already sets it).
+    keep their random weights, so the gradients reach them. SAC's log standard deviation
+    layer gets zero weights and the bias :data:`START_LOG_STD` (without gSDE; with gSDE
+    its ``log_std_init`` already sets it). ``spurgear train`` applies it to every new TD3
+    or SAC residual run, and to a plain one whose settings say ``quiet_start: true``.
 
     Parameters
     ----------
