@@ -97,3 +97,20 @@ def test_a_confirmations_runs_are_adopted_only_as_its_own(tmp_path):
         shutil.rmtree(stray)
     assert _recorded_settings(out, marker, "confirm", settings) == settings
     assert not marker.exists()  # read, never written here
+
+
+def test_a_trial_reports_its_selected_checkpoints_validation_score(tmp_path):
+    """What a trial adds to each report (agents.tune._selected): the validation score
+    of its train set's choice so far; nothing for a run without validation scores."""
+    from agents.tune import _selected
+
+    run = tmp_path / "run"
+    lines = [(100, 0.5, -0.4), (200, 0.2, 0.3)]
+    _run(run, [{"timesteps": t, "score": s, "validation_score": v} for t, s, v in lines])
+    assert _selected(run) == {VALIDATION_METRIC[0]: -0.4}
+    plain = tmp_path / "plain"
+    _run(plain, [{"timesteps": 100, "score": 0.5}])
+    assert _selected(plain) == {}
+    regret = tmp_path / "regret"  # the contact-ratio mode: no score at all
+    _run(regret, [{"timesteps": 100, "mean_regret": 0.1}])
+    assert _selected(regret) == {}
