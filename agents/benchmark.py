@@ -51,7 +51,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.protocol_log import protocol_scores
+from agents.protocol_log import protocol_scores, sittings_wall_time
 from agents.run_files import (
     NORMALIZATION,
     has_normalization,
@@ -596,10 +596,7 @@ def cost_summary(per_seed: list[Any], budget: float | None) -> dict[str, Any]:
 
 
 def wall_times(runs: list[Path]) -> list[float]:
-    return [
-        float(sum(r["wall_time_s"] for r in json.loads((run / "train.json").read_text())))
-        for run in runs
-    ]
+    return [sittings_wall_time(run) for run in runs]
 
 
 def _ci(ci: Any, fmt: str) -> str:

@@ -11,6 +11,9 @@ the earliest of equal ones (:func:`select_at`): the benchmark reports that check
 on the sealed test set, and a search or its confirmation judges a setting by the
 validation score of that same checkpoint (:func:`selected_row`), so that a decision
 is taken on what the protocol would deliver, not on whichever evaluation came last.
+
+Beside it, ``RUN/train.json`` holds one record a completed sitting (its step count and
+wall time); :func:`sittings_wall_time` sums them.
 """
 
 from __future__ import annotations
@@ -21,7 +24,13 @@ from typing import Any
 
 from gear_env.support.validation import InputError
 
-__all__ = ["protocol_rows", "protocol_scores", "select_at", "selected_row"]
+__all__ = [
+    "protocol_rows",
+    "protocol_scores",
+    "select_at",
+    "selected_row",
+    "sittings_wall_time",
+]
 
 
 def protocol_rows(run: Path) -> list[dict[str, Any]]:
@@ -60,3 +69,9 @@ def selected_row(run: Path, budget: int | None = None) -> dict[str, Any]:
         {t: float(r["score"]) for t, r in rows.items()}, max(rows) if budget is None else budget
     )
     return rows[chosen]
+
+
+def sittings_wall_time(run: Path) -> float:
+    """The wall time [s] of a run's completed sittings: the sum over ``train.json``."""
+    records = json.loads((Path(run) / "train.json").read_text())
+    return float(sum(float(r["wall_time_s"]) for r in records))

@@ -67,6 +67,7 @@ from agents.config import (
     resolve_entry,
 )
 from agents.policies import policy_argument
+from agents.protocol_log import protocol_rows, sittings_wall_time
 from agents.run_files import (
     NORMALIZATION,
     UntrustedFileError,
@@ -1164,6 +1165,13 @@ def _time_before(run: Path, done: int) -> float:
     (``train.json``), else 0."""
     if done == 0:
         return 0.0
+    if (run / "eval" / "protocol.jsonl").exists():
+        at = [r for r in protocol_rows(run) if int(r["timesteps"]) == done]
+        if at and "wall_time_s" in at[0]:
+            return float(at[0]["wall_time_s"])
+    if (run / "train.json").exists():
+        return sittings_wall_time(run)
+    return 0.0
     path = run / "eval" / "protocol.jsonl"
     rows = [json.loads(x) for x in path.read_text().splitlines()] if path.exists() else []
     at = [r["wall_time_s"] for r in rows if r.get("timesteps") == done and "wall_time_s" in r]

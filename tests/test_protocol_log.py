@@ -5,7 +5,13 @@ import json
 
 import pytest
 
-from agents.protocol_log import protocol_rows, protocol_scores, select_at, selected_row
+from agents.protocol_log import (
+    protocol_rows,
+    protocol_scores,
+    select_at,
+    selected_row,
+    sittings_wall_time,
+)
 from gear_env.support.validation import InputError
 
 
@@ -49,3 +55,12 @@ def test_the_selected_row_is_the_train_sets_choice_not_the_last_or_the_best_vali
     _log(empty, [])
     with pytest.raises(InputError, match="has no evaluation"):
         selected_row(empty)
+
+
+def test_a_runs_wall_time_sums_its_completed_sittings(tmp_path):
+    (tmp_path / "train.json").write_text(
+        json.dumps(
+            [{"timesteps": 100, "wall_time_s": 12.5}, {"timesteps": 300, "wall_time_s": 30}]
+        )
+    )
+    assert sittings_wall_time(tmp_path) == 42.5
