@@ -34,11 +34,12 @@ from typing import Any
 
 import yaml
 
-from gear_env.support.validation import InputError
+from gear_env.support.validation import InputError, real_number
 
 __all__ = [
     "ALGO_NAMES",
     "ASYMMETRIC_POLICY",
+    "LEARNER_PENALTY",
     "NAMES",
     "PRIVILEGED_WRAPPER",
     "QUIET_START",
@@ -257,6 +258,7 @@ def resolve_entry(entry: Any, where: str, algo_parameters: set[str]) -> dict[str
         "env_kwargs",
         "frame_stack",
         "env_wrapper",
+        LEARNER_PENALTY,
         *algo_parameters,
     }
     if "action_noise" in algo_parameters:  # rl-zoo3's exploration noise of TD3 and SAC
@@ -298,6 +300,11 @@ def resolve_entry(entry: Any, where: str, algo_parameters: set[str]) -> dict[str
         )
     if QUIET_START in hp and not isinstance(hp[QUIET_START], bool):
         raise InputError(f"{where}: {QUIET_START} must be true or false, got {hp[QUIET_START]!r}")
+    if LEARNER_PENALTY in hp:
+        value = hp[LEARNER_PENALTY]
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise InputError(f"{where}: {LEARNER_PENALTY} must be a number, got {value!r}")
+        hp[LEARNER_PENALTY] = real_number(f"{where}: {LEARNER_PENALTY}", value, low=0.0)
     if "policy" in hp and not isinstance(hp["policy"], str):
         raise InputError(f"{where}: policy must be a policy name, got {hp['policy']!r}")
     privileged = (hp.get("env_wrapper") or ("",))[0] == PRIVILEGED_WRAPPER
@@ -357,6 +364,11 @@ NOISE_TYPES = ("normal", "ornstein-uhlenbeck")
 #: residual actor starts at its base (agents.residual.start_at_base), instead of at
 #: PyTorch's random initialisation (SAC: a standard deviation near the whole bound).
 QUIET_START = "quiet_start"
+#: The package's own setting of every algorithm: ``learner_separation_penalty: P`` trains
+#: on a separation penalty of P (the task's reward units) in place of the task's, on the
+#: training environments only (:class:`agents.learner_penalty.LearnerPenalty`); scores,
+#: logs and the checkpoint selection keep the task's reward.
+LEARNER_PENALTY = "learner_separation_penalty"
 
 
 def _check_noise(hp: dict[str, Any], where: str) -> None:

@@ -57,6 +57,7 @@ from stable_baselines3.common.vec_env import (
 
 from agents.config import (
     ALGO_NAMES,
+    LEARNER_PENALTY,
     NOISE_KEYS,
     PRIVILEGED_WRAPPER,
     QUIET_START,
@@ -66,6 +67,7 @@ from agents.config import (
     read_config,
     resolve_entry,
 )
+from agents.learner_penalty import LearnerPenalty
 from agents.policies import policy_argument
 from agents.protocol_log import protocol_rows, sittings_wall_time
 from agents.run_files import (
@@ -139,6 +141,7 @@ NOT_ALGO_KEYS = (
     "env_kwargs",
     *NOISE_KEYS,
     QUIET_START,
+    LEARNER_PENALTY,
 )
 
 
@@ -257,6 +260,7 @@ def make_env(
     env_kwargs: dict[str, Any] | None = None,
     frame_stack: int | None = None,
     env_wrapper: tuple[str, dict[str, Any]] | None = None,
+    learner_penalty: float | None = None,
 ) -> VecEnv:
     """The batched environment of ``task`` (VecNormalize on top when the settings ask,
     then ``VecFrameStack`` of ``frame_stack`` observations: rl-zoo3's order).
@@ -273,6 +277,10 @@ def make_env(
     law is not batched for: they run as SB3's ``DummyVecEnv`` of single environments
     (the same trajectories, slower). Either is seeded from the run seed's independent
     streams ("train", or "evaluation" when not ``training``).
+
+    ``learner_penalty``: the separation penalty the learner sees in place of the task's
+    (:class:`agents.learner_penalty.LearnerPenalty`, above ``VecMonitor``, whose logged
+    returns stay the task's; below VecNormalize, which normalises what the learner sees).
     """
     task = _task(task)
     kwargs: dict[str, Any] = {**task.kwargs, **(env_kwargs or {})}
@@ -309,6 +317,8 @@ def make_env(
     inner.stream = "train" if training else "evaluation"
     venv: VecEnv = VecMonitor(inner)
     venv.seed(seed)
+    if learner_penalty is not None:
+        venv = LearnerPenalty(venv, learner_penalty)
     if normalize:
         options = normalize if isinstance(normalize, dict) else {}
         venv = VecNormalize(venv, training=training, gamma=0.99, **options)
@@ -1089,7 +1099,14 @@ def _make_envs(settings: TrainingSettings) -> tuple[VecEnv, VecEnv]:
         frame_stack=settings.frame_stack,
         env_wrapper=settings.env_wrapper,
     )
-    env = make_env(settings.task, settings.n_envs, settings.seed, settings.normalize, **common)
+    env = make_env(
+        settings.task,
+        settings.n_envs,
+        settings.seed,
+        settings.normalize,
+        learner_penalty=settings.hp.get(LEARNER_PENALTY),
+        **common,
+    )
     eval_env = make_env(
         settings.task, 1, settings.seed, settings.normalize, training=False, **common
     )
