@@ -41,6 +41,7 @@ __all__ = [
     "ASYMMETRIC_POLICY",
     "LEARNER_PENALTY",
     "NAMES",
+    "NORMALIZE_KEYS",
     "PRIVILEGED_WRAPPER",
     "QUIET_START",
     "RESIDUAL_WRAPPER",
@@ -298,6 +299,13 @@ def resolve_entry(entry: Any, where: str, algo_parameters: set[str]) -> dict[str
         raise InputError(
             f"{where}: normalize must be true, false or a mapping, got {hp['normalize']!r}"
         )
+    if isinstance(hp.get("normalize"), Mapping):
+        unknown = sorted(set(hp["normalize"]) - set(NORMALIZE_KEYS))
+        if unknown:
+            raise InputError(
+                f"{where}: normalize: unknown VecNormalize argument(s) {', '.join(unknown)} "
+                f"(known: {', '.join(NORMALIZE_KEYS)})"
+            )
     if QUIET_START in hp and not isinstance(hp[QUIET_START], bool):
         raise InputError(f"{where}: {QUIET_START} must be true or false, got {hp[QUIET_START]!r}")
     if LEARNER_PENALTY in hp:
@@ -355,6 +363,13 @@ def env_wrapper(value: Any, where: str) -> tuple[str, dict[str, Any]] | None:
         raise InputError(f"{where}: {name}: {exc}") from None
     return str(name), dict(kwargs)
 
+
+#: What a ``normalize`` mapping may set: VecNormalize's own arguments (``training`` is
+#: the package's). ``gamma``, the discount of the return whose standard deviation scales
+#: the reward, is 0.99 unless the mapping sets it: rl-zoo3 takes the algorithm's
+#: ``gamma`` instead; the package keeps 0.99 so that the runs it published train again as
+#: they did (docs/agents.md, "Training").
+NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
 
 #: rl-zoo3's keys for an off-policy algorithm's exploration noise, and their kinds.
 NOISE_KEYS = ("noise_type", "noise_std")

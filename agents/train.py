@@ -320,8 +320,8 @@ def make_env(
     if learner_penalty is not None:
         venv = LearnerPenalty(venv, learner_penalty)
     if normalize:
-        options = normalize if isinstance(normalize, dict) else {}
-        venv = VecNormalize(venv, training=training, gamma=0.99, **options)
+        options = {"gamma": 0.99, **(normalize if isinstance(normalize, dict) else {})}
+        venv = VecNormalize(venv, training=training, **options)
         if not training:
             venv.norm_reward = False
     if frame_stack is not None and frame_stack > 1:

@@ -227,6 +227,18 @@ def test_schedules_and_rl_zoo_env_kwargs(tmp_path):
     assert linear["policy_kwargs"]["net_arch"] == {"pi": [], "vf": [128, 128]}
 
 
+def test_a_normalize_mapping_may_set_the_returns_discount_and_nothing_unknown(tmp_path):
+    from agents.train import make_env
+    from gear_env.support.validation import InputError
+
+    assert make_env("SpurGear-v0", 1, 0, {"norm_reward": True}).gamma == 0.99  # the default
+    assert make_env("SpurGear-v0", 1, 0, {"norm_reward": True, "gamma": 0.9}).gamma == 0.9
+    config = tmp_path / "c.yml"
+    config.write_text("SpurGear-v0:\n  normalize: \"{'norm_obs': True, 'norm_rewards': True}\"\n")
+    with pytest.raises(InputError, match=r"unknown VecNormalize argument\(s\) norm_rewards"):
+        load_hyperparams("ppo", "torque", config)
+
+
 @pytest.mark.slow  # 100k steps of PPO, about 70 s on one core
 def test_ppo_defaults_beat_the_open_loop_on_the_backlash_id():
     import sys
