@@ -380,9 +380,9 @@ NOISE_TYPES = ("normal", "ornstein-uhlenbeck")
 #: PyTorch's random initialisation (SAC: a standard deviation near the whole bound).
 QUIET_START = "quiet_start"
 #: The package's own setting of every algorithm: ``learner_separation_penalty: P`` trains
-#: on a separation penalty of P (the task's reward units) in place of the task's, on the
-#: training environments only (:class:`agents.learner_penalty.LearnerPenalty`); scores,
-#: logs and the checkpoint selection keep the task's reward.
+#: on a separation penalty of P (the task's reward units) in place of the task's
+#: (:class:`agents.learner_penalty.LearnerPenalty`); scores, logs and the checkpoint
+#: selection keep the task's reward.
 LEARNER_PENALTY = "learner_separation_penalty"
 
 

@@ -8,12 +8,13 @@ smaller terminal value already makes separating worse than continuing for it; an
 reward normalisation the task's penalty sets the running return's standard deviation,
 which shrinks every other reward the critic sees (docs/agents.md, "Protocol version 2").
 
-:class:`LearnerPenalty` replaces the task's penalty by another on the training
-environments only: at a step that terminates (not one that is truncated by the time
-limit) the learner's reward is ``reward + task_penalty - learner_penalty``. Every score,
-log and selection still uses the task's own reward: the evaluation environments and the
-frozen sets are not wrapped, and the wrapper sits above ``VecMonitor`` (the logged
-episode returns are the task's).
+:class:`LearnerPenalty` replaces the task's penalty by another in what the learner
+sees: at a step that terminates (not one that is truncated by the time limit) the
+reward is ``reward + task_penalty - learner_penalty``. Every score, log and selection
+still uses the task's own reward: the wrapper sits above ``VecMonitor``, whose logged
+episode returns (and so EvalCallback's, whose environment is wrapped alike because SB3
+syncs the normalisation along the chain) are the task's, and the frozen sets that
+select and score a checkpoint are played on unwrapped environments.
 """
 
 from __future__ import annotations

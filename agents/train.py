@@ -1094,19 +1094,15 @@ def _settings(
 def _make_envs(settings: TrainingSettings) -> tuple[VecEnv, VecEnv]:
     """The training environments and the evaluation environment: the run seed's
     "train" and "evaluation" streams (:func:`gear_env.support.seeding.stream_seeds`)."""
+    # The evaluation environment gets the same wrappers (SB3's EvalCallback requires it
+    # to sync VecNormalize); what it reports is VecMonitor's, the task's return.
     common = dict(
         env_kwargs=settings.env_kwargs,
         frame_stack=settings.frame_stack,
         env_wrapper=settings.env_wrapper,
-    )
-    env = make_env(
-        settings.task,
-        settings.n_envs,
-        settings.seed,
-        settings.normalize,
         learner_penalty=settings.hp.get(LEARNER_PENALTY),
-        **common,
     )
+    env = make_env(settings.task, settings.n_envs, settings.seed, settings.normalize, **common)
     eval_env = make_env(
         settings.task, 1, settings.seed, settings.normalize, training=False, **common
     )

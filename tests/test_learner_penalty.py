@@ -87,9 +87,32 @@ def test_the_setting_is_read_checked_and_reaches_the_training_environments_only(
     )
     env, eval_env = _make_envs(settings)
     assert isinstance(env, LearnerPenalty) and env.penalty == 50.0
-    assert not isinstance(eval_env, LearnerPenalty)
+    # EvalCallback's environment is wrapped alike (SB3 syncs VecNormalize along the
+    # chain); what it reports is VecMonitor's, below the wrapper: the task's return
+    assert isinstance(eval_env, LearnerPenalty) and isinstance(eval_env.venv, VecMonitor)
     assert "learner_separation_penalty" not in settings.algo_kwargs
     for bad, message in ((-1, ">= 0, got -1"), (True, "must be a number"), ("'10'", "number")):
         config.write_text(f"{ID}:\n  learner_separation_penalty: {bad}\n")
         with pytest.raises(InputError, match=message):
             load_hyperparams(algo, ID, config)
+
+
+def test_a_run_with_the_learners_penalty_trains_evaluates_and_resumes(tmp_path):
+    """EvalCallback syncs the normalisation along the wrappers; the protocol's scores
+    are the task's. A few rollouts with an evaluation in each."""
+    import json
+
+    from agents.train import train
+
+    config = tmp_path / "c.yml"
+    config.write_text(
+        "SpurGearBenchmark-v0:\n  n_envs: 2\n  n_steps: 32\n  batch_size: 32\n"
+        "  normalize: \"{'norm_obs': True, 'norm_reward': True}\"\n"
+        "  learner_separation_penalty: 20\n"
+    )
+    run = tmp_path / "run"
+    common = dict(env_id="SpurGearBenchmark-v0", seed=0, out=run, eval_freq=64)
+    train("ppo", timesteps=128, config=config, **common)
+    train("ppo", timesteps=192, resume=True, **common)
+    rows = (run / "eval" / "protocol.jsonl").read_text().splitlines()
+    assert [json.loads(r)["timesteps"] for r in rows] == [64, 128, 192]
