@@ -46,6 +46,7 @@ __all__ = [
     "QUIET_START",
     "RESIDUAL_WRAPPER",
     "SCHEDULE_KEYS",
+    "START_LOG_STD_KEY",
     "env_wrapper",
     "parse_expression",
     "read_config",
@@ -264,6 +265,8 @@ def resolve_entry(entry: Any, where: str, algo_parameters: set[str]) -> dict[str
     }
     if "action_noise" in algo_parameters:  # rl-zoo3's exploration noise of TD3 and SAC
         known |= {*NOISE_KEYS, QUIET_START}
+    if "ent_coef" in algo_parameters and "action_noise" in algo_parameters:  # SAC
+        known.add(START_LOG_STD_KEY)
     hp: dict[str, Any] = {}
     for key, value in entry.items():
         at = f"{where}: {key}"
@@ -308,6 +311,21 @@ def resolve_entry(entry: Any, where: str, algo_parameters: set[str]) -> dict[str
             )
     if QUIET_START in hp and not isinstance(hp[QUIET_START], bool):
         raise InputError(f"{where}: {QUIET_START} must be true or false, got {hp[QUIET_START]!r}")
+    if START_LOG_STD_KEY in hp:
+        value = hp[START_LOG_STD_KEY]
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise InputError(f"{where}: {START_LOG_STD_KEY} must be a number, got {value!r}")
+        # SB3's SAC clamps its log standard deviation to [-20, 2]
+        hp[START_LOG_STD_KEY] = real_number(
+            f"{where}: {START_LOG_STD_KEY}", value, low=-20.0, high=2.0
+        )
+        residual = (hp.get("env_wrapper") or ("",))[0] == RESIDUAL_WRAPPER
+        if not (hp.get(QUIET_START) or residual):
+            raise InputError(
+                f"{where}: {START_LOG_STD_KEY} sets the quiet start's log standard "
+                f"deviation: it needs {QUIET_START}: true or the {RESIDUAL_WRAPPER} "
+                "env_wrapper"
+            )
     if LEARNER_PENALTY in hp:
         value = hp[LEARNER_PENALTY]
         if isinstance(value, bool) or not isinstance(value, int | float):
@@ -379,6 +397,9 @@ NOISE_TYPES = ("normal", "ornstein-uhlenbeck")
 #: residual actor starts at its base (agents.residual.start_at_base), instead of at
 #: PyTorch's random initialisation (SAC: a standard deviation near the whole bound).
 QUIET_START = "quiet_start"
+#: SAC's log standard deviation at a quiet start (or a residual's start), before the
+#: squashing: ``start_log_std: -4`` (default -2, agents.residual.START_LOG_STD).
+START_LOG_STD_KEY = "start_log_std"
 #: The package's own setting of every algorithm: ``learner_separation_penalty: P`` trains
 #: on a separation penalty of P (the task's reward units) in place of the task's
 #: (:class:`agents.learner_penalty.LearnerPenalty`); scores, logs and the checkpoint

@@ -64,7 +64,7 @@ BASES = {"lqg": "sensors", "nominal-lqr": "state"}
 START_LOG_STD = -2.0
 
 
-def start_at_base(model: Any) -> None:
+def start_at_base(model: Any, log_std: float = START_LOG_STD) -> None:
     """Make a new off-policy agent's actor start at the action 0: a residual's
     correction 0 (it starts at its base), a plain agent's torque 0 (the open loop).
 
@@ -75,14 +75,17 @@ def start_at_base(model: Any) -> None:
     bias (and TD3's target actor with it), so the deterministic action is exactly 0 and
     the run starts at the base's closed loop, as a residual should; the hidden layers
     keep their random weights, so the gradients reach them. SAC's log standard deviation
-    layer gets zero weights and the bias :data:`START_LOG_STD` (without gSDE; with gSDE
-    its ``log_std_init`` already sets it). ``spurgear train`` applies it to every new TD3
+    layer gets zero weights and the bias ``log_std`` (without gSDE; with gSDE its
+    ``log_std_init`` already sets it). ``spurgear train`` applies it to every new TD3
     or SAC residual run, and to a plain one whose settings say ``quiet_start: true``.
 
     Parameters
     ----------
     model : stable_baselines3.TD3 or stable_baselines3.SAC
         A model just built, before any learning.
+    log_std : float
+        SAC's initial log standard deviation before the squashing (default
+        :data:`START_LOG_STD`; an entry's ``start_log_std`` sets it).
     """
     import torch
     from torch import nn
@@ -96,7 +99,7 @@ def start_at_base(model: Any) -> None:
         out.bias.zero_()
         if sac and not actor.use_sde:  # (with gSDE, log_std is log_std_init's parameter)
             actor.log_std.weight.zero_()
-            actor.log_std.bias.fill_(START_LOG_STD)
+            actor.log_std.bias.fill_(log_std)
     if getattr(model, "actor_target", None) is not None:
         model.actor_target.load_state_dict(actor.state_dict())
 

@@ -62,6 +62,7 @@ from agents.config import (
     PRIVILEGED_WRAPPER,
     QUIET_START,
     RESIDUAL_WRAPPER,
+    START_LOG_STD_KEY,
     action_noise,
     parse_expression,
     read_config,
@@ -141,6 +142,7 @@ NOT_ALGO_KEYS = (
     "env_kwargs",
     *NOISE_KEYS,
     QUIET_START,
+    START_LOG_STD_KEY,
     LEARNER_PENALTY,
 )
 
@@ -865,6 +867,7 @@ def train(
     threads: int | None = 1,
     trust: bool = False,
     validation: bool = False,
+    callbacks: Sequence[BaseCallback] = (),
 ) -> Path:
     """Train an agent and write its run directory (see the module docstring).
 
@@ -907,6 +910,9 @@ def train(
         Also score each evaluation on the task's version-2 validation set
         (``validation_score``, ``validation_reduction_db`` in the metrics; a search's
         trials are judged on them). Selection stays on the train set.
+    callbacks : sequence of stable_baselines3 callbacks, optional
+        Called with the run's own (checkpoints, evaluations), after them, at every step:
+        to log what the learner sees (``tools/exploration_cost.py``).
 
     Notes
     -----
@@ -955,6 +961,7 @@ def train(
                 progress_bar=progress_bar,
                 on_evaluation=on_evaluation,
                 validation=validation,
+                callbacks=callbacks,
             )
         except BaseException:
             if created and not _checkpoints(run):
@@ -1153,10 +1160,10 @@ def _new_model(run: Path, settings: TrainingSettings, env: VecEnv, verbose: int)
         raise InputError(f"{settings.where}: refused by {cls.__name__}: {exc}") from None
     residual = settings.env_wrapper is not None and settings.env_wrapper[0] == RESIDUAL_WRAPPER
     if settings.algo in OFF_POLICY and (residual or hp.get(QUIET_START)):
-        from agents.residual import start_at_base
+        from agents.residual import START_LOG_STD, start_at_base
 
         # A residual starts at its base (PPO's does by SB3's init); quiet_start: at 0.
-        start_at_base(model)
+        start_at_base(model, log_std=hp.get(START_LOG_STD_KEY, START_LOG_STD))
     run.mkdir(exist_ok=True)
     record = {
         "algo": settings.algo,
@@ -1206,6 +1213,7 @@ def _learn(
     progress_bar: bool,
     on_evaluation: Callable[[int, dict[str, float]], object] | None = None,
     validation: bool = False,
+    callbacks: Sequence[BaseCallback] = (),
 ) -> None:
     task, algo, freq, total = settings.task, settings.algo, settings.freq, settings.total
     env_kwargs, frame_stack, resume = settings.env_kwargs, settings.frame_stack, settings.resume
@@ -1243,7 +1251,7 @@ def _learn(
     checkpoints = _Checkpoints(freq, str(run / "checkpoints"), name_prefix="model")
     model.learn(
         total_timesteps=max(total - done, 0),
-        callback=CallbackList([checkpoints, evaluation]),
+        callback=CallbackList([checkpoints, evaluation, *callbacks]),
         reset_num_timesteps=not resume,
         progress_bar=progress_bar,
         tb_log_name=algo,

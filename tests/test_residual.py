@@ -334,3 +334,35 @@ def test_quiet_start_starts_a_plain_off_policy_agent_at_the_open_loop(tmp_path, 
     bad.write_text(f"{FULL}:\n  quiet_start: true\n")
     with pytest.raises(InputError, match="quiet_start: unknown setting"):
         load_hyperparams("ppo", FULL, bad)
+
+
+def test_a_quiet_sac_start_may_set_its_log_standard_deviation(tmp_path):
+    """``start_log_std`` sets SAC's initial log standard deviation at a quiet start; it
+    is SAC's alone, and means nothing without a quiet (or residual) start."""
+    import torch
+
+    from agents.train import load_agent, load_hyperparams, train
+
+    config = tmp_path / "sac.yml"
+    config.write_text(
+        f"{FULL}:\n  n_envs: 2\n  learning_starts: 100000\n  quiet_start: true\n"
+        "  start_log_std: -4\n"
+    )
+    out = tmp_path / "run"
+    train("sac", env_id=FULL, timesteps=64, seed=0, out=out, config=config, eval_freq=10**6)
+    model = load_agent(out).model
+    _, log_std, _ = model.actor.get_action_dist_params(
+        torch.randn((3, *model.observation_space.shape))
+    )
+    np.testing.assert_array_equal(log_std.detach().numpy(), -4.0)
+    for text, message in (
+        ("  start_log_std: -4\n", "needs quiet_start: true"),
+        ("  quiet_start: true\n  start_log_std: 3\n", "<= 2"),
+        ("  quiet_start: true\n  start_log_std: '-4'\n", "must be a number"),
+    ):
+        config.write_text(f"{FULL}:\n{text}")
+        with pytest.raises(InputError, match=message):
+            load_hyperparams("sac", FULL, config)
+    config.write_text(f"{FULL}:\n  quiet_start: true\n  start_log_std: -4\n")
+    with pytest.raises(InputError, match="start_log_std: unknown setting"):
+        load_hyperparams("td3", FULL, config)

@@ -1,0 +1,170 @@
+"""What exploring costs on a torque task, and what an off-policy learner's training
+environments see (docs/agents.md, "Protocol version 2", SAC).
+
+``torques``: the task's reward a step under the open loop (torque 0), uniform random
+torques over the whole bound and Gaussian ones of a given standard deviation (clipped at
+the bound), each on the same training-stream contexts, with the separations they cause.
+
+``learner``: a ``spurgear train`` run of TD3 or SAC with a callback that logs, every
+``--window`` environment steps, the raw reward the training environments returned
+(before ``VecNormalize``), the mean absolute action (a fraction of the bound), the
+separations and the reward normalisation's running return standard deviation.
+
+    python tools/exploration_cost.py torques --env SpurGearBenchmark-v0
+    python tools/exploration_cost.py learner --config FILE --steps 100000 --out DIR
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from agents.train import make_env, train
+
+
+def _separations(dones: np.ndarray, infos: Sequence[dict]) -> int:
+    """Episodes that ended this step other than by the time limit."""
+    return sum(
+        bool(d) and not i.get("TimeLimit.truncated") for d, i in zip(dones, infos, strict=True)
+    )
+
+
+def torque_costs(
+    env_id: str, *, n_envs: int = 8, steps: int = 2000, seed: int = 0, std: float = 0.2
+) -> dict[str, dict[str, float]]:
+    """Per-step reward statistics of three open-loop torque laws on ``env_id``.
+
+    Returns
+    -------
+    dict
+        For ``zero``, ``uniform`` and ``gaussian``: the mean and median reward a step (the
+        task's units), the mean absolute action (fraction of the bound) and the number of
+        separations (episodes ended early) over ``n_envs`` x ``steps`` steps.
+    """
+    rng = np.random.default_rng(seed)
+    laws = {
+        "zero": lambda: np.zeros((n_envs, 1)),
+        "uniform": lambda: rng.uniform(-1.0, 1.0, (n_envs, 1)),
+        "gaussian": lambda: np.clip(rng.normal(0.0, std, (n_envs, 1)), -1.0, 1.0),
+    }
+    out = {}
+    for name, law in laws.items():
+        venv = make_env(env_id, n_envs, seed, None)  # the same contexts for every law
+        venv.reset()
+        rewards, sizes, ends = [], [], 0
+        for _ in range(steps):
+            action = law().astype(np.float32)
+            _, reward, dones, infos = venv.step(action)
+            rewards.append(reward)
+            sizes.append(np.abs(action))
+            ends += sum(
+                d and not i["TimeLimit.truncated"] for d, i in zip(dones, infos, strict=True)
+            )
+        venv.close()
+        r = np.concatenate(rewards)
+        out[name] = {
+            "mean": float(r.mean()),
+            "median": float(np.median(r)),
+            "abs_action": float(np.mean(sizes)),
+            "separations": int(ends),
+        }
+    return out
+
+
+class LearnerLog(BaseCallback):
+    """Log, every ``window`` environment steps, what the training environments gave the
+    learner: the raw reward's mean and median, the mean absolute action, the separations
+    and VecNormalize's return standard deviation (None without reward normalisation)."""
+
+    def __init__(self, window: int = 10_000) -> None:
+        super().__init__()
+        self.window = window
+        self.rows: list[dict[str, float]] = []
+        self._rewards: list[np.ndarray] = []
+        self._actions: list[np.ndarray] = []
+        self._ends = 0
+        self._next = window
+
+    def _on_step(self) -> bool:
+        vecnorm = self.model.get_vec_normalize_env()
+        reward = self.locals["rewards"] if vecnorm is None else vecnorm.get_original_reward()
+        self._rewards.append(np.array(reward, dtype=float))
+        self._actions.append(np.abs(np.asarray(self.locals["actions"], dtype=float)))
+        infos, dones = self.locals["infos"], self.locals["dones"]
+        self._ends += sum(
+            d and not i.get("TimeLimit.truncated") for d, i in zip(dones, infos, strict=True)
+        )
+        if self.num_timesteps >= self._next:
+            r = np.concatenate(self._rewards)
+            ret_std = None
+            if vecnorm is not None and vecnorm.norm_reward:
+                ret_std = float(np.sqrt(vecnorm.ret_rms.var))
+            self.rows.append(
+                {
+                    "timesteps": int(self.num_timesteps),
+                    "mean": float(r.mean()),
+                    "median": float(np.median(r)),
+                    "abs_action": float(np.mean(np.concatenate(self._actions))),
+                    "separations": int(self._ends),
+                    "return_std": ret_std,
+                }
+            )
+            self._rewards, self._actions, self._ends = [], [], 0
+            self._next += self.window
+        return True
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="what", required=True)
+    t = sub.add_parser("torques", help="the cost of open-loop torque laws")
+    t.add_argument("--env", default="SpurGearBenchmark-v0")
+    t.add_argument("--n-envs", type=int, default=8)
+    t.add_argument("--steps", type=int, default=2000)
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--std", type=float, default=0.2, help="Gaussian law's std [bound]")
+    s = sub.add_parser("learner", help="log what a TD3/SAC run's environments give it")
+    s.add_argument("--algo", choices=("sac", "td3"), default="sac")
+    s.add_argument("--env", default="SpurGearBenchmark-v0")
+    s.add_argument("--config", required=True)
+    s.add_argument("--steps", type=int, default=100_000)
+    s.add_argument("--seed", type=int, default=100)
+    s.add_argument("--window", type=int, default=10_000)
+    s.add_argument("--out", required=True, help="the run's directory (must not exist)")
+    args = parser.parse_args(argv)
+    if args.what == "torques":
+        rows = torque_costs(
+            args.env, n_envs=args.n_envs, steps=args.steps, seed=args.seed, std=args.std
+        )
+        for name, row in rows.items():
+            print(
+                f"{name:9s} reward/step mean {row['mean']:10.2f} median {row['median']:9.2f}"
+                f"  |action| {row['abs_action']:.2f}  separations {row['separations']}"
+            )
+        return
+    log = LearnerLog(args.window)
+    train(
+        args.algo,
+        env_id=args.env,
+        config=args.config,
+        timesteps=args.steps,
+        seed=args.seed,
+        out=Path(args.out),
+        eval_freq=args.steps,
+        callbacks=[log],
+    )
+    for row in log.rows:
+        std = "-" if row["return_std"] is None else f"{row['return_std']:.3g}"
+        print(
+            f"{row['timesteps']:8d} reward/step mean {row['mean']:9.1f} median "
+            f"{row['median']:8.2f}  |action| {row['abs_action']:.2f}  separations "
+            f"{row['separations']}  return std {std}"
+        )
+
+
+if __name__ == "__main__":
+    main()
