@@ -35,6 +35,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         progress_bar=not args.quiet and sys.stderr.isatty(),
         threads=args.threads,
         trust=args.trust,
+        validation=args.validation,
     )
     print(f"wrote {run}")
     return 0
@@ -200,6 +201,12 @@ def add_commands(sub: Any) -> None:
         "(default: a tenth of the run, at least a rollout)",
     )
     tr.add_argument("--threads", type=count(1), default=1, help="torch threads (default 1)")
+    tr.add_argument(
+        "--validation",
+        action="store_true",
+        help="also score each evaluation on the task's validation set (a developer's "
+        "measurement; the checkpoint is still selected on train)",
+    )
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
     tr.add_argument(
         "--trust",

@@ -923,6 +923,8 @@ def train(
     """
     run = Path(out)
     task = resolve_task(action_mode, env_id)
+    if validation and task_set(task.env_id, "validation") is None:
+        raise InputError(f"{task.env_id} has no validation set to score on (--validation)")
     settings = _settings(
         run,
         algo=algo,

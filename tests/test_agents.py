@@ -452,6 +452,18 @@ def test_searches_are_judged_on_validation_where_the_task_has_it():
     assert _metric("search", {**settings, "env_id": "SpurGear-v0"}) == ("score", "max")
 
 
+def test_validation_is_refused_where_the_task_has_no_validation_set(tmp_path):
+    from gear_env.support.validation import InputError
+
+    with pytest.raises(InputError, match="SpurGear-v0 has no validation set"):
+        train("ppo", env_id="SpurGear-v0", timesteps=64, out=tmp_path / "r", validation=True)
+    from gear_env.cli import main
+
+    argv = ["train", "--env", "SpurGear-v0", "--validation", "--out", str(tmp_path / "r")]
+    assert main(argv) == 2  # the CLI's refusal
+    assert not (tmp_path / "r").exists()
+
+
 @pytest.mark.slow  # 64 full-length validation episodes an evaluation: about a minute
 def test_a_run_scored_on_validation_reports_it_and_selects_on_train(tmp_path):
     """train(validation=True), what a search's trials run: each evaluation is scored on
