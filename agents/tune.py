@@ -122,7 +122,10 @@ SEARCH_SPACES: dict[str, dict[str, tuple[str, Any]]] = {
         "batch_size": ("choice", ([64, 128, 256, 512],)),
         "tau": ("choice", ([0.005, 0.01, 0.02, 0.05],)),
         "gamma": ("choice", ([0.9, 0.95, 0.99],)),
-        "noise_std": ("choice", ([0.05, 0.1, 0.2, 0.3],)),
+        # White torque noise excites the gearbox: a standard deviation of 0.1 of the bound
+        # costs 26 times the open loop a step on the benchmark's training contexts, 0.02
+        # twice (tools/exploration_cost.py torques --std S; docs/agents.md).
+        "noise_std": ("choice", ([0.01, 0.02, 0.05, 0.1],)),
     },
 }
 _RUNS = "runs"
