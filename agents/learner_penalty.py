@@ -4,9 +4,10 @@ The benchmark tasks end an episode when the teeth separate and charge a penalty 
 on ``SpurGearBenchmark-v0``) that exceeds the open-loop cost of a whole episode, so that
 ending early never pays in the task's undiscounted return. A learner with discount
 factor gamma weighs the cost of continuing over about 1/(1-gamma) steps only, so a far
-smaller terminal value already makes separating worse than continuing for it; and with
-reward normalisation the task's penalty sets the running return's standard deviation,
-which shrinks every other reward the critic sees (docs/agents.md, "Protocol version 2").
+smaller terminal value already makes separating worse than continuing for it, and the
+few terminal transitions then do not dominate a critic's squared loss. (It does not set
+the reward normalisation's scale: an exploring torque's own cost does, docs/agents.md,
+"Protocol version 2".)
 
 :class:`LearnerPenalty` replaces the task's penalty by another in what the learner
 sees: at a step that terminates (not one that is truncated by the time limit) the
