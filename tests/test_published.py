@@ -148,3 +148,6 @@ def test_the_tuned_sac_settings_are_their_confirmations_choice():
     tuned = yaml.safe_load(shipped.read_text())[env]
     budget = json.loads((record / "experiment.json").read_text())["timesteps"]
     assert tuned == {**best, "n_timesteps": float(budget)}
+    # sac_full_state's file: the same settings with the learner's penalty, decided after
+    penalty = yaml.safe_load((shipped.parent / "sac_tuned_penalty.yml").read_text())[env]
+    assert penalty == {**tuned, "learner_separation_penalty": 100}
