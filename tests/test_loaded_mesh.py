@@ -93,12 +93,17 @@ def test_the_beams_reach_the_centre_line(params, u):
     assert below == (u == 1.64)
 
 
-def test_the_old_reach_is_unchanged_bit_for_bit(params):
+def test_the_old_reach_is_unchanged(params):
     """The published model keeps its numbers (the versioning rule): the curve's mean and
-    extremes as release 0.3 printed them, to the last bit."""
+    extremes as release 0.3 printed them. To 1e-12 relative, not to the last bit: the
+    quadratures' and sums' rounding follows the CPU's vector kernels (k_max differed by
+    one ulp, 1.7e-16 relative, on another machine), and 1e-12 is thousands of ulp; a
+    change of the model's inputs or terms moves them in proportion (the stiffness is
+    proportional to the face width: one part in 10^9 of it moves them by 1e-9)."""
     k = potential_energy_mesh(params)
-    assert (k.mean, k.k_min, k.k_max) == (300953882.7830222, 198827239.17770082, 360549500.3645244)
-    assert float(np.sum(k.start_values)) == 77346654002.80246
+    printed = (300953882.7830222, 198827239.17770082, 360549500.3645244)
+    assert (k.mean, k.k_min, k.k_max) == pytest.approx(printed, rel=1e-12, abs=0)
+    assert float(np.sum(k.start_values)) == pytest.approx(77346654002.80246, rel=1e-12, abs=0)
     e, nu, width = params.youngs_modulus, params.poisson_ratio, params.face_width
     pinion = tooth_profiles(params)[0]
     tau = np.linspace(*_rolls(params, 0.0)[:1], 1)
