@@ -15,7 +15,11 @@ SpurGearBacklash-v0:
 
 # The benchmark task: SAC's entry's settings where TD3 has them (one-hot phase,
 # normalised observations and rewards, 8 environments, one gradient step per vector
-# step), and a Gaussian noise of 0.1 action units.
+# step), and a Gaussian noise of 0.1 action units. The learner's separation penalty is
+# 1000 in place of the task's 10^4, as SAC's, which it helped on validation (0.34
+# against 0.21 over three seeds, sac_tuned_penalty.yml); 1000 rather than SAC's 100
+# because the search draws gamma up to 0.99, where the discounted cost of continuing at
+# the open loop's worst (3.6 a step) reaches 360. Not measured for TD3.
 #   spurgear train --algo td3 --env SpurGearBenchmark-v0
 SpurGearBenchmark-v0:
   n_envs: 8
@@ -35,3 +39,4 @@ SpurGearBenchmark-v0:
   noise_type: 'normal'
   noise_std: 0.1
   policy_kwargs: "dict(net_arch=[128, 128])"
+  learner_separation_penalty: 1000
