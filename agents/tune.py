@@ -356,10 +356,12 @@ def confirm_search(
     top = integer("top", top, low=1)
     seeds = _seed_list(seeds)
     metric, ranked = _ranked(search, found, rows, top)
+    out = Path(out).resolve()
     settings = {
         **{k: found[k] for k in ("program", "command", "algo", "action_mode", "env_id")},
         "kind": "confirm",
-        "search": str(search),
+        # relative to the confirmation's folder: the record holds no machine's paths
+        "search": os.path.relpath(search, out),
         "candidates": [r["trial"] for r in ranked],
         "search_values": [r[metric] for r in ranked],
         "seeds": seeds,
@@ -368,7 +370,7 @@ def confirm_search(
         "config": None,
         "eval_freq": found["eval_freq"],
     }
-    return _run(Path(out).resolve(), settings, None, jobs, address)
+    return _run(out, settings, None, jobs, address)
 
 
 def _ranked(
@@ -399,6 +401,12 @@ def _ranked(
         if not (search / "configs" / f"{r['trial']}.yml").exists():
             raise InputError(f"{search}: trial {r['trial']} has no configs/{r['trial']}.yml")
     return metric, ranked
+
+
+def _search_dir(out: Path, settings: dict[str, Any]) -> Path:
+    """A confirmation's search folder: recorded relative to the confirmation's folder
+    ``out`` (older records hold it absolute)."""
+    return (Path(out) / settings["search"]).resolve()
 
 
 def _recorded_settings(
@@ -444,7 +452,7 @@ def _recorded_settings(
                 )
             if kind == "confirm":
                 candidate = run.name.rsplit("_seed_", 1)[0]
-                path = Path(settings["search"]) / "configs" / f"{candidate}.yml"
+                path = _search_dir(out, settings) / "configs" / f"{candidate}.yml"
                 wanted = yaml.safe_load(path.read_text())[settings["env_id"]]
                 if recorded.get("hyperparams") != wanted:
                     raise InputError(f"{run} was not trained with {path}'s settings")
@@ -457,6 +465,12 @@ def _recorded_settings(
     except (OSError, ValueError):
         raise InputError(f"{out}: cannot read {marker.name}") from None
     ignored = {"seeds"} if kind == "seeds" else set()
+    if (
+        kind == "confirm"
+        and "search" in old
+        and _search_dir(out, old) == _search_dir(out, settings)
+    ):
+        ignored.add("search")  # the same folder, written absolute by an older release
     changed = sorted(k for k in settings if k not in ignored and old.get(k) != settings[k])
     if changed or set(old) != set(settings):
         changed = changed or sorted(set(old) ^ set(settings))
@@ -516,7 +530,7 @@ def _fit(
             "name": tune.sample_from(lambda config: f"seed_{config['seed']:03d}"),
         }
         if kind == "confirm":  # each candidate's settings file on each seed
-            folder = Path(settings["search"]) / "configs"
+            folder = _search_dir(out, settings) / "configs"
             files = [str(folder / f"{name}.yml") for name in settings["candidates"]]
             space["config"] = tune.grid_search(files)
             space["name"] = tune.sample_from(
@@ -608,7 +622,7 @@ def _write_summary(
         lines += text
         files.append(("confirm.json", json.dumps(record, indent=2) + "\n"))
         if record["chosen"] is not None:
-            chosen = Path(settings["search"]) / "configs" / f"{record['chosen']}.yml"
+            chosen = _search_dir(out, settings) / "configs" / f"{record['chosen']}.yml"
             files.append(("best.yml", chosen.read_text()))
     files.append(("summary.md", "\n".join(lines) + "\n"))
     for name, text in files:

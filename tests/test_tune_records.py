@@ -114,3 +114,33 @@ def test_a_trial_reports_its_selected_checkpoints_validation_score(tmp_path):
     regret = tmp_path / "regret"  # the contact-ratio mode: no score at all
     _run(regret, [{"timesteps": 100, "mean_regret": 0.1}])
     assert _selected(regret) == {}
+
+
+def test_a_confirmation_records_its_search_relative_and_reads_an_absolute_one(tmp_path):
+    """experiment.json names the search relative to the confirmation's folder (no
+    machine's paths in a published record); a record an older release wrote with the
+    absolute path is the same experiment, and its candidates' files are found either
+    way."""
+    search, _, _ = _search(tmp_path)
+    out = tmp_path / "confirm"
+    settings = {
+        "kind": "confirm",
+        "algo": "sac",
+        "env_id": ENV,
+        "search": "../search",
+        "candidates": ["trial_b"],
+        "seeds": [100],
+    }
+    out.mkdir()
+    marker = out / "experiment.json"
+    marker.write_text(json.dumps({**settings, "search": str(search)}))
+    assert _recorded_settings(out, marker, "confirm", settings)["search"] == str(search)
+    elsewhere = tmp_path / "other"
+    shutil.copytree(search, elsewhere)
+    marker.write_text(json.dumps({**settings, "search": str(elsewhere)}))
+    with pytest.raises(InputError, match=r"another experiment \(differs in search\)"):
+        _recorded_settings(out, marker, "confirm", settings)
+    # a fresh folder of its runs, the search named relative: adopted as before
+    again = tmp_path / "again"
+    _run(again / "runs" / "trial_b_seed_100", [{"timesteps": 1, "score": 0.0}], seed=100)
+    assert _recorded_settings(again, again / "experiment.json", "confirm", settings) == settings
