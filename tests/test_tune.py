@@ -104,6 +104,8 @@ def test_optuna_search_with_early_stopping_runs_end_to_end(ray_instance, tmp_pat
         out / "configs" / f"{best['trial']}.yml"
     ).read_text()
     assert "## Confirmation on seeds 5, 6" in (confirm / "summary.md").read_text()
+    recorded = json.loads((confirm / "experiment.json").read_text())["search"]
+    assert recorded == f"../{out.name}"  # beside it, named relative: no machine's path
     assert confirm_search(out, confirm, top=1, seeds=[5, 6]) == runs  # resumed: kept
     with pytest.raises(InputError, match=r"another experiment \(differs in seeds\)"):
         confirm_search(out, confirm, top=1, seeds=[5, 7])
