@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from tools.exploration_cost import LearnerLog, torque_costs
 
 ID = "SpurGearBenchmark-v0"
@@ -11,6 +13,8 @@ def test_exploring_torques_cost_more_the_wider_they_are():
     rows = torque_costs(ID, n_envs=2, steps=200, seed=0, std=0.2)
     assert rows["zero"]["abs_action"] == 0.0
     assert 0.14 < rows["gaussian"]["abs_action"] < 0.18  # E|N(0, 0.2)| = 0.16
+    with pytest.raises(ValueError, match="std must be a positive number"):
+        torque_costs(ID, std=0.0)
     assert rows["zero"]["mean"] > rows["gaussian"]["mean"] > rows["uniform"]["mean"]
 
 

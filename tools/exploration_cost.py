@@ -45,6 +45,8 @@ def torque_costs(
         task's units), the mean absolute action (fraction of the bound) and the number of
         separations (episodes ended early) over ``n_envs`` x ``steps`` steps.
     """
+    if not (std > 0.0 and np.isfinite(std)):
+        raise ValueError(f"std must be a positive number, got {std!r}")
     rng = np.random.default_rng(seed)
     laws = {
         "zero": lambda: np.zeros((n_envs, 1)),
@@ -61,9 +63,7 @@ def torque_costs(
             _, reward, dones, infos = venv.step(action)
             rewards.append(reward)
             sizes.append(np.abs(action))
-            ends += sum(
-                d and not i["TimeLimit.truncated"] for d, i in zip(dones, infos, strict=True)
-            )
+            ends += _separations(dones, infos)
         venv.close()
         r = np.concatenate(rewards)
         out[name] = {
@@ -94,10 +94,7 @@ class LearnerLog(BaseCallback):
         reward = self.locals["rewards"] if vecnorm is None else vecnorm.get_original_reward()
         self._rewards.append(np.array(reward, dtype=float))
         self._actions.append(np.abs(np.asarray(self.locals["actions"], dtype=float)))
-        infos, dones = self.locals["infos"], self.locals["dones"]
-        self._ends += sum(
-            d and not i.get("TimeLimit.truncated") for d, i in zip(dones, infos, strict=True)
-        )
+        self._ends += _separations(self.locals["dones"], self.locals["infos"])
         if self.num_timesteps >= self._next:
             r = np.concatenate(self._rewards)
             ret_std = None
