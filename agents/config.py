@@ -311,30 +311,25 @@ def resolve_entry(entry: Any, where: str, algo_parameters: set[str]) -> dict[str
             )
     if QUIET_START in hp and not isinstance(hp[QUIET_START], bool):
         raise InputError(f"{where}: {QUIET_START} must be true or false, got {hp[QUIET_START]!r}")
+    wrapper = (hp.get("env_wrapper") or ("",))[0]
     if START_LOG_STD_KEY in hp:
-        value = hp[START_LOG_STD_KEY]
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise InputError(f"{where}: {START_LOG_STD_KEY} must be a number, got {value!r}")
         # SB3's SAC clamps its log standard deviation to [-20, 2]
         hp[START_LOG_STD_KEY] = real_number(
-            f"{where}: {START_LOG_STD_KEY}", value, low=-20.0, high=2.0
+            f"{where}: {START_LOG_STD_KEY}", hp[START_LOG_STD_KEY], low=-20.0, high=2.0
         )
-        residual = (hp.get("env_wrapper") or ("",))[0] == RESIDUAL_WRAPPER
-        if not (hp.get(QUIET_START) or residual):
+        if not (hp.get(QUIET_START) or wrapper == RESIDUAL_WRAPPER):
             raise InputError(
                 f"{where}: {START_LOG_STD_KEY} sets the quiet start's log standard "
                 f"deviation: it needs {QUIET_START}: true or the {RESIDUAL_WRAPPER} "
                 "env_wrapper"
             )
     if LEARNER_PENALTY in hp:
-        value = hp[LEARNER_PENALTY]
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise InputError(f"{where}: {LEARNER_PENALTY} must be a number, got {value!r}")
-        hp[LEARNER_PENALTY] = real_number(f"{where}: {LEARNER_PENALTY}", value, low=0.0)
+        hp[LEARNER_PENALTY] = real_number(
+            f"{where}: {LEARNER_PENALTY}", hp[LEARNER_PENALTY], low=0.0
+        )
     if "policy" in hp and not isinstance(hp["policy"], str):
         raise InputError(f"{where}: policy must be a policy name, got {hp['policy']!r}")
-    privileged = (hp.get("env_wrapper") or ("",))[0] == PRIVILEGED_WRAPPER
-    if privileged != (hp.get("policy") == ASYMMETRIC_POLICY):
+    if (wrapper == PRIVILEGED_WRAPPER) != (hp.get("policy") == ASYMMETRIC_POLICY):
         raise InputError(
             f"{where}: the env_wrapper {PRIVILEGED_WRAPPER} and the policy "
             f"{ASYMMETRIC_POLICY} go together (a critic's privileged input that the "

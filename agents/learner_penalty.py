@@ -20,13 +20,23 @@ select and score a checkpoint are played on unwrapped environments.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from gear_env.support.validation import InputError, real_number
 
-__all__ = ["LearnerPenalty"]
+__all__ = ["LearnerPenalty", "separations"]
+
+
+def separations(dones: Sequence[bool], infos: Sequence[dict[str, Any]]) -> np.ndarray:
+    """Which of a vector step's episodes ended by a separation: done, and not truncated
+    by the time limit (SB3's ``info["TimeLimit.truncated"]``)."""
+    truncated = [info.get("TimeLimit.truncated", False) for info in infos]
+    return np.asarray(dones, dtype=bool) & ~np.asarray(truncated, dtype=bool)
 
 
 class LearnerPenalty(VecEnvWrapper):
@@ -54,8 +64,7 @@ class LearnerPenalty(VecEnvWrapper):
 
     def step_wait(self) -> VecEnvStepReturn:
         obs, reward, dones, infos = self.venv.step_wait()
-        truncated = [info.get("TimeLimit.truncated", False) for info in infos]
-        terminated = np.asarray(dones, dtype=bool) & ~np.asarray(truncated, dtype=bool)
+        terminated = separations(dones, infos)
         if terminated.any():
             reward = reward.copy()
             reward[terminated] += self.shift

@@ -91,7 +91,8 @@ def test_the_setting_is_read_checked_and_reaches_the_training_environments_only(
     # chain); what it reports is VecMonitor's, below the wrapper: the task's return
     assert isinstance(eval_env, LearnerPenalty) and isinstance(eval_env.venv, VecMonitor)
     assert "learner_separation_penalty" not in settings.algo_kwargs
-    for bad, message in ((-1, ">= 0, got -1"), (True, "must be a number"), ("'10'", "number")):
+    refused = ((-1, ">= 0, got -1"), (True, "must be a finite number"), ("'10'", "number"))
+    for bad, message in refused:
         config.write_text(f"{ID}:\n  learner_separation_penalty: {bad}\n")
         with pytest.raises(InputError, match=message):
             load_hyperparams(algo, ID, config)

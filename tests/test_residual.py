@@ -358,7 +358,7 @@ def test_a_quiet_sac_start_may_set_its_log_standard_deviation(tmp_path):
     for text, message in (
         ("  start_log_std: -4\n", "needs quiet_start: true"),
         ("  quiet_start: true\n  start_log_std: 3\n", "<= 2"),
-        ("  quiet_start: true\n  start_log_std: '-4'\n", "must be a number"),
+        ("  quiet_start: true\n  start_log_std: '-4'\n", "must be a finite number"),
     ):
         config.write_text(f"{FULL}:\n{text}")
         with pytest.raises(InputError, match=message):

@@ -23,14 +23,8 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from agents.learner_penalty import separations
 from agents.train import make_env, train
-
-
-def _separations(dones: np.ndarray, infos: Sequence[dict]) -> int:
-    """Episodes that ended this step other than by the time limit."""
-    return sum(
-        bool(d) and not i.get("TimeLimit.truncated") for d, i in zip(dones, infos, strict=True)
-    )
 
 
 def torque_costs(
@@ -63,7 +57,7 @@ def torque_costs(
             _, reward, dones, infos = venv.step(action)
             rewards.append(reward)
             sizes.append(np.abs(action))
-            ends += _separations(dones, infos)
+            ends += int(separations(dones, infos).sum())
         venv.close()
         r = np.concatenate(rewards)
         out[name] = {
@@ -94,7 +88,7 @@ class LearnerLog(BaseCallback):
         reward = self.locals["rewards"] if vecnorm is None else vecnorm.get_original_reward()
         self._rewards.append(np.array(reward, dtype=float))
         self._actions.append(np.abs(np.asarray(self.locals["actions"], dtype=float)))
-        self._ends += _separations(self.locals["dones"], self.locals["infos"])
+        self._ends += int(separations(self.locals["dones"], self.locals["infos"]).sum())
         if self.num_timesteps >= self._next:
             r = np.concatenate(self._rewards)
             ret_std = None
