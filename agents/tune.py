@@ -283,7 +283,9 @@ def run_trials(
         "trials": trials,
         "timesteps": timesteps,
         "n_envs": n_envs,
-        "config": None if config is None else str(Path(config).resolve()),
+        # relative to the experiment's folder, as a confirmation's search: no machine's
+        # paths in the record (older records hold it absolute: the same experiment)
+        "config": None if config is None else os.path.relpath(Path(config).resolve(), out),
         "eval_freq": eval_freq,
         "search_seed": search_seed,
     }
@@ -403,10 +405,20 @@ def _ranked(
     return metric, ranked
 
 
+def _recorded_path(out: Path, settings: dict[str, Any], key: str) -> Path | None:
+    """A path an experiment's record holds under ``key`` (a confirmation's ``search``
+    folder, a search's or seed grid's base ``config`` file), recorded relative to the
+    experiment's folder ``out``; older records hold it absolute. None where unset."""
+    value = settings.get(key)
+    return None if value is None else (Path(out) / value).resolve()
+
+
 def _search_dir(out: Path, settings: dict[str, Any]) -> Path:
-    """A confirmation's search folder: recorded relative to the confirmation's folder
-    ``out`` (older records hold it absolute)."""
-    return (Path(out) / settings["search"]).resolve()
+    """A confirmation's search folder (:func:`_recorded_path`)."""
+    path = _recorded_path(out, settings, "search")
+    if path is None:
+        raise InputError(f"{out}: the confirmation's record names no search")
+    return path
 
 
 def _recorded_settings(
@@ -465,12 +477,9 @@ def _recorded_settings(
     except (OSError, ValueError):
         raise InputError(f"{out}: cannot read {marker.name}") from None
     ignored = {"seeds"} if kind == "seeds" else set()
-    if (
-        kind == "confirm"
-        and "search" in old
-        and _search_dir(out, old) == _search_dir(out, settings)
-    ):
-        ignored.add("search")  # the same folder, written absolute by an older release
+    for key in ("search", "config"):  # the same path, written absolute by an older release
+        if key in old and _recorded_path(out, old, key) == _recorded_path(out, settings, key):
+            ignored.add(key)
     changed = sorted(k for k in settings if k not in ignored and old.get(k) != settings[k])
     if changed or set(old) != set(settings):
         changed = changed or sorted(set(old) ^ set(settings))
@@ -506,13 +515,14 @@ def _fit(
     from ray.tune.search.optuna import OptunaSearch
 
     metric, mode = _metric(kind, settings)
+    config = _recorded_path(out, settings, "config")
     base = {
         "root": str(out),
         "algo": settings["algo"],
         "env_id": settings["env_id"],
         "timesteps": settings["timesteps"],
         "n_envs": settings["n_envs"],
-        "config": settings["config"],
+        "config": None if config is None else str(config),
         "eval_freq": settings["eval_freq"],
         "validation": metric == VALIDATION_METRIC[0],
     }

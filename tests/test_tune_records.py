@@ -144,3 +144,27 @@ def test_a_confirmation_records_its_search_relative_and_reads_an_absolute_one(tm
     again = tmp_path / "again"
     _run(again / "runs" / "trial_b_seed_100", [{"timesteps": 1, "score": 0.0}], seed=100)
     assert _recorded_settings(again, again / "experiment.json", "confirm", settings) == settings
+
+
+def test_a_base_config_is_recorded_relative_and_an_absolute_record_is_the_same(tmp_path):
+    """A search's or seed grid's base settings file is named relative to the
+    experiment's folder (as a confirmation's search), resolved back for the trials; an
+    older record naming it absolute is the same experiment, another file is not."""
+    from agents.tune import _recorded_path
+
+    base = tmp_path / "configs" / "base.yml"
+    base.parent.mkdir()
+    base.write_text(yaml.safe_dump({ENV: {"learning_rate": 1e-4}}))
+    out = tmp_path / "search"
+    settings = {"kind": "search", "algo": "sac", "env_id": ENV, "config": "../configs/base.yml"}
+    assert _recorded_path(out, settings, "config") == base.resolve()
+    assert _recorded_path(out, {**settings, "config": None}, "config") is None
+    out.mkdir()
+    marker = out / "experiment.json"
+    marker.write_text(json.dumps({**settings, "config": str(base.resolve())}))
+    assert _recorded_settings(out, marker, "search", settings)["config"] == str(base.resolve())
+    other = tmp_path / "configs" / "other.yml"
+    other.write_text(base.read_text())
+    marker.write_text(json.dumps({**settings, "config": str(other)}))
+    with pytest.raises(InputError, match=r"another experiment \(differs in config\)"):
+        _recorded_settings(out, marker, "search", settings)
