@@ -23,6 +23,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from agents.policy_wrapper import AgentPolicyWrapper
 from gear_env.support.validation import InputError
 
 __all__ = ["Privileged", "PrivilegedAgentPolicy", "privileged_size"]
@@ -64,7 +65,7 @@ class Privileged(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
         return np.concatenate([observation, extra]).astype(np.float32)
 
 
-class PrivilegedAgentPolicy:
+class PrivilegedAgentPolicy(AgentPolicyWrapper):
     """A model trained on a :class:`Privileged` task acting on the raw task: its
     observation padded with zeros where training had the privileged entries (the
     actor's mask discards them).
@@ -78,27 +79,16 @@ class PrivilegedAgentPolicy:
     """
 
     def __init__(self, agent: Any, n_privileged: int) -> None:
-        self.agent = agent
+        super().__init__(agent)
         self.n_privileged = int(n_privileged)
-        self.name = agent.name
-        self.model = agent.model
-        self.vecnormalize = agent.vecnormalize
-        self.env_kwargs = agent.env_kwargs
-        self.env_id = agent.env_id
 
     def _padded(self, obs: Any) -> NDArray[np.float32]:
         x = np.asarray(obs, dtype=np.float32)
         pad = np.zeros((*x.shape[:-1], self.n_privileged), dtype=np.float32)
         return np.concatenate([x, pad], axis=-1)
 
-    def reset(self, env: Any) -> None:
-        self.agent.reset(env)
-
     def act(self, obs: NDArray[np.float32], info: dict[str, Any]) -> NDArray[np.float32]:
         return self.agent.act(self._padded(obs), info)
-
-    def reset_batch(self, n: int, envs: Sequence[Any] | None = None) -> None:
-        self.agent.reset_batch(n, envs)
 
     def act_batch(
         self, obs: NDArray[np.float32], infos: Sequence[dict[str, Any]] | None = None

@@ -70,6 +70,7 @@ from agents.config import (
 )
 from agents.learner_penalty import LearnerPenalty
 from agents.policies import policy_argument
+from agents.policy_wrapper import AgentPolicyWrapper
 from agents.protocol_log import protocol_rows, sittings_wall_time
 from agents.run_files import (
     NORMALIZATION,
@@ -525,7 +526,7 @@ class AgentPolicy:
         return np.asarray(action)
 
 
-class ResidualAgentPolicy:
+class ResidualAgentPolicy(AgentPolicyWrapper):
     """A model trained on a residual task (:mod:`agents.residual`) acting on the raw
     task: the base controller runs on the policy's side, the model's action corrects
     it, and the policy returns the command, so that the baselines and the references
@@ -539,16 +540,11 @@ class ResidualAgentPolicy:
     def __init__(self, agent: AgentPolicy, env_wrapper: tuple[str, dict[str, Any]]):
         from agents.residual import ResidualController
 
+        super().__init__(agent)
         _, kwargs = env_wrapper  # (the one wrapper of agents.residual.WRAPPERS)
-        self.agent = agent
         self._kwargs = dict(kwargs)
         self.controller = ResidualController(**kwargs)
         self._batch: list[Any] = []
-        self.name = agent.name
-        self.model = agent.model
-        self.vecnormalize = agent.vecnormalize
-        self.env_kwargs = agent.env_kwargs
-        self.env_id = agent.env_id
 
     def reset(self, env: Any) -> None:
         self.controller.reset(env)
