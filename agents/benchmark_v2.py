@@ -262,15 +262,53 @@ def _judge(
     quick: bool,
     judges: dict,
     references: list[Reference] | None = None,
+    shared: dict[str, list[Reference]] | None = None,
 ) -> SetJudge:
-    """The judge of ``set_name`` (its references computed once, or the ``references``
-    published before), shared by the seeds of a run through ``judges``."""
+    """The judge of ``set_name``, shared by the seeds of a run through ``judges``: with
+    the ``references`` the entry published before, else those another entry of its task
+    published (``shared``: :func:`_shared_references`; computed again if they are not of
+    this set's episodes), else references computed here."""
     key = (set_name, entry.env, json.dumps(env_kwargs, sort_keys=True, default=str))
     if key not in judges:
         frozen = _quick_set(set_name) if quick else report_set(set_name)
         steps = QUICK_STEPS if quick else None
-        judges[key] = SetJudge(frozen, entry.env, env_kwargs, steps=steps, references=references)
+        judge = None
+        if references is None and (shared or {}).get(set_name) is not None:
+            try:
+                judge = SetJudge(frozen, entry.env, env_kwargs, steps, shared[set_name])
+            except InputError:  # another version of the set: not this set's references
+                judge = None
+        if judge is None:
+            judge = SetJudge(frozen, entry.env, env_kwargs, steps=steps, references=references)
+        judges[key] = judge
     return judges[key]
+
+
+def _shared_references(
+    published: Path, entry: Entry, name: str, quick: bool
+) -> dict[str, list[Reference]]:
+    """Per report set of ``entry``, the references another entry published for the same
+    task and set (the first by name). The references (the open loop and the constrained
+    MPC on each episode) depend on the task, the set and the episode length only, not on
+    the agent, so every entry of a table is normalised by one computation of them, and a
+    new entry does not compute the MPC on the set's episodes again."""
+    found: dict[str, list[Reference]] = {}
+    for path in sorted(published.glob("*.json")):
+        if path.stem == name:
+            continue
+        record = json.loads(path.read_text())
+        if record.get("env") != entry.env or record.get("quick") != quick:
+            continue
+        for set_name in entry.report:
+            if set_name not in found and set_name in record.get("sets", {}):
+                found[set_name] = _as_references(record["sets"][set_name]["references"])
+    return found
+
+
+def _as_references(rows: list[dict[str, Any]]) -> list[Reference]:
+    """References from their published rows (fields a later version dropped ignored)."""
+    names = {f.name for f in dataclasses.fields(Reference)}
+    return [Reference(**{k: v for k, v in r.items() if k in names}) for r in rows]
 
 
 def _published_set(
@@ -282,10 +320,7 @@ def _published_set(
     if previous is None or set_name not in previous.get("sets", {}):
         return None, {}
     old = previous["sets"][set_name]
-    names = {f.name for f in dataclasses.fields(Reference)}
-    references = [
-        Reference(**{k: v for k, v in r.items() if k in names}) for r in old["references"]
-    ]
+    references = _as_references(old["references"])
     baselines = {
         name: [Score(**row) for row in b["scores"]] for name, b in old["baselines"].items()
     }
@@ -332,17 +367,18 @@ def _score_seed(
     selection: dict[int, float],
     quick: bool,
     judges: dict | None = None,
+    shared: dict[str, list[Reference]] | None = None,
 ) -> dict[str, Any]:
     """One seed's scores on its entry's report sets at every budget and curve point: the
     checkpoint chosen there (``selection``: its train-set score at each evaluation) and
-    its per-episode scores, JSON-ready."""
+    its per-episode scores, JSON-ready (``shared``: as :func:`_judge`)."""
     judges = {} if judges is None else judges
     points = sorted(set(spec.budgets) | set(spec.curve))
     chosen = {t: select_at(selection, t) for t in points}
     env_kwargs = load_checkpoint(run, chosen[points[0]]).env_kwargs
     sets: dict[str, Any] = {}
     for set_name in entry.report:
-        judge = _judge(entry, set_name, env_kwargs, quick, judges)
+        judge = _judge(entry, set_name, env_kwargs, quick, judges, shared=shared)
         by_checkpoint: dict[int, list[dict[str, Any]]] = {}
         for t in sorted(set(chosen.values())):
             by_checkpoint[t] = as_dicts(judge.scores(load_checkpoint(run, t)))
@@ -359,12 +395,13 @@ def _score_entry_v2(
     quick: bool,
     judges: dict | None = None,
     previous: dict[str, Any] | None = None,
+    shared: dict[str, list[Reference]] | None = None,
 ) -> dict[str, Any]:
     """Every budget's and curve point's statistics of the entry on its report sets from
     its seeds' records (:func:`_score_seed`, in seed order), beside the baselines and the
     reference on the same episodes. ``previous``: the entry's record published before,
     whose references and baseline scores are reused (the seeds were scored against
-    those references)."""
+    those references); ``shared``: as :func:`_judge`."""
     from baselines.policies import make_policy
 
     judges = {} if judges is None else judges
@@ -373,7 +410,7 @@ def _score_entry_v2(
     sets: dict[str, Any] = {}
     for set_name in entry.report:
         references, played = _published_set(previous, set_name)
-        judge = _judge(entry, set_name, env_kwargs, quick, judges, references)
+        judge = _judge(entry, set_name, env_kwargs, quick, judges, references, shared)
 
         def scores(i: int, t: int, set_name: str = set_name) -> list[Score]:
             return [Score(**row) for row in seeds[i]["sets"][set_name][str(t)]["scores"]]
@@ -551,6 +588,7 @@ def run_benchmark_v2(
         todo = [s for s in seeds if records[s] is None][:max_seeds]
         root = work / name
         judges: dict = {}
+        shared = _shared_references(published, entry, name, quick)
         if todo:
             check_published(
                 [models / f"budget_{b}" / f"seed_{s:03d}" for b in used.budgets for s in todo]
@@ -567,7 +605,7 @@ def run_benchmark_v2(
         for s in todo:
             run = root / "runs" / f"seed_{s:03d}"
             selection = protocol_scores(run)
-            scored = _score_seed(entry, used, run, selection, quick, judges)
+            scored = _score_seed(entry, used, run, selection, quick, judges, shared)
             for b in used.budgets:
                 t = select_at(selection, b)
                 _publish_checkpoint(run, t, selection[t], models / f"budget_{b}" / run.name)
@@ -589,7 +627,7 @@ def run_benchmark_v2(
         if any(records[s] is None for s in seeds):
             continue  # the rest of its seeds in a later run
         ordered = [records[s] for s in seeds]
-        sets = _score_entry_v2(entry, used, ordered, quick, judges, previous)
+        sets = _score_entry_v2(entry, used, ordered, quick, judges, previous, shared)
         record = {
             "command": _command(spec, name, quick),
             "digest": digest,

@@ -186,6 +186,30 @@ def test_a_quick_version_2_benchmark_publishes_entry_by_entry(tmp_path, monkeypa
     run_benchmark_v2(spec, out, tmp_path / "elsewhere", entries=["ppo_full_state"], quick=True)
     assert (out / "entries" / "ppo_full_state.json").stat().st_mtime_ns == stamp
     assert not (tmp_path / "elsewhere").exists()
+    # Another entry of the task is normalised by the references this one published (no
+    # MPC computed again); references of other episodes are computed again instead.
+    import agents.benchmark_v2 as v2
+    import agents.selection
+
+    entry = v2.load_spec_v2(spec).entries["ppo_full_state"]
+    shared = v2._shared_references(out / "entries", entry, "another", quick=True)
+    assert shared == {"benchmark-test": v2._as_references(result["references"])}
+    assert v2._shared_references(out / "entries", entry, "ppo_full_state", quick=True) == {}
+    assert v2._shared_references(out / "entries", entry, "another", quick=False) == {}
+    computed = []
+
+    def no_reference(*args, **kwargs):
+        computed.append(args)
+        raise AssertionError("the references were computed again")
+
+    env_kwargs = {"phase_encoding": "one_hot"}
+    with monkeypatch.context() as m:
+        m.setattr(agents.selection, "reference_table", no_reference)
+        judge = v2._judge(entry, "benchmark-test", env_kwargs, True, {}, shared=shared)
+        assert judge.references == shared["benchmark-test"] and not computed
+        stale = {"benchmark-test": shared["benchmark-test"][:1]}
+        with pytest.raises(AssertionError, match="computed again"):
+            v2._judge(entry, "benchmark-test", env_kwargs, True, {}, shared=stale)
     # The agent against the classical controllers that know only the nominal model.
     assert "## Where learning wins" in table
     assert "| benchmark-test | ppo_full_state (0.008192 M) |" in table
@@ -202,7 +226,6 @@ def test_a_quick_version_2_benchmark_publishes_entry_by_entry(tmp_path, monkeypa
     seed_stamp = first.stat().st_mtime_ns
     # It plays only the missing controller: the published references and the other
     # baselines' episodes are reused.
-    import agents.selection
     import baselines.policies
 
     played, make = [], baselines.policies.make_policy
@@ -232,8 +255,6 @@ def test_a_quick_version_2_benchmark_publishes_entry_by_entry(tmp_path, monkeypa
     # entry) is re-derived from its own record: nothing trains, no model is published
     # again, and its curve between the budgets stays the published one (a budget past a
     # curve point here, so that the curve has a point the rebuilt records do not hold).
-    import agents.benchmark_v2 as v2
-
     shutil.move(out / "seeds" / "ppo_full_state", tmp_path / "kept_seeds")
     entry_path.write_text(json.dumps(older))  # (again without nominal-lqr)
     models = sorted((out / "models" / "ppo_full_state").rglob("model.zip"))
