@@ -86,6 +86,9 @@ SPEC_V2 = Path(__file__).parent / "benchmark_v2.toml"
 #: the reference fails: the MPC is optimal over its horizon, not over the episode, and
 #: a float32 policy's episode return is exact to about 1e-6 relative (tests/test_published.py).
 REFERENCE_SLACK = 1e-3
+#: The largest seed count an entry's published seeds are recognised under when its
+#: count changes (:attr:`Spec.seed_digests`).
+MAX_SEED_COUNT = 256
 #: Default folders of a version-2 table: (published, training runs), and a quick run's.
 FOLDERS_V2 = (Path("runs/results/v2"), Path("runs/benchmark-v2"))
 QUICK_FOLDERS_V2 = (
@@ -126,6 +129,11 @@ class Spec:
     #: Per entry, the SHA-256 of what decides its numbers (its table, the budgets, the
     #: grid, the curve): a published entry is reused only while it matches.
     digests: dict[str, str]
+    #: Per entry, the digests of the same entry with any other number of seeds (1 to
+    #: :data:`MAX_SEED_COUNT`): a seed's numbers do not depend on how many seeds the
+    #: entry has (each seed's streams are its own), so a seed published by one of them
+    #: is kept when the count changes, and the entry is assembled again from its seeds.
+    seed_digests: dict[str, frozenset[str]] = dataclasses.field(default_factory=dict)
 
 
 def is_v2(path: str | Path | None) -> bool:
@@ -183,7 +191,7 @@ def load_spec_v2(path: str | Path) -> Spec:
     raw = data.get("entries")
     if not isinstance(raw, dict) or not raw:
         raise InputError(f"{path}: no [entries.NAME] tables")
-    entries, digests = {}, {}
+    entries, digests, seed_digests = {}, {}, {}
     for name, item in raw.items():
         where = f"{path}: entries.{name}"
         entry = parse_entry(name, where, item, _ENTRY_KEYS)
@@ -206,9 +214,17 @@ def load_spec_v2(path: str | Path) -> Spec:
             "selection_interval": interval,
             "curve": curve,
         }
-        text = json.dumps(decided, sort_keys=True, default=str)
-        digests[name] = hashlib.sha256(text.encode()).hexdigest()
-    return Spec(path, budgets, interval, curve, entries, digests)
+        digests[name] = _digest(decided)
+        seed_digests[name] = frozenset(
+            _digest({**decided, "entry": {**item, "seeds": k}})
+            for k in range(1, MAX_SEED_COUNT + 1)
+        ) | {digests[name]}
+    return Spec(path, budgets, interval, curve, entries, digests, seed_digests)
+
+
+def _digest(decided: dict[str, Any]) -> str:
+    """The SHA-256 of what decides an entry's numbers, written as sorted JSON."""
+    return hashlib.sha256(json.dumps(decided, sort_keys=True, default=str).encode()).hexdigest()
 
 
 def budget_wall_times(run: Path, budgets: Sequence[int]) -> dict[str, float] | None:
@@ -510,14 +526,16 @@ def _command(spec: Spec, name: str | None, quick: bool) -> str:
 
 
 def _published_record(
-    path: Path, digest: str, quick: bool, what: str = "its entry"
+    path: Path, digests: frozenset[str], quick: bool, what: str = "its entry"
 ) -> dict[str, Any] | None:
-    """A published record (a seed's, or an entry's: ``what``) if it is this entry
-    version's; None if there is none; refused when it is another version's."""
+    """A published record (a seed's, or an entry's: ``what``) if it is of one of the
+    entry versions ``digests`` (this one, or it with another seed count:
+    :attr:`Spec.seed_digests`); None if there is none; refused when it is another
+    version's."""
     if not path.exists():
         return None
     record = json.loads(path.read_text())
-    if record.get("digest") == digest and record.get("quick") == quick:
+    if record.get("digest") in digests and record.get("quick") == quick:
         return record
     raise OutputExistsError(
         f"{path} was made from another version of {what}: pass --force to rerun it"
@@ -568,9 +586,11 @@ def run_benchmark_v2(
         digest = spec.digests[name]
         done = published / f"{name}.json"
         previous = None
+        kept = spec.seed_digests.get(name, frozenset({digest}))
         if not force:
-            record = _published_record(done, digest, quick, f"entry {name}")
-            if record is not None and _has_baselines(record, entry.env):
+            record = _published_record(done, kept, quick, f"entry {name}")
+            current = record is not None and record["digest"] == digest
+            if current and _has_baselines(record, entry.env):
                 continue  # (else its seeds are published: the entry is scored again)
             previous = record
         used = _quick(spec, entry) if quick else spec
@@ -578,12 +598,13 @@ def run_benchmark_v2(
         seed_dir = out / "seeds" / name
         models = out / "models" / name
         records = {
-            s: None if force else _published_record(seed_dir / f"seed_{s:03d}.json", digest, quick)
+            s: None if force else _published_record(seed_dir / f"seed_{s:03d}.json", kept, quick)
             for s in seeds
         }
         if previous is not None and any(records[s] is None for s in seeds):
             # published before its seeds had records: never retrained for a new controller
-            missing = [s for s in seeds if records[s] is None]
+            had = range(int(previous["seeds"]))  # (the entry's count then)
+            missing = [s for s in seeds if records[s] is None and s in had]
             records.update(_records_from_entry(previous, missing, used, models))
         todo = [s for s in seeds if records[s] is None][:max_seeds]
         root = work / name

@@ -283,9 +283,23 @@ def test_a_quick_version_2_benchmark_publishes_entry_by_entry(tmp_path, monkeypa
     assert rebuilt["budgets"][last] == published["budgets"][last]
     assert rebuilt["baselines"] == published["baselines"]
     shutil.move(tmp_path / "kept_seeds", out / "seeds" / "ppo_full_state")
+    # Another seed count keeps the published seeds (a seed's numbers do not depend on
+    # it): the entry is assembled again from them, under its new digest; nothing trains.
+    spec.write_text(text.replace("seeds = 10", "seeds = 9"))
+    seed_files = sorted((out / "seeds" / "ppo_full_state").glob("*.json"))
+    seed_stamps = [p.stat().st_mtime_ns for p in seed_files]
+    run_benchmark_v2(spec, out, tmp_path / "w4", entries=["ppo_full_state"], quick=True)
+    assert not (tmp_path / "w4").exists()
+    assert [p.stat().st_mtime_ns for p in seed_files] == seed_stamps
+    assert [m.stat().st_mtime_ns for m in models] == stamps
+    recounted = json.loads(entry_path.read_text())
+    assert recounted["digest"] == load_spec_v2(spec).digests["ppo_full_state"]
+    assert recounted["sets"]["benchmark-test"]["budgets"] == published["budgets"]
+    assert "| ppo_full_state | benchmark-test |" in (out / "agents.md").read_text()
     # Another version of the entry is refused without --force, and the table says it is
     # not run.
-    spec.write_text(text.replace("seeds = 10", "seeds = 9"))
+    text = text.replace("[entries.ppo_full_state]\n", '[entries.ppo_full_state]\ntitle = "x"\n')
+    spec.write_text(text)
     with pytest.raises(FileExistsError, match="another version of entry ppo_full_state"):
         run_benchmark_v2(spec, out, work, entries=["ppo_full_state"], quick=True)
     # A model folder of someone else's is refused before any work.
