@@ -10,8 +10,14 @@ the bound), each on the same training-stream contexts, with the separations they
 (before ``VecNormalize``), the mean absolute action (a fraction of the bound), the
 separations and the reward normalisation's running return standard deviation.
 
+``checkpoints``: the actions a run's checkpoints take, deterministically, on episodes of
+its task's training distribution (``reset(seed=i)``): each episode's length (a
+separation ends it early), mean absolute action and fraction of steps at the bound.
+
     python tools/exploration_cost.py torques --env SpurGearBenchmark-v0
     python tools/exploration_cost.py learner --config FILE --steps 100000 --out DIR
+    python tools/exploration_cost.py checkpoints RUN --timesteps 40000 80000
+    python tools/exploration_cost.py checkpoints --controller periodic-lqr
 """
 
 from __future__ import annotations
@@ -19,12 +25,16 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from agents.learner_penalty import separations
-from agents.train import make_env, train
+from agents.train import load_checkpoint, make_env, train
+
+#: The fraction of the bound above which an action counts as at the bound.
+AT_BOUND = 0.95
 
 
 def torque_costs(
@@ -67,6 +77,66 @@ def torque_costs(
             "separations": int(ends),
         }
     return out
+
+
+def checkpoint_actions(
+    run: str | Path, timesteps: Sequence[int], episodes: int = 2
+) -> list[dict[str, float]]:
+    """What the checkpoints of ``run`` at ``timesteps`` do on ``episodes`` episodes of
+    their task's training distribution (``reset(seed=i)``, i = 0, 1, ...).
+
+    Returns
+    -------
+    list of dict
+        Per checkpoint and episode: ``timesteps``, ``episode``, ``steps`` (the episode's
+        length: shorter than the task's where a separation ended it), ``abs_action``
+        (the mean absolute action, a fraction of the bound) and ``at_bound`` (the
+        fraction of steps with an absolute action above :data:`AT_BOUND`).
+    """
+    rows = []
+    for t in timesteps:
+        policy = load_checkpoint(run, int(t))
+        rows += _episode_actions(policy, policy.env_id, policy.env_kwargs, episodes, int(t))
+    return rows
+
+
+def controller_actions(name: str, env_id: str, episodes: int = 2) -> list[dict[str, float]]:
+    """:func:`checkpoint_actions` of a classical controller (``baselines.policies``'
+    ``name``, such as ``periodic-lqr``) on ``env_id`` (``timesteps`` 0)."""
+    from baselines.policies import make_policy
+
+    return _episode_actions(make_policy(name), env_id, {}, episodes, 0)
+
+
+def _episode_actions(
+    policy: Any, env_id: str, env_kwargs: dict[str, Any], episodes: int, timesteps: int
+) -> list[dict[str, float]]:
+    import gymnasium as gym
+
+    env = gym.make(env_id, **env_kwargs)
+    rows = []
+    for i in range(episodes):
+        obs, info = env.reset(seed=i)
+        policy.reset(env)
+        actions = []
+        while True:
+            action = policy.act(obs, info)
+            actions.append(float(np.abs(action).max()))
+            obs, _, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                break
+        a = np.array(actions)
+        rows.append(
+            {
+                "timesteps": timesteps,
+                "episode": i,
+                "steps": len(a),
+                "abs_action": float(a.mean()),
+                "at_bound": float(np.mean(a > AT_BOUND)),
+            }
+        )
+    env.close()
+    return rows
 
 
 class LearnerLog(BaseCallback):
@@ -126,7 +196,29 @@ def main(argv: Sequence[str] | None = None) -> None:
     s.add_argument("--seed", type=int, default=100)
     s.add_argument("--window", type=int, default=10_000)
     s.add_argument("--out", required=True, help="the run's directory (must not exist)")
+    c = sub.add_parser("checkpoints", help="the actions a run's checkpoints take")
+    c.add_argument("run", nargs="?", help="a spurgear train run directory")
+    c.add_argument("--timesteps", type=int, nargs="+")
+    c.add_argument("--episodes", type=int, default=2)
+    c.add_argument("--controller", help="a classical controller's actions instead")
+    c.add_argument("--env", default="SpurGearBenchmark-v0", help="(with --controller)")
     args = parser.parse_args(argv)
+    if args.what == "checkpoints":
+        by_run = args.run is not None and bool(args.timesteps)
+        by_name = args.controller is not None and args.run is None and not args.timesteps
+        if not (by_run or by_name) or (by_run and args.controller is not None):
+            parser.error("checkpoints takes RUN --timesteps T ... or --controller NAME")
+        rows = (
+            controller_actions(args.controller, args.env, args.episodes)
+            if args.controller
+            else checkpoint_actions(args.run, args.timesteps, args.episodes)
+        )
+        for row in rows:
+            print(
+                f"{row['timesteps']:8d} episode {row['episode']}  steps {row['steps']:5d}"
+                f"  |action| {row['abs_action']:.2f}  at the bound {row['at_bound']:.2f}"
+            )
+        return
     if args.what == "torques":
         rows = torque_costs(
             args.env, n_envs=args.n_envs, steps=args.steps, seed=args.seed, std=args.std
