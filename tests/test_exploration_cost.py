@@ -67,3 +67,5 @@ def test_checkpoint_actions_read_a_quiet_actor_as_the_open_loop(tmp_path):
 
     (lqr,) = controller_actions("periodic-lqr", ID, episodes=1)
     assert lqr["steps"] == 2048 and 0.0 < lqr["abs_action"] < 0.5 and lqr["at_bound"] == 0.0
+    with pytest.raises(ValueError, match="episodes"):
+        controller_actions("periodic-lqr", ID, episodes=0)

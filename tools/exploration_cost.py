@@ -32,6 +32,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from agents.learner_penalty import separations
 from agents.train import load_checkpoint, make_env, train
+from gear_env.support.validation import integer
 
 #: The fraction of the bound above which an action counts as at the bound.
 AT_BOUND = 0.95
@@ -113,6 +114,7 @@ def _episode_actions(
 ) -> list[dict[str, float]]:
     import gymnasium as gym
 
+    episodes = integer("episodes", episodes, low=1)
     env = gym.make(env_id, **env_kwargs)
     rows = []
     for i in range(episodes):
