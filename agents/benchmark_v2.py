@@ -133,7 +133,7 @@ class Spec:
     #: :data:`MAX_SEED_COUNT`): a seed's numbers do not depend on how many seeds the
     #: entry has (each seed's streams are its own), so a seed published by one of them
     #: is kept when the count changes, and the entry is assembled again from its seeds.
-    seed_digests: dict[str, frozenset[str]] = dataclasses.field(default_factory=dict)
+    seed_digests: dict[str, frozenset[str]]
 
 
 def is_v2(path: str | Path | None) -> bool:
@@ -293,7 +293,7 @@ def _judge(
             try:
                 judge = SetJudge(frozen, entry.env, env_kwargs, steps, shared[set_name])
             except InputError:  # another version of the set: not this set's references
-                judge = None
+                pass
         if judge is None:
             judge = SetJudge(frozen, entry.env, env_kwargs, steps=steps, references=references)
         judges[key] = judge
@@ -586,7 +586,7 @@ def run_benchmark_v2(
         digest = spec.digests[name]
         done = published / f"{name}.json"
         previous = None
-        kept = spec.seed_digests.get(name, frozenset({digest}))
+        kept = spec.seed_digests[name]
         if not force:
             record = _published_record(done, kept, quick, f"entry {name}")
             current = record is not None and record["digest"] == digest

@@ -109,30 +109,41 @@ def controller_actions(name: str, env_id: str, episodes: int = 2) -> list[dict[s
     return _episode_actions(make_policy(name), env_id, {}, episodes, 0)
 
 
+class _Recorded:
+    """``policy`` with the largest absolute entry of each action it takes recorded."""
+
+    def __init__(self, policy: Any) -> None:
+        self.policy = policy
+        self.sizes: list[float] = []
+
+    def reset(self, env: Any) -> None:
+        self.policy.reset(env)
+
+    def act(self, obs: Any, info: dict[str, Any]) -> Any:
+        action = self.policy.act(obs, info)
+        self.sizes.append(float(np.abs(action).max()))
+        return action
+
+
 def _episode_actions(
     policy: Any, env_id: str, env_kwargs: dict[str, Any], episodes: int, timesteps: int
 ) -> list[dict[str, float]]:
     import gymnasium as gym
 
+    from baselines.scores import run_episode
+
     episodes = integer("episodes", episodes, low=1)
     env = gym.make(env_id, **env_kwargs)
     rows = []
     for i in range(episodes):
-        obs, info = env.reset(seed=i)
-        policy.reset(env)
-        actions = []
-        while True:
-            action = policy.act(obs, info)
-            actions.append(float(np.abs(action).max()))
-            obs, _, terminated, truncated, info = env.step(action)
-            if terminated or truncated:
-                break
-        a = np.array(actions)
+        recorded = _Recorded(policy)
+        result = run_episode(env, recorded, {}, i)  # (reset(seed=i), the scorers' loop)
+        a = np.array(recorded.sizes)
         rows.append(
             {
                 "timesteps": timesteps,
                 "episode": i,
-                "steps": len(a),
+                "steps": result.steps,
                 "abs_action": float(a.mean()),
                 "at_bound": float(np.mean(a > AT_BOUND)),
             }
